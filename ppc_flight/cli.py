@@ -17,7 +17,6 @@ from ppc_flight.errors import PPCInputError
 COMMANDS = {
     "carhill": "ppc_flight.carhill.cli",
     "bench": "ppc_flight.bench",
-    "terrain-ref": "ppc_flight.terrain.cli",
 }
 
 

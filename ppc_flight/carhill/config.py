@@ -1,0 +1,159 @@
+"""Configuration of the car-up-the-hill experiment (paper Section 5.1; DESIGN section 5).
+
+Every ambiguity of the paper is an explicit field:
+
+* ``model.friction``: ``"position"`` is the paper's ``v sign(z)`` read literally (friction pushes
+  right in the whole valley, z < 0); ``"coulomb"`` is ``v sign(zdot)`` (opposes motion).
+* ``reward.constraint``: how the planner treats the state box ``-1 <= z <= 1``, ``-2 <= zdot <= 2``:
+  ``"reject"`` (log-reward -inf, paper Section 4), ``"penalty"`` (``penalty_weight`` times the
+  squared excursion, per model step), ``"clamp"`` (the box is a wall) or ``"none"``.
+* ``model.plant_bounds``: what the true car (and the filter's model of it) does at the box:
+  ``"none"`` (the hills go on) or ``"clamp"``.
+* ``reward.q`` (the diagonal of Q in (21), "e.g. the identity") and ``reward.goal``.
+
+Two configurations ship in ``experiments/configs/``: ``carhill_paper.toml`` and ``carhill_hard.toml``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from ppc_flight.config import load_toml, param, validate
+from ppc_flight.core.same import SameConfig
+from ppc_flight.core.schedules import StepSchedule
+from ppc_flight.errors import ConfigError
+
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "experiments" / "configs"
+NAMED = {"paper": "carhill_paper.toml", "hard": "carhill_hard.toml"}
+
+
+@dataclass(frozen=True)
+class CarModelConfig:
+    """Dynamics (19)-(20), Euler scheme, noise and the start state."""
+
+    friction: str = param("position", choices=("position", "coulomb"),
+                          doc="'position': v sign(z) as printed; 'coulomb': v sign(zdot)")
+    friction_mean: float = param(0.05, lo=0.0, doc="mean of the friction coefficient v_k")
+    friction_std: float = param(0.02, lo=0.0, doc="std of v_k")
+    u_max: float = param(5.0, lo=0.0, lo_open=True, doc="thrust limit |u| <= u_max [N]")
+    mass_kg: float = param(1.0, lo=0.0, lo_open=True)
+    g_mps2: float = param(9.81, lo=0.0, lo_open=True)
+    dt_s: float = param(0.02, lo=0.0, lo_open=True, doc="Euler step")
+    control_interval_s: float = param(0.1, lo=0.0, lo_open=True)
+    z_bounds: tuple[float, float] = param((-1.0, 1.0), doc="state box in z [m]")
+    zdot_bounds: tuple[float, float] = param((-2.0, 2.0), doc="state box in zdot [m/s]")
+    plant_bounds: str = param("none", choices=("none", "clamp"),
+                              doc="what the true car does at the state box")
+    obs_std: tuple[float, float] = param((0.01, 0.001), lo=0.0, lo_open=True,
+                                         doc="observation noise std of (z, zdot)")
+    start: tuple[float, float] = param((-0.5, 0.0), doc="true initial state (z, zdot)")
+    prior_std: tuple[float, float] = param((0.01, 0.001), lo=0.0, lo_open=True,
+                                           doc="std of the filter's prior p(x_0) around start")
+
+    def __post_init__(self):
+        validate(self)
+        for name in ("z_bounds", "zdot_bounds"):
+            lo, hi = getattr(self, name)
+            if not lo < hi:
+                raise ConfigError(f"model.{name} = {(lo, hi)!r} must be increasing")
+        steps = self.control_interval_s / self.dt_s
+        if abs(steps - round(steps)) > 1e-9 or round(steps) < 1:
+            raise ConfigError(f"model.control_interval_s = {self.control_interval_s} must be a "
+                              f"whole multiple of dt_s = {self.dt_s}")
+
+    @property
+    def substeps(self) -> int:
+        return int(round(self.control_interval_s / self.dt_s))
+
+
+@dataclass(frozen=True)
+class CarRewardConfig:
+    """Reward (21): ``log r = -sum_j e_j' Q e_j`` over the horizon's control instants, plus the
+    state-constraint treatment."""
+
+    goal: tuple[float, float] = param((1.0, 0.0), doc="goal state (z, zdot)")
+    q: tuple[float, float] = param((1.0, 1.0), lo=0.0, doc="diagonal of Q")
+    constraint: str = param("reject", choices=("reject", "penalty", "clamp", "none"),
+                            doc="planner's treatment of the state box")
+    penalty_weight: float = param(100.0, lo=0.0, doc="'penalty': weight of squared excursion")
+
+    def __post_init__(self):
+        validate(self)
+
+
+@dataclass(frozen=True)
+class CarPlannerConfig:
+    """Particle filter and SAME settings (Section 5.1.1)."""
+
+    horizon: int = param(20, lo=1, doc="N control intervals")
+    particles: int = param(20, lo=1, doc="particle-filter size I")
+    resampling: str = param("systematic", choices=("systematic", "multinomial"))
+    iterations_first: int = param(50000, lo=1)
+    iterations_later: int = param(4000, lo=1)
+    first_schedule: StepSchedule = field(default_factory=lambda: StepSchedule(hold=10000, every=1000))
+    later_schedule: StepSchedule = field(default_factory=lambda: StepSchedule(hold=2000, every=500))
+    warm_start: str = param("zero", choices=("zero", "repeat"))
+    same: SameConfig = field(default_factory=SameConfig)
+    evaluator: str = param("inprocess", choices=("inprocess", "pool"))
+    pool_workers: int = param(2, lo=1)
+
+    def __post_init__(self):
+        validate(self)
+
+
+@dataclass(frozen=True)
+class CarExperimentConfig:
+    """Closed-loop episode and the success definitions."""
+
+    steps: int = param(40, lo=1, doc="control steps per episode (0.1 s each)")
+    goal_z_tol: float = param(0.05, lo=0.0, lo_open=True, doc="goal set |z - goal_z| <= tol")
+    goal_zdot_tol: float = param(0.2, lo=0.0, lo_open=True, doc="goal set |zdot - goal_zdot| <= tol")
+    stay_z_tol: float = param(0.1, lo=0.0, lo_open=True,
+                              doc="after entering the goal set, success needs |z - goal_z| <= this "
+                                  "at every later control instant")
+    dp_lattice: tuple[int, int, int] = param((800, 800, 81), lo=2,
+                                             doc="DP reference lattice (cells in z, cells in zdot, "
+                                                 "control levels)")
+    optimal_rel_tol: float = param(0.05, lo=0.0,
+                                   doc="first-horizon plan counts as optimal if its deterministic "
+                                       "log-reward is within this fraction of the DP optimum")
+
+    def __post_init__(self):
+        validate(self)
+
+
+@dataclass(frozen=True)
+class CarHillConfig:
+    name: str = param("custom", doc="configuration name")
+    model: CarModelConfig = field(default_factory=CarModelConfig)
+    reward: CarRewardConfig = field(default_factory=CarRewardConfig)
+    planner: CarPlannerConfig = field(default_factory=CarPlannerConfig)
+    experiment: CarExperimentConfig = field(default_factory=CarExperimentConfig)
+
+    def __post_init__(self):
+        validate(self)
+
+
+def load_config(spec: str) -> CarHillConfig:
+    """``"paper"``, ``"hard"`` or a path to a TOML file with the same tables."""
+    path = CONFIG_DIR / NAMED[spec] if spec in NAMED else Path(spec)
+    if spec not in NAMED and path.suffix != ".toml":
+        raise ConfigError(f"--config {spec!r}: use 'paper', 'hard' or a path to a .toml file")
+    return load_toml(CarHillConfig, path)
+
+
+def with_overrides(cfg: CarHillConfig, *, steps: int | None = None, sampler: str | None = None,
+                   iterations_first: int | None = None, iterations_later: int | None = None
+                   ) -> CarHillConfig:
+    """A copy with the command-line overrides applied (validated)."""
+    exp, planner = cfg.experiment, cfg.planner
+    if steps is not None:
+        exp = replace(exp, steps=steps)
+    if sampler is not None:
+        planner = replace(planner, same=replace(planner.same, sampler=sampler))
+    if iterations_first is not None:
+        planner = replace(planner, iterations_first=iterations_first)
+    if iterations_later is not None:
+        planner = replace(planner, iterations_later=iterations_later)
+    return replace(cfg, experiment=exp, planner=planner)

@@ -1,0 +1,100 @@
+"""Car up the hill as a PPC problem: the state-space model for the particle filter and the
+horizon problem for the SAME planner (paper Section 5.1).
+
+* :class:`CarModel`: state ``x = (z, zdot)``, transition = one control interval of (20) with a fresh
+  friction draw ``v ~ N(0.05, 0.02^2)``, observation ``y = x + w``,
+  ``w ~ N(0, diag(0.01^2, 0.001^2))``, prior ``p(x_0) = N(start, diag(prior_std^2))``.
+* :class:`CarHorizon`: N intervals, the replicate disturbance ``v`` is the friction sequence
+  ``(N, 1)``, control box ``|u| <= u_max`` and the log-reward kernel (21).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ppc_flight.carhill import dynamics
+from ppc_flight.carhill.config import CarHillConfig
+
+
+@dataclass(frozen=True)
+class CarModel:
+    """The true car and the filter's model of it (plant bounds from ``model.plant_bounds``)."""
+
+    config: CarHillConfig
+    nx: int = 2
+    nu: int = 1
+
+    @property
+    def params(self) -> np.ndarray:
+        return dynamics.pack_params(self.config.model, self.config.reward,
+                                    self.config.model.plant_bounds)
+
+    def sample_friction(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        m = self.config.model
+        return m.friction_mean + m.friction_std * rng.standard_normal(n)
+
+    def sample_initial(self, n, rng):
+        m = self.config.model
+        return np.asarray(m.start) + np.asarray(m.prior_std) * rng.standard_normal((n, 2))
+
+    def sample_transition(self, x, u, rng):
+        x = np.ascontiguousarray(x, dtype=np.float64)
+        out = np.empty_like(x)
+        dynamics.step_batch(x, np.full(x.shape[0], float(np.ravel(u)[0])),
+                            self.sample_friction(x.shape[0], rng), self.params, out)
+        return out
+
+    def observe(self, x: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """``y = x + w`` for one state ``x`` ``(2,)``."""
+        return x + np.asarray(self.config.model.obs_std) * rng.standard_normal(2)
+
+    def log_likelihood(self, y, x):
+        s = np.asarray(self.config.model.obs_std)
+        e = (x - y) / s
+        return -0.5 * np.sum(e * e, axis=1) - np.sum(np.log(s)) - np.log(2 * np.pi)
+
+
+@dataclass(frozen=True)
+class CarHorizon:
+    """The planning problem of one horizon; picklable (workers rebuild the kernel by reference)."""
+
+    config: CarHillConfig
+    nx: int = 2
+    nu: int = 1
+    nv: int = 1
+
+    @property
+    def horizon(self) -> int:
+        return self.config.planner.horizon
+
+    @property
+    def u_low(self) -> np.ndarray:
+        return np.array([-self.config.model.u_max])
+
+    @property
+    def u_high(self) -> np.ndarray:
+        return np.array([self.config.model.u_max])
+
+    @property
+    def kernel(self):
+        return dynamics.log_reward_kernel
+
+    @property
+    def params(self) -> np.ndarray:
+        return dynamics.pack_params(self.config.model, self.config.reward,
+                                    self.config.reward.constraint)
+
+    def sample_disturbances(self, n, rng):
+        m = self.config.model
+        return m.friction_mean + m.friction_std * rng.standard_normal((n, self.horizon, 1))
+
+    def deterministic_log_reward(self, x0: np.ndarray, u: np.ndarray) -> float:
+        """``log r`` of ``u`` ``(N, 1)`` from ``x0`` ``(2,)`` with the nominal friction (the problem
+        the DP reference solves)."""
+        v = np.full((1, self.horizon, 1), self.config.model.friction_mean)
+        out = np.empty(1)
+        self.kernel(np.asarray(x0, dtype=np.float64)[None], v, np.ascontiguousarray(u, dtype=np.float64),
+                    self.params, out)
+        return float(out[0])

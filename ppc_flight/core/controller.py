@@ -1,0 +1,75 @@
+"""The receding-horizon particle predictive controller (paper Sections 1, 3 and 5).
+
+At every control instant k:  observe ``y_k`` -> particle-filter update -> plan the horizon with
+SAME from a warm start -> apply ``u*[0]`` -> (the plant moves, the next observation arrives).
+
+    ctrl = RecedingHorizonController(filter, planner, first_rho, later_rho, warm_start, u_init)
+    step = ctrl.start(y0, rng)            # k = 0: filter initialised from p(x_0)
+    while ...:
+        plant.apply(step.u)
+        step = ctrl.step(step, y, rng)    # k >= 1
+
+The controller keeps no results on itself: every call returns a :class:`ControlStep` record.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from ppc_flight.core.filter import FilterState, ParticleFilter, PriorMixture
+from ppc_flight.core.same import ChainState, SameDiagnostics, SamePlanner
+
+
+@dataclass(frozen=True)
+class ControlStep:
+    """One control instant: ``k``, the control to apply ``u`` ``(nu,)``, the planned trajectory
+    ``plan`` (its ``u`` is ``(N, nu)``), the planner's ``diagnostics``, the filter ``posterior`` at k
+    and the wall time of filtering + planning ``wall_s``."""
+
+    k: int
+    u: np.ndarray
+    plan: ChainState
+    diagnostics: SameDiagnostics
+    posterior: FilterState
+    wall_s: float
+
+
+class RecedingHorizonController:
+    """PPC: particle filter + SAME planner with warm starts.
+
+    ``first_rho`` / ``later_rho`` are the annealing schedules (as ``(L,)`` rho arrays) of the first
+    and the later horizons; ``warm_start`` maps the previous plan ``(N, nu)`` to the next initial
+    trajectory (:mod:`ppc_flight.core.warmstart`); ``u_init`` ``(N, nu)`` starts the first horizon.
+    """
+
+    def __init__(self, particle_filter: ParticleFilter, planner: SamePlanner,
+                 first_rho: np.ndarray, later_rho: np.ndarray,
+                 warm_start: Callable[[np.ndarray], np.ndarray], u_init: np.ndarray):
+        self.filter = particle_filter
+        self.planner = planner
+        self.first_rho = np.asarray(first_rho, dtype=np.int64)
+        self.later_rho = np.asarray(later_rho, dtype=np.int64)
+        self.warm_start = warm_start
+        self.u_init = np.asarray(u_init, dtype=np.float64)
+
+    def start(self, y0: np.ndarray, rng: np.random.Generator) -> ControlStep:
+        """k = 0: filter from the prior, plan the first horizon (the long one)."""
+        t0 = time.perf_counter()
+        posterior = self.filter.initialise(y0, rng)
+        predictive = PriorMixture(self.filter.model)
+        plan, diag = self.planner.plan(self.u_init, y0, predictive, posterior, self.first_rho, rng)
+        return ControlStep(0, plan.u[0].copy(), plan, diag, posterior, time.perf_counter() - t0)
+
+    def step(self, previous: ControlStep, y: np.ndarray, rng: np.random.Generator) -> ControlStep:
+        """k >= 1: filter update with the applied ``previous.u`` and ``y_k``; warm-started plan."""
+        t0 = time.perf_counter()
+        posterior = self.filter.update(previous.posterior, previous.u, y, rng)
+        predictive = self.filter.predictive(previous.posterior, previous.u)
+        u_init = self.warm_start(previous.plan.u)
+        plan, diag = self.planner.plan(u_init, y, predictive, posterior, self.later_rho, rng)
+        return ControlStep(previous.k + 1, plan.u[0].copy(), plan, diag, posterior,
+                           time.perf_counter() - t0)

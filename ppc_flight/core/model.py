@@ -1,0 +1,80 @@
+"""The batched model contract of PPC (paper Section 2-3; DESIGN section 3).
+
+A problem plugs into the core by providing two small objects, never one particle at a time:
+
+* a :class:`StateSpaceModel` -- the controlled hidden-Markov model (1)-(2): the prior ``p(x_0)``,
+  the transition ``p(x_k | x_{k-1}, u_{k-1})`` (3) and the observation likelihood ``p(y_k | x_k)``
+  (5), all over a leading batch axis ``(B, nx)``;
+* a :class:`HorizonProblem` -- what the SAME planner needs for one planning horizon of N control
+  intervals: the disturbance prior ``p(v)`` (11), the control box, and the horizon log-reward
+  ``log r(c, u)`` of replicates ``c = (x_k, v)`` under one control trajectory ``u`` (10).
+
+The log-reward is supplied as a numba ``@njit`` kernel with the fixed signature ::
+
+    kernel(x0 (B, nx) float64, v (B, N, nv) float64, u (N, nu) float64,
+           params (P,) float64, out (B,) float64) -> None
+
+that writes ``log r(c_b, u)`` into ``out[b]``.  ``params`` carries every number the kernel needs, so
+that problems with different settings share one compiled kernel, and so that a worker process can
+rebuild the problem from a pickle.  A state constraint handled by rejection writes ``-inf``.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+
+@runtime_checkable
+class StateSpaceModel(Protocol):
+    """Controlled state-space model (1)-(2) over a batch of particles.
+
+    Attributes: ``nx`` (state dimension), ``nu`` (control dimension).
+    """
+
+    nx: int
+    nu: int
+
+    def sample_initial(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """``n`` draws of ``x_0 ~ p(x_0)``, shape ``(n, nx)``."""
+
+    def sample_transition(self, x: np.ndarray, u: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Draw ``x_k ~ p(x_k | x_{k-1} = x[b], u_{k-1} = u)`` (3) for each row; ``x`` is ``(B, nx)``,
+        ``u`` is ``(nu,)``; returns ``(B, nx)``."""
+
+    def log_likelihood(self, y: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """``log p(y | x[b])`` (5) for each row; ``y`` is ``(ny,)``, ``x`` is ``(B, nx)``; returns ``(B,)``."""
+
+
+@runtime_checkable
+class HorizonProblem(Protocol):
+    """One planning horizon of N control intervals, for the SAME planner.
+
+    Attributes: ``horizon`` (N), ``nx``, ``nu``, ``nv`` (disturbances per interval), ``u_low`` and
+    ``u_high`` (``(nu,)`` control box, enforced by rejection, paper Section 4), ``kernel`` (the njit
+    log-reward kernel above) and ``params`` (its ``(P,)`` float64 parameter vector).
+    """
+
+    horizon: int
+    nx: int
+    nu: int
+    nv: int
+    u_low: np.ndarray
+    u_high: np.ndarray
+    kernel: Any
+    params: np.ndarray
+
+    def sample_disturbances(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """``n`` draws of ``v = v_{k+1:k+N} ~ p(v)`` (11), shape ``(n, N, nv)``."""
+
+
+def log_reward(problem: HorizonProblem, x0: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """``log r(c_b, u)`` for replicates ``c_b = (x0[b], v[b])``: ``x0`` ``(B, nx)``, ``v`` ``(B, N, nv)``,
+    ``u`` ``(N, nu)``; returns ``(B,)``.  A convenience around ``problem.kernel``."""
+    x0 = np.ascontiguousarray(x0, dtype=np.float64)
+    v = np.ascontiguousarray(v, dtype=np.float64)
+    u = np.ascontiguousarray(u, dtype=np.float64)
+    out = np.empty(x0.shape[0])
+    problem.kernel(x0, v, u, problem.params, out)
+    return out

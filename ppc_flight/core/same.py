@@ -1,0 +1,252 @@
+"""The SAME planner: annealed Gibbs sampling of the control trajectory (paper Section 3.1).
+
+The augmented target with rho replicates ``c(j) = (x_k(j), v(j))`` (15) is
+
+    p~(u, c(1..rho) | h)  ∝  prod_j r(c(j), u) p(y_k | x_k(j)) p(x_k(j) | y_{0:k-1}) p(v(j)),
+
+whose u-marginal is ``p~(u | h)^rho`` (16); letting rho grow (Algorithm 1) concentrates u on the
+marginal MAP, the control trajectory maximising the expected horizon reward (13)-(14).  One
+iteration ``l``:
+
+1. new replicates (``rho(l) > rho(l-1)``) start from the filter ``{x~_k, W_k}`` and the prior (11);
+2. Algorithm 2: for every replicate an independent proposal ``x_k ~ (12)``, ``v ~ (11)``, accepted
+   with (17);
+3. Algorithm 3: a random-walk proposal ``u' = u + step * N(0, I)``, rejected outright outside the
+   control box, otherwise accepted with (18).
+
+``sampler = "paper"`` with ``proposal = "all"`` and ``step_scaling = "constant"`` is exactly this.
+``proposal = "block"`` perturbs a random contiguous run of the controls only, and
+``step_scaling = "inv_sqrt_rho"`` shrinks the step as ``1/sqrt(rho)`` (the target's curvature grows
+with rho); both keep q symmetric, so (18) is unchanged.  ``sampler = "tempered"`` adds parallel tempering (the
+population MCMC the paper suggests, Jasra et al. 2007) during the hold phase of the schedule (the
+first iterations at the starting rho): ``chains`` copies of the chain at inverse temperatures
+``beta`` from 1 down to ``min_beta`` (geometric; ``p~^(beta rho)``, i.e. a fractional rho), with an
+exchange move between a random neighbouring pair every iteration.  After the hold phase the cold
+chain (beta = 1) continues alone.  Acceptances are computed in the log domain
+(:mod:`ppc_flight.core.same_kernels`).
+
+The planner is stateless: :meth:`SamePlanner.plan` takes everything it needs and returns the final
+:class:`ChainState` and separate :class:`SameDiagnostics`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from ppc_flight.config import param, validate
+from ppc_flight.core.filter import FilterState
+from ppc_flight.core.model import HorizonProblem, StateSpaceModel
+from ppc_flight.core.resampling import multinomial
+from ppc_flight.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class SameConfig:
+    """Settings of the SAME sampler that do not depend on the problem."""
+
+    sampler: str = param("tempered", choices=("paper", "tempered"),
+                         doc="'paper': Algorithms 1-3 as written; 'tempered': + parallel tempering")
+    step_size: tuple[float, ...] = param((0.5,), lo=0.0, lo_open=True,
+                                         doc="random-walk std of each control component (one value "
+                                             "for all, or one per component)")
+    proposal: str = param("block", choices=("all", "block"),
+                          doc="'all': perturb every control of the trajectory; 'block': a random "
+                              "contiguous run of them (both symmetric)")
+    step_scaling: str = param("inv_sqrt_rho", choices=("constant", "inv_sqrt_rho"),
+                              doc="'inv_sqrt_rho': step / sqrt(beta rho(l)), matching the target's "
+                                  "curvature, which grows with rho")
+    max_step_factor: float = param(10.0, lo=1.0, doc="cap on the inv_sqrt_rho enlargement")
+    chains: int = param(8, lo=2, doc="tempered sampler: number of chains")
+    min_beta: float = param(0.02, lo=0.0, hi=1.0, lo_open=True, hi_open=True,
+                            doc="tempered sampler: inverse temperature of the hottest chain")
+    block_rows: int = param(40000, lo=100, doc="replicate proposals pre-drawn per block (memory)")
+
+    def __post_init__(self):
+        validate(self)
+
+    def step_for(self, nu: int) -> np.ndarray:
+        """``step_size`` broadcast to ``(nu,)``."""
+        s = np.asarray(self.step_size, dtype=np.float64)
+        if s.size == 1:
+            return np.full(nu, s[0])
+        if s.size != nu:
+            raise ConfigError(f"step_size = {self.step_size!r} must have 1 or {nu} entries")
+        return s
+
+    def betas(self) -> np.ndarray:
+        """Inverse temperatures of the tempered chains, ``(chains,)``, cold first."""
+        return np.geomspace(1.0, self.min_beta, self.chains)
+
+
+@dataclass(frozen=True)
+class ChainState:
+    """The SAME chain after the last iteration: ``u`` ``(N, nu)``; replicates ``x0`` ``(rho, nx)``,
+    ``v`` ``(rho, N, nv)``; ``log_reward`` ``(rho,)`` = log r(c(j), u); ``log_lik`` ``(rho,)`` =
+    log p(y_k | x_k(j))."""
+
+    u: np.ndarray
+    x0: np.ndarray
+    v: np.ndarray
+    log_reward: np.ndarray
+    log_lik: np.ndarray
+
+
+@dataclass(frozen=True)
+class SameDiagnostics:
+    """Per-iteration diagnostics of the cold chain, each ``(L,)``.
+
+    ``log_reward_proposed``: the paper's Figure 2 statistic ``rho(l)^-1 sum_j log r(c~(j), .)`` over
+    the Algorithm-2 proposals (evaluated under ``u^[l-1]``, the control they are proposed with);
+    ``log_reward_chain``: ``rho(l)^-1 sum_j log r(c^[l](j), u^[l])`` of the chain itself;
+    ``rho``; ``accepted_control`` (Algorithm 3); ``accepted_state`` (fraction of replicates,
+    Algorithm 2); ``accepted_swap`` (tempering exchanges; False where not used).
+    """
+
+    rho: np.ndarray
+    log_reward_proposed: np.ndarray
+    log_reward_chain: np.ndarray
+    accepted_control: np.ndarray
+    accepted_state: np.ndarray
+    accepted_swap: np.ndarray
+    tempered_iterations: int
+
+    @property
+    def acceptance_control(self) -> float:
+        return float(np.mean(self.accepted_control))
+
+    @property
+    def acceptance_state(self) -> float:
+        return float(np.mean(self.accepted_state))
+
+
+class Sampler(Protocol):
+    def sample(self, n: int, rng: np.random.Generator) -> np.ndarray: ...
+
+
+class Evaluator(Protocol):
+    """Runs blocks of SAME iterations; see :mod:`ppc_flight.core.evaluators`."""
+
+    def run_block(self, *arrays: Any) -> None: ...
+
+
+class SamePlanner:
+    """Plans a control trajectory for one horizon with SAME (Algorithm 1).
+
+    ``problem`` is a :class:`HorizonProblem`, ``model`` the :class:`StateSpaceModel` (for the
+    observation likelihood), ``evaluator`` runs the iterations (in-process or pool).
+    """
+
+    def __init__(self, problem: HorizonProblem, model: StateSpaceModel, config: SameConfig,
+                 evaluator: Evaluator):
+        self.problem = problem
+        self.model = model
+        self.config = config
+        self.evaluator = evaluator
+        self._step = config.step_for(problem.nu)
+        self._u_low = np.asarray(problem.u_low, dtype=np.float64)
+        self._u_high = np.asarray(problem.u_high, dtype=np.float64)
+
+    def plan(self, u_init: np.ndarray, y: np.ndarray, predictive: Sampler, posterior: FilterState,
+             rho: np.ndarray, rng: np.random.Generator) -> tuple[ChainState, SameDiagnostics]:
+        """Run ``len(rho)`` SAME iterations from ``u_init`` ``(N, nu)``.
+
+        ``y`` is the current observation ``y_k``; ``predictive`` samples (12) (the proposal of
+        Algorithm 2); ``posterior`` is the filter ``{x~_k, W_k}`` that new replicates start from;
+        ``rho`` ``(L,)`` is the annealing schedule (``schedule.rho_sequence(L)``).
+        """
+        p, cfg = self.problem, self.config
+        u_init = np.asarray(u_init, dtype=np.float64)
+        if u_init.shape != (p.horizon, p.nu):
+            raise ValueError(f"u_init has shape {u_init.shape}, expected {(p.horizon, p.nu)}")
+        if np.any(u_init < self._u_low) or np.any(u_init > self._u_high):
+            raise ValueError("u_init lies outside the control box")
+        rho = np.asarray(rho, dtype=np.int64)
+        n_iter = rho.size
+        hold = int(np.argmax(rho != rho[0])) if np.any(rho != rho[0]) else n_iter
+        tempered = cfg.sampler == "tempered" and hold > 0
+        betas = cfg.betas() if tempered else np.ones(1)
+        n_chains = betas.size
+        capacity = int(rho.max())
+
+        u = np.repeat(u_init[None], n_chains, axis=0)
+        x0 = np.zeros((n_chains, capacity, p.nx))
+        v = np.zeros((n_chains, capacity, p.horizon, p.nv))
+        lr = np.zeros((n_chains, capacity))
+        ll = np.zeros((n_chains, capacity))
+        rho_cur = np.zeros(n_chains, dtype=np.int64)
+        init_x = posterior.particles[multinomial(posterior.weights, rng, n_chains * capacity)]
+        init_x = np.ascontiguousarray(init_x.reshape(n_chains, capacity, p.nx))
+        init_v = p.sample_disturbances(n_chains * capacity, rng).reshape(v.shape)
+        init_ll = self.model.log_likelihood(y, init_x.reshape(-1, p.nx)).reshape(lr.shape)
+        out = {k: np.zeros(n_iter) for k in ("proposed", "chain", "state")}
+        acc_u = np.zeros(n_iter, dtype=np.bool_)
+        acc_swap = np.zeros(n_iter, dtype=np.bool_)
+        scratch_lr = np.empty(capacity)
+        scratch_u = np.empty((p.horizon, p.nu))
+
+        start = 0
+        for stop in self._block_ends(rho, hold if tempered else n_iter, n_chains):
+            if tempered and start == hold:  # leave the tempering phase: the cold chain goes on
+                u, x0, v, lr, ll, rho_cur = (a[:1].copy() for a in (u, x0, v, lr, ll, rho_cur))
+                init_x, init_v, init_ll = init_x[:1].copy(), init_v[:1].copy(), init_ll[:1].copy()
+                betas, n_chains = np.ones(1), 1
+            r = rho[start:stop]
+            offsets = np.concatenate([[0], np.cumsum(r)[:-1]]).astype(np.int64)
+            s = int(r.sum())
+            prop_x = np.ascontiguousarray(predictive.sample(n_chains * s, rng).reshape(n_chains, s, p.nx))
+            prop_v = p.sample_disturbances(n_chains * s, rng).reshape(n_chains, s, p.horizon, p.nv)
+            prop_ll = self.model.log_likelihood(y, prop_x.reshape(-1, p.nx)).reshape(n_chains, s)
+            log_u_state = np.log(rng.random((n_chains, s)))
+            eps = self._control_steps(rng, betas, r)
+            log_u_control = np.log(rng.random((n_chains, stop - start)))
+            swap_pair = rng.integers(0, max(n_chains - 1, 1), stop - start)
+            log_u_swap = np.log(rng.random(stop - start))
+            sl = slice(start, stop)
+            self.evaluator.run_block(
+                p.params, betas, r, offsets, u, x0, v, lr, ll, rho_cur, init_x, init_v, init_ll,
+                prop_x, prop_v, prop_ll, log_u_state, eps, self._step, self._u_low, self._u_high,
+                log_u_control, swap_pair, log_u_swap, out["proposed"][sl], out["chain"][sl],
+                acc_u[sl], out["state"][sl], acc_swap[sl], scratch_lr, scratch_u)
+            start = stop
+
+        n = int(rho_cur[0])
+        state = ChainState(u[0].copy(), x0[0, :n].copy(), v[0, :n].copy(), lr[0, :n].copy(),
+                           ll[0, :n].copy())
+        diag = SameDiagnostics(rho, out["proposed"], out["chain"], acc_u, out["state"], acc_swap,
+                               hold if tempered else 0)
+        return state, diag
+
+    def _control_steps(self, rng: np.random.Generator, betas: np.ndarray, rho: np.ndarray) -> np.ndarray:
+        """Standard-normal increments ``(K, L, N, nu)`` of Algorithm 3, masked to a random block
+        (``proposal = "block"``) and scaled by ``1 / sqrt(beta rho)`` (``"inv_sqrt_rho"``);
+        ``propose_control`` multiplies them by ``step``."""
+        cfg, n = self.config, self.problem.horizon
+        eps = rng.standard_normal((betas.size, rho.size, n, self.problem.nu))
+        if cfg.proposal == "block":
+            first = rng.integers(0, n, (betas.size, rho.size, 1))
+            length = rng.integers(1, n + 1, (betas.size, rho.size, 1))
+            t = np.arange(n)
+            eps *= ((t >= first) & (t < first + length))[..., None]
+        if cfg.step_scaling == "inv_sqrt_rho":
+            factor = np.minimum(1.0 / np.sqrt(betas[:, None] * rho[None, :]), cfg.max_step_factor)
+            eps *= factor[:, :, None, None]
+        return eps
+
+    def _block_ends(self, rho: np.ndarray, phase_end: int, n_chains: int):
+        """Block boundaries: at most ``block_rows`` proposals per block, and a boundary at the end
+        of the tempering phase."""
+        limit = max(self.config.block_rows // n_chains, int(rho.max()))
+        cum = np.cumsum(rho)
+        start, base = 0, 0
+        while start < rho.size:
+            stop = int(np.searchsorted(cum, base + limit, side="right"))
+            stop = max(stop, start + 1)
+            if start < phase_end < stop:
+                stop = phase_end
+            stop = min(stop, rho.size)
+            yield stop
+            base = cum[stop - 1]
+            start = stop
