@@ -1,0 +1,139 @@
+"""Files written by ``ppc-flight terrain-ref``: reference.csv, reference.geojson, summary.json and
+reference.png (paper Figure 6 top: contour map with corridor, straight line and path; Figure 5
+top: terrain under the path and the reference altitude)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ppc_flight.terrain.reference import Reference, ReferenceConfig, ReferenceInfo
+
+#: CSV columns: (name, printf format)
+CSV_COLUMNS = (("t_s", "%.4f"), ("s_m", "%.3f"), ("east_m", "%.3f"), ("north_m", "%.3f"),
+               ("lat_deg", "%.8f"), ("lon_deg", "%.8f"), ("terrain_m", "%.3f"), ("alt_m", "%.3f"),
+               ("heading_rad", "%.8f"), ("gamma_rad", "%.8f"))
+
+
+def summarise(ref: Reference, info: ReferenceInfo, config: ReferenceConfig) -> dict:
+    """The numbers of summary.json (turn rate and climb angles measured on the output nodes)."""
+    dt = np.diff(ref.t_s)
+    ds = np.diff(ref.s_m)
+    climb = np.degrees(np.arctan2(np.diff(ref.alt_m), ds))
+    grid = info.grid
+    return {
+        "length_m": ref.length_m,
+        "straight_line_length_m": grid.length_m,
+        "duration_s": ref.duration_s,
+        "mean_alt_m": _mean_over_s(ref, ref.alt_m),
+        "straight_line_mean_alt_m": _mean_over_s(info.straight, info.straight.alt_m),
+        "mean_agl_m": _mean_over_s(ref, ref.alt_m - ref.terrain_m),
+        "dp_mean_terrain_m": info.dp_cost_m,
+        "straight_line_mean_terrain_m": info.straight_cost_m,
+        "max_turn_rate_deg_s": float(np.degrees(np.abs(np.diff(ref.heading_rad)) / dt).max()),
+        "turn_radius_m": config.turn_radius_m,
+        "max_lateral_dev_m": info.max_lateral_dev_m,
+        "min_agl_m": info.min_agl_m,
+        "max_climb_deg": float(max(climb.max(), 0.0)),
+        "max_dive_deg": float(max(-climb.min(), 0.0)),
+        "n_nodes": int(ref.t_s.size),
+        "grid": {"stages": grid.n_stages, "stage_m": grid.stage_m, "lateral_nodes": 2 * grid.n_half + 1,
+                 "lateral_step_m": grid.lateral_step_m, "max_slope": grid.max_slope},
+        "compute_s": info.compute_s,
+    }
+
+
+def _mean_over_s(ref: Reference, values: np.ndarray) -> float:
+    """Distance-weighted mean of a quantity that is linear between nodes."""
+    return float(np.sum(0.5 * (values[1:] + values[:-1]) * np.diff(ref.s_m)) / ref.length_m)
+
+
+def write_csv(path: Path, ref: Reference) -> None:
+    """One row per sample, columns :data:`CSV_COLUMNS`."""
+    table = np.column_stack([getattr(ref, name) for name, _ in CSV_COLUMNS])
+    np.savetxt(path, table, fmt=[f for _, f in CSV_COLUMNS], delimiter=",",
+               header=",".join(name for name, _ in CSV_COLUMNS), comments="")
+
+
+def write_geojson(path: Path, ref: Reference, info: ReferenceInfo, terrain) -> None:
+    """EPSG:4326 FeatureCollection: the reference (LineString with altitude), the straight line
+    and the corridor (Polygon)."""
+    edges = info.grid.corridor_edges_m()
+    ring = np.concatenate([edges[0], edges[1][::-1], edges[0][:1]])
+    clon, clat = terrain.local_to_lonlat(ring[:, 0], ring[:, 1])
+    s = info.straight
+
+    def coords(lon, lat, alt=None):
+        cols = [np.round(lon, 8), np.round(lat, 8)] + ([] if alt is None else [np.round(alt, 2)])
+        return np.column_stack(cols).tolist()
+
+    features = [
+        {"type": "Feature", "properties": {"name": "reference", "length_m": round(ref.length_m, 2),
+                                           "speed_mps": ref.speed_mps},
+         "geometry": {"type": "LineString", "coordinates": coords(ref.lon_deg, ref.lat_deg, ref.alt_m)}},
+        {"type": "Feature", "properties": {"name": "straight line"},
+         "geometry": {"type": "LineString",
+                      "coordinates": coords(s.lon_deg[[0, -1]], s.lat_deg[[0, -1]])}},
+        {"type": "Feature", "properties": {"name": "corridor"},
+         "geometry": {"type": "Polygon", "coordinates": [coords(clon, clat)]}},
+    ]
+    doc = {"type": "FeatureCollection", "name": "terrain reference",
+           "crs": {"type": "name", "properties": {"name": "urn:ogc:def:crs:OGC:1.3:CRS84"}},
+           "features": features}
+    path.write_text(json.dumps(doc))
+
+
+def plot_reference(path: Path, ref: Reference, info: ReferenceInfo, terrain,
+                   config: ReferenceConfig) -> None:
+    """Contour map (top) and elevation profile (bottom), saved as PNG."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    grid = info.grid
+    ae, an = grid.a_m
+    edges = grid.corridor_edges_m()
+    pad = 3 * terrain.dx_m
+    lo_e, lo_n = edges.reshape(-1, 2).min(axis=0) - pad
+    hi_e, hi_n = edges.reshape(-1, 2).max(axis=0) + pad
+    ea, na = terrain.east_axis_m, terrain.north_axis_m
+    ci = (ea >= lo_e) & (ea <= hi_e)
+    ri = (na >= lo_n) & (na <= hi_n)
+    z = terrain.elevation[np.ix_(ri, ci)]
+    map_h = min(9.0, max(2.5, 6.0 * (hi_n - lo_n) / (hi_e - lo_e)))   # inches, equal aspect
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8.0, map_h + 3.8),
+                                      gridspec_kw={"height_ratios": [map_h, 3.0]})
+    km = 1e-3
+    xe, yn = (ea[ci] - ae) * km, (na[ri] - an) * km
+    filled = top.contourf(xe, yn, z, levels=20, cmap="terrain")
+    top.contour(xe, yn, z, levels=filled.levels, colors="k", linewidths=0.25)
+    fig.colorbar(filled, ax=top, label="elevation (m)", shrink=0.9, fraction=0.04)
+    for edge, label in zip(edges, ("corridor", None)):
+        top.plot((edge[:, 0] - ae) * km, (edge[:, 1] - an) * km, "k--", lw=1.0, label=label)
+    top.plot([0.0, (grid.b_m[0] - ae) * km], [0.0, (grid.b_m[1] - an) * km], "-.", color="navy",
+             lw=1.4, label="straight line")
+    top.plot((ref.east_m - ae) * km, (ref.north_m - an) * km, "-", color="crimson", lw=1.8,
+             label="reference")
+    top.plot([0.0], [0.0], "o", color="crimson")
+    top.set_aspect("equal")
+    top.set_xlabel("east of start (km)")
+    top.set_ylabel("north of start (km)")
+    top.set_title(f"Terrain-following reference: corridor +-{grid.corridor_m:.0f} m, "
+                  f"turn radius {config.turn_radius_m:.0f} m")
+    top.legend(loc="best", fontsize=8)
+    s = info.straight
+    bottom.fill_between(ref.s_m * km, 0.0, ref.terrain_m, color="0.75", label="terrain under path")
+    bottom.plot(ref.s_m * km, ref.alt_m, "k-", lw=1.2, label="reference altitude")
+    bottom.plot(s.s_m * km, s.alt_m, "--", color="tab:blue", lw=0.9,
+                label="straight-line altitude (same limits)")
+    bottom.set_ylim(min(np.nanmin(ref.terrain_m), np.nanmin(s.terrain_m)) - 50.0,
+                    max(ref.alt_m.max(), s.alt_m.max()) + 50.0)
+    bottom.set_xlim(0.0, max(ref.length_m, s.length_m) * km)
+    bottom.set_xlabel("distance along path (km)")
+    bottom.set_ylabel("altitude (m)")
+    bottom.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

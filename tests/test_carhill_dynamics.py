@@ -1,0 +1,96 @@
+"""Car dynamics (19)-(20): slope, energy conservation of the model as written, numba vs an
+independent numpy implementation, and the DP reference against exhaustive search."""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from ppc_flight.carhill import dp, dynamics
+from ppc_flight.carhill.numpy_reference import log_reward_numpy
+from ppc_flight.carhill.problem import CarHorizon, CarModel
+from ppc_flight.core import log_reward
+
+
+@pytest.mark.parametrize("z", [-0.9, -0.5, -0.1, 0.0, 0.2, 0.7, 1.0])
+def test_slope_is_the_derivative_of_the_height(z):
+    h = 1e-6
+    fd = (dynamics.height(z + h) - dynamics.height(z - h)) / (2 * h) if z != 0 else \
+        (dynamics.height(h) - dynamics.height(0.0)) / h
+    assert abs(dynamics.slope(z) - fd) < 1e-5
+
+
+def _potential(z, g=9.81):
+    """U(z) = int_0^z g h'/(1 + h'^2): (20) without friction and thrust is zddot = -U'(z)."""
+    return quad(lambda s: g * dynamics.slope(s) / (1 + dynamics.slope(s) ** 2), 0.0, z)[0]
+
+
+def test_energy_of_the_model_is_conserved_to_the_euler_order(tiny_car):
+    cfg = replace(tiny_car, model=replace(tiny_car.model, friction_mean=0.0, plant_bounds="none"))
+    drifts = []
+    for dt in (0.02, 0.01, 0.005):
+        c = replace(cfg, model=replace(cfg.model, dt_s=dt, control_interval_s=0.1))
+        p = dynamics.pack_params(c.model, c.reward, "none")
+        x0 = np.array([-0.9, 0.0])
+        traj = dynamics.trajectory(x0, np.zeros(20), np.zeros(20), p)   # 2 s of swinging
+        e = 0.5 * traj[:, 1] ** 2 + np.array([_potential(z) for z in traj[:, 0]])
+        assert np.ptp(traj[:, 0]) > 0.5  # it really swings
+        drifts.append(np.max(np.abs(e - e[0])))
+    assert drifts[2] < 0.15 * abs(_potential(-0.9))  # measured 0.068 at dt = 0.005 over 2 s
+    assert 1.6 < drifts[0] / drifts[1] < 2.4 and 1.6 < drifts[1] / drifts[2] < 2.4  # first order
+
+
+@pytest.mark.parametrize("friction", ["position", "coulomb"])
+def test_numba_log_reward_equals_independent_numpy(tiny_car, friction):
+    cfg = replace(tiny_car, model=replace(tiny_car.model, friction=friction))
+    problem = CarHorizon(cfg)
+    rng = np.random.default_rng(0)
+    x0 = np.column_stack([rng.uniform(-0.9, 0.9, 64), rng.uniform(-1.5, 1.5, 64)])
+    v = problem.sample_disturbances(64, rng)
+    rejected = 0
+    for _ in range(10):
+        u = rng.uniform(-4, 4, (20, 1)) + rng.choice([-2.0, 2.0])
+        a, b = log_reward(problem, x0, v, np.clip(u, -4, 4)), log_reward_numpy(cfg, x0, v, np.clip(u, -4, 4))
+        assert np.array_equal(np.isinf(a), np.isinf(b))
+        assert np.allclose(a[np.isfinite(a)], b[np.isfinite(b)], rtol=1e-12, atol=1e-10)
+        rejected += np.isinf(a).sum()
+    assert rejected > 0  # the state-constraint rejection is exercised
+
+
+def test_dp_horizon_optimum_equals_exhaustive_bang_bang_search(tiny_car):
+    cfg = replace(tiny_car, planner=replace(tiny_car.planner, horizon=6))
+    problem = CarHorizon(cfg)
+    x0 = np.asarray(cfg.model.start)
+    levels = (-4.0, 0.0, 4.0)
+    best = max(problem.deterministic_log_reward(x0, np.array(seq)[:, None])
+               for seq in itertools.product(levels, repeat=6))
+    result = dp.horizon_optimum(cfg, cells=(800, 800), levels=3)
+    assert result.value == pytest.approx(best, abs=1e-9)
+    assert problem.deterministic_log_reward(x0, result.u) == pytest.approx(result.value, abs=1e-9)
+
+
+def test_dp_minimum_time_is_reached_by_its_own_controls_and_not_earlier_by_bang_bang(tiny_car):
+    cfg = replace(tiny_car, model=replace(tiny_car.model, start=(0.5, 1.0)))
+    res = dp.minimum_time(cfg, cells=(400, 400), levels=3)
+    k = int(round(res.value / cfg.model.control_interval_s))
+    g = np.asarray(cfg.reward.goal)
+    assert np.all(np.abs(res.states[-1] - g) <= [cfg.experiment.goal_z_tol, cfg.experiment.goal_zdot_tol])
+    model = CarModel(replace(cfg, model=replace(cfg.model, friction_std=0.0)))
+    rng = np.random.default_rng(0)
+    for seq in itertools.product((-4.0, 0.0, 4.0), repeat=k - 1):   # nothing reaches it sooner
+        x = np.asarray(cfg.model.start)[None]
+        for t, u in enumerate(seq):
+            x = model.sample_transition(x, np.array([u]), rng)
+            assert not (abs(x[0, 0] - g[0]) <= cfg.experiment.goal_z_tol and
+                        abs(x[0, 1] - g[1]) <= cfg.experiment.goal_zdot_tol)
+
+
+def test_dp_lattice_refinement_converges(tiny_car):
+    rows = dp.grid_convergence(tiny_car, lattices=((50, 50, 9), (100, 100, 17), (200, 200, 33)))
+    values = [r["horizon_log_reward"] for r in rows]
+    assert values[2] >= values[0] - 0.5  # no worse when refined (achievable plans)
+    assert abs(values[2] - values[1]) < abs(values[1] - values[0]) + 0.5

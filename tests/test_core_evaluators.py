@@ -1,0 +1,42 @@
+"""Replicate evaluators: in-process and process pool (1 or 2 workers) give bit-identical chains."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ppc_flight.carhill.problem import CarHorizon, CarModel
+from ppc_flight.core import (FilterState, InProcessEvaluator, PoolEvaluator, PriorMixture,
+                             SamePlanner, StepSchedule)
+
+
+def _plan(cfg, evaluator, seed=5):
+    model, problem = CarModel(cfg), CarHorizon(cfg)
+    rng = np.random.default_rng(seed)
+    post = FilterState(model.sample_initial(20, rng), np.full(20, 0.05), 0.0, 20.0)
+    planner = SamePlanner(problem, model, cfg.planner.same, evaluator)
+    rho = StepSchedule(hold=50, every=40).rho_sequence(300)
+    return planner.plan(np.zeros((20, 1)), model.observe(np.array(cfg.model.start), rng),
+                        PriorMixture(model), post, rho, rng)
+
+
+def test_inprocess_and_pool_evaluators_are_bit_identical(tiny_car):
+    problem = CarHorizon(tiny_car)
+    ref_state, ref_diag = _plan(tiny_car, InProcessEvaluator(problem))
+    assert ref_diag.tempered_iterations == 50  # the tempered phase and the swaps are exercised
+    for workers in (1, 2):
+        with PoolEvaluator(problem, workers, capacity=8) as pool:
+            state, diag = _plan(tiny_car, pool)
+        assert np.array_equal(state.u, ref_state.u)
+        assert np.array_equal(state.x0, ref_state.x0)
+        assert np.array_equal(state.log_reward, ref_state.log_reward)
+        assert np.array_equal(diag.log_reward_proposed, ref_diag.log_reward_proposed)
+        assert np.array_equal(diag.accepted_swap, ref_diag.accepted_swap)
+
+
+def test_same_seed_same_plan_and_other_seed_other_plan(tiny_car):
+    problem = CarHorizon(tiny_car)
+    a, _ = _plan(tiny_car, InProcessEvaluator(problem), seed=1)
+    b, _ = _plan(tiny_car, InProcessEvaluator(problem), seed=1)
+    c, _ = _plan(tiny_car, InProcessEvaluator(problem), seed=2)
+    assert np.array_equal(a.u, b.u)
+    assert not np.array_equal(a.u, c.u)

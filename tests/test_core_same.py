@@ -1,0 +1,129 @@
+"""The SAME planner: closed-form marginal MAP, invariance of Algorithms 2 and 3 (compiled block
+runner driven one iteration at a time), log-domain robustness, and bit-identical evaluators."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from linear_problem import (LAM, M_PRED, S_PRED, SV, A, Gaussian1D, LinearHorizon, LinearModel,
+                            Q, linear_kernel, marginal_map, posterior_of_x)
+from ppc_flight.core import FilterState, InProcessEvaluator, SameConfig, SamePlanner, StepSchedule
+from ppc_flight.core.same_kernels import run_block
+
+Y = np.array([1.2])
+
+
+def _posterior_particles(rng, n=4000):
+    x = M_PRED + S_PRED * rng.standard_normal((n, 1))
+    w = np.exp(LinearModel().log_likelihood(Y, x))
+    return FilterState(x, w / w.sum(), 0.0, 0.0)
+
+
+@pytest.mark.parametrize("sampler,proposal,scaling,step", [("paper", "all", "constant", 0.05),
+                                                           ("tempered", "block", "inv_sqrt_rho", 1.0)])
+def test_same_recovers_the_closed_form_marginal_map(sampler, proposal, scaling, step):
+    rng = np.random.default_rng(0)
+    problem = LinearHorizon()
+    u_star, u_det = marginal_map(Y[0]), marginal_map(Y[0], noise=False)
+    gap = np.max(np.abs(u_star - u_det))
+    assert gap > 0.1  # the disturbances change the optimum: a real test of the marginal
+    cfg = SameConfig(sampler=sampler, proposal=proposal, step_scaling=scaling, step_size=(step,))
+    planner = SamePlanner(problem, LinearModel(), cfg, InProcessEvaluator(problem))
+    rho = StepSchedule(hold=2000, every=20, rho_max=1000).rho_sequence(20000)
+    state, diag = planner.plan(np.zeros((3, 1)), Y, Gaussian1D(M_PRED, S_PRED),
+                               _posterior_particles(rng), rho, rng)
+    assert np.max(np.abs(state.u[:, 0] - u_star)) < 0.25 * gap
+    assert diag.acceptance_control > 0.02
+    assert state.x0.shape == (901, 1) and np.all(np.isfinite(state.log_reward))
+
+
+def _single_chain(horizon, rho, u0, x0, v0, p):
+    """Chain arrays for one chain (K = 1) with ``rho`` replicates in place."""
+    lr = np.empty((1, rho))
+    linear_kernel(x0, v0, u0, p, lr[0])
+    ll = LinearModel().log_likelihood(Y, x0)[None].copy()
+    return (u0[None].copy(), x0[None].copy(), v0[None].copy(), lr, ll,
+            np.array([rho], dtype=np.int64))
+
+
+def _iterate(chain, rng, n_iter, proposal_x, proposal_ll, u_low, u_high, step, p):
+    """Drive the compiled ``run_block`` one iteration per call; yields the chain state."""
+    u, x0, v, lr, ll, rho_cur = chain
+    rho, n = int(rho_cur[0]), u.shape[1]
+    ones = np.ones(1)
+    out = [np.zeros(1) for _ in range(3)]
+    flags = [np.zeros(1, dtype=np.bool_) for _ in range(2)]
+    for _ in range(n_iter):
+        px = proposal_x(rng, rho)[None]
+        pv = SV * rng.standard_normal((1, rho, n, 1))
+        pll = proposal_ll(px[0])[None]
+        run_block(linear_kernel, p, ones, np.array([rho]), np.zeros(1, dtype=np.int64),
+                  u, x0, v, lr, ll, rho_cur, x0, v, ll, px, pv, pll,
+                  np.log(rng.random((1, rho))), rng.standard_normal((1, 1, n, 1)), step,
+                  u_low, u_high, np.log(rng.random((1, 1))), np.zeros(1, dtype=np.int64),
+                  np.zeros(1), out[0], out[1], flags[0], out[2], flags[1], np.empty(rho),
+                  np.empty((n, 1)))
+        yield u[0].copy(), x0[0].copy(), v[0].copy()
+
+
+def test_algorithm2_state_sampler_leaves_its_target_invariant():
+    """N = 1, u = 0 held (zero-width box): the replicate must sample
+    p(x, v | u, y) ∝ exp(-Q (A x + v)^2) p(y | x) p_pred(x) p(v), a known bivariate Gaussian."""
+    rng = np.random.default_rng(1)
+    p = np.array([A, Q, LAM])
+    chain = _single_chain(1, 1, np.zeros((1, 1)), np.array([[M_PRED]]), np.zeros((1, 1, 1)), p)
+    samples = [x0[0, 0] for _, x0, _ in _iterate(
+        chain, rng, 30000, lambda r, n: M_PRED + S_PRED * r.standard_normal((n, 1)),
+        lambda x: LinearModel().log_likelihood(Y, x), np.zeros(1), np.zeros(1), np.ones(1), p)]
+    m_x, s2_x = posterior_of_x(Y[0])
+    prec = np.diag([1 / s2_x, 1 / SV ** 2]) + 2 * Q * np.outer([A, 1.0], [A, 1.0])
+    cov = np.linalg.inv(prec)
+    mean = cov @ np.array([m_x / s2_x, 0.0])
+    x = np.array(samples[1000:])
+    assert abs(x.mean() - mean[0]) < 0.02
+    assert abs(x.var() / cov[0, 0] - 1) < 0.08
+    assert stats.kstest(x[::10], stats.norm(mean[0], np.sqrt(cov[0, 0])).cdf).pvalue > 1e-3
+
+
+def test_algorithm3_control_sampler_leaves_its_target_invariant():
+    """N = 1, three fixed replicates (their proposals are impossible): u must sample
+    prod_j r(c_j, u) ∝ exp(-sum_j Q (b_j + u)^2 - rho LAM u^2), b_j = A x_j + v_j."""
+    rng = np.random.default_rng(2)
+    p = np.array([A, Q, LAM])
+    x0 = np.array([[0.3], [-0.5], [1.0]])
+    v0 = np.array([[[0.2]], [[0.1]], [[-0.4]]])
+    chain = _single_chain(1, 3, np.zeros((1, 1)), x0, v0, p)
+    samples = [u[0, 0] for u, _, _ in _iterate(
+        chain, rng, 30000, lambda r, n: np.zeros((n, 1)), lambda x: np.full(x.shape[0], -np.inf),
+        np.full(1, -50.0), np.full(1, 50.0), np.full(1, 0.6), p)]
+    b = A * x0[:, 0] + v0[:, 0, 0]
+    var = 1 / (2 * (3 * Q + 3 * LAM))
+    mean = -Q * b.sum() / (3 * (Q + LAM))
+    u = np.array(samples[1000:])
+    assert abs(u.mean() - mean) < 0.02
+    assert abs(u.var() / var - 1) < 0.08
+    assert stats.kstest(u[::10], stats.norm(mean, np.sqrt(var)).cdf).pvalue > 1e-3
+
+
+def test_log_domain_rewards_far_below_exp_minus_700_still_move_the_chain(tiny_car):
+    """rho = 40, N = 20, log-rewards around -1e7 per replicate: ratios stay finite, the chain moves."""
+    from ppc_flight.carhill.problem import CarHorizon, CarModel
+    cfg = replace(tiny_car, reward=replace(tiny_car.reward, goal=(60.0, 0.0), q=(100.0, 100.0),
+                                           constraint="none"))
+    problem, model = CarHorizon(cfg), CarModel(cfg)
+    planner = SamePlanner(problem, model, replace(cfg.planner.same, sampler="paper"),
+                          InProcessEvaluator(problem))
+    rng = np.random.default_rng(0)
+    x = np.asarray(cfg.model.start)
+    post = FilterState(model.sample_initial(20, rng), np.full(20, 0.05), 0.0, 20.0)
+    from ppc_flight.core import PriorMixture
+    state, diag = planner.plan(np.zeros((20, 1)), model.observe(x, rng), PriorMixture(model), post,
+                               np.full(300, 40), rng)
+    assert np.all(state.log_reward < -1e5) and np.all(np.isfinite(state.log_reward))
+    assert 0 < diag.acceptance_control < 1
+    assert np.all(np.isfinite(diag.log_reward_chain))
+    assert diag.log_reward_chain[-1] > diag.log_reward_chain[0]  # it climbs towards the goal
