@@ -35,7 +35,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=_positive("--workers"), default=None,
                    help="processes running seeds in parallel (default: the number of cores)")
     p.add_argument("--sampler", choices=("paper", "tempered"), default=None,
-                   help="override the SAME sampler of the config")
+                   help="'paper': Algorithms 1-3 exactly as written in every horizon; 'tempered': "
+                        "parallel tempering in the first horizon (default: the config's)")
     p.add_argument("--iterations-first", type=_positive("--iterations-first"), default=None,
                    help="override the first horizon's MCMC iterations")
     p.add_argument("--iterations-later", type=_positive("--iterations-later"), default=None,

@@ -84,7 +84,8 @@ class CarRewardConfig:
 
 @dataclass(frozen=True)
 class CarPlannerConfig:
-    """Particle filter and SAME settings (Section 5.1.1)."""
+    """Particle filter and SAME settings (Section 5.1.1); ``same`` for the first horizon,
+    ``same_later`` for the warm-started later ones."""
 
     horizon: int = param(20, lo=1, doc="N control intervals")
     particles: int = param(20, lo=1, doc="particle-filter size I")
@@ -95,6 +96,7 @@ class CarPlannerConfig:
     later_schedule: StepSchedule = field(default_factory=lambda: StepSchedule(hold=2000, every=500))
     warm_start: str = param("zero", choices=("zero", "repeat"))
     same: SameConfig = field(default_factory=SameConfig)
+    same_later: SameConfig = field(default_factory=lambda: SameConfig(sampler="paper"))
     evaluator: str = param("inprocess", choices=("inprocess", "pool"))
     pool_workers: int = param(2, lo=1)
 
@@ -146,11 +148,17 @@ def load_config(spec: str) -> CarHillConfig:
 def with_overrides(cfg: CarHillConfig, *, steps: int | None = None, sampler: str | None = None,
                    iterations_first: int | None = None, iterations_later: int | None = None
                    ) -> CarHillConfig:
-    """A copy with the command-line overrides applied (validated)."""
+    """A copy with the command-line overrides applied (validated).  ``sampler="paper"`` selects the
+    paper's exact algorithm (no tempering, random walk on all controls, fixed step) for every
+    horizon; ``"tempered"`` the tempered sampler for the first horizon."""
     exp, planner = cfg.experiment, cfg.planner
     if steps is not None:
         exp = replace(exp, steps=steps)
-    if sampler is not None:
+    if sampler == "paper":  # Algorithms 1-3 exactly as written, every horizon
+        exact = dict(sampler="paper", proposal="all", step_scaling="constant")
+        planner = replace(planner, same=replace(planner.same, **exact),
+                          same_later=replace(planner.same_later, **exact))
+    elif sampler is not None:
         planner = replace(planner, same=replace(planner.same, sampler=sampler))
     if iterations_first is not None:
         planner = replace(planner, iterations_first=iterations_first)

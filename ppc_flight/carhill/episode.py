@@ -90,9 +90,10 @@ def run_seed(cfg: CarHillConfig, seed: int) -> dict:
     t_episode = time.perf_counter()
     with make_evaluator(cfg, problem) as evaluator:
         det = deterministic_first_horizon(cfg, det_rng, evaluator)
-        planner = SamePlanner(problem, model, pl.same, evaluator)
+        planners = (SamePlanner(problem, model, pl.same, evaluator),
+                    SamePlanner(problem, model, pl.same_later, evaluator))
         controller = RecedingHorizonController(
-            ParticleFilter(model, pl.particles, resampling=pl.resampling), planner,
+            ParticleFilter(model, pl.particles, resampling=pl.resampling), planners,
             pl.first_schedule.rho_sequence(pl.iterations_first),
             pl.later_schedule.rho_sequence(pl.iterations_later),
             WARM_STARTS[pl.warm_start], np.zeros((pl.horizon, 1)))

@@ -3,7 +3,8 @@
 At every control instant k:  observe ``y_k`` -> particle-filter update -> plan the horizon with
 SAME from a warm start -> apply ``u*[0]`` -> (the plant moves, the next observation arrives).
 
-    ctrl = RecedingHorizonController(filter, planner, first_rho, later_rho, warm_start, u_init)
+    ctrl = RecedingHorizonController(filter, (first_planner, later_planner), first_rho, later_rho,
+                                     warm_start, u_init)
     step = ctrl.start(y0, rng)            # k = 0: filter initialised from p(x_0)
     while ...:
         plant.apply(step.u)
@@ -41,16 +42,19 @@ class ControlStep:
 class RecedingHorizonController:
     """PPC: particle filter + SAME planner with warm starts.
 
-    ``first_rho`` / ``later_rho`` are the annealing schedules (as ``(L,)`` rho arrays) of the first
+    ``planners`` is one :class:`SamePlanner` or a pair (first horizon, later horizons), e.g. with a
+    more exploratory sampler for the long first horizon; ``first_rho`` / ``later_rho`` are the annealing schedules (as ``(L,)`` rho arrays) of the first
     and the later horizons; ``warm_start`` maps the previous plan ``(N, nu)`` to the next initial
     trajectory (:mod:`ppc_flight.core.warmstart`); ``u_init`` ``(N, nu)`` starts the first horizon.
     """
 
-    def __init__(self, particle_filter: ParticleFilter, planner: SamePlanner,
+    def __init__(self, particle_filter: ParticleFilter,
+                 planners: SamePlanner | tuple[SamePlanner, SamePlanner],
                  first_rho: np.ndarray, later_rho: np.ndarray,
                  warm_start: Callable[[np.ndarray], np.ndarray], u_init: np.ndarray):
         self.filter = particle_filter
-        self.planner = planner
+        self.first_planner, self.later_planner = (planners if isinstance(planners, tuple)
+                                                  else (planners, planners))
         self.first_rho = np.asarray(first_rho, dtype=np.int64)
         self.later_rho = np.asarray(later_rho, dtype=np.int64)
         self.warm_start = warm_start
@@ -61,7 +65,7 @@ class RecedingHorizonController:
         t0 = time.perf_counter()
         posterior = self.filter.initialise(y0, rng)
         predictive = PriorMixture(self.filter.model)
-        plan, diag = self.planner.plan(self.u_init, y0, predictive, posterior, self.first_rho, rng)
+        plan, diag = self.first_planner.plan(self.u_init, y0, predictive, posterior, self.first_rho, rng)
         return ControlStep(0, plan.u[0].copy(), plan, diag, posterior, time.perf_counter() - t0)
 
     def step(self, previous: ControlStep, y: np.ndarray, rng: np.random.Generator) -> ControlStep:
@@ -70,6 +74,6 @@ class RecedingHorizonController:
         posterior = self.filter.update(previous.posterior, previous.u, y, rng)
         predictive = self.filter.predictive(previous.posterior, previous.u)
         u_init = self.warm_start(previous.plan.u)
-        plan, diag = self.planner.plan(u_init, y, predictive, posterior, self.later_rho, rng)
+        plan, diag = self.later_planner.plan(u_init, y, predictive, posterior, self.later_rho, rng)
         return ControlStep(previous.k + 1, plan.u[0].copy(), plan, diag, posterior,
                            time.perf_counter() - t0)

@@ -1,0 +1,62 @@
+"""Reproduce the car-up-the-hill results (paper Section 5.1): both shipped configurations, both
+samplers, >= 50 seeds, and the DP grid-convergence table.
+
+    python experiments/carhill_reproduce.py --seeds 50 --out runs/carhill-reproduce
+
+writes ``OUT/<config>-<sampler>/`` (the ``ppc-flight carhill`` outputs, resumable),
+``OUT/dp_convergence.json`` and ``OUT/table.md`` (the README's results table).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+
+from ppc_flight.carhill import dp
+from ppc_flight.carhill.config import load_config, with_overrides
+from ppc_flight.carhill.experiment import run_experiment
+from ppc_flight.util.io import write_json_atomic
+
+COLUMNS = ("success_rate", "first_horizon_optimal_rate", "dp_first_horizon_log_reward",
+           "median_first_horizon_log_reward", "median_time_to_goal_s", "dp_min_time_s",
+           "first_horizon_s", "median_step_ms", "episode_s", "acceptance_control",
+           "acceptance_state")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=50)
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--configs", nargs="+", default=["paper", "hard"])
+    ap.add_argument("--samplers", nargs="+", default=["tempered", "paper"])
+    ap.add_argument("--out", default="runs/carhill-reproduce")
+    args = ap.parse_args()
+    out = Path(args.out)
+    rows = []
+    for name in args.configs:
+        for sampler in args.samplers:
+            cfg = with_overrides(load_config(name), sampler=sampler)
+            s = run_experiment(cfg, list(range(args.seeds)), args.workers, out / f"{name}-{sampler}")
+            rows.append((name, sampler, s))
+    conv_file = out / "dp_convergence.json"
+    if not conv_file.exists():
+        write_json_atomic(conv_file, {n: dp.grid_convergence(load_config(n)) for n in args.configs})
+    conv = json.loads(conv_file.read_text())
+    lines = ["| config | sampler | " + " | ".join(COLUMNS) + " |",
+             "|---|---|" + "---|" * len(COLUMNS)]
+    for name, sampler, s in rows:
+        cells = [f"{s[c]:.3g}" if isinstance(s[c], float) else str(s[c]) for c in COLUMNS]
+        lines.append(f"| {name} | {sampler} | " + " | ".join(cells) + " |")
+    lines += ["", "DP grid convergence (cells z x zdot, control levels: horizon optimum, min time):"]
+    for name, table in conv.items():
+        lines.append(f"- {name}: " + "; ".join(
+            f"{r['cells'][0]}x{r['cells'][1]}/{r['levels']}: {r['horizon_log_reward']:.3f}, "
+            f"{r['min_time_s']:.1f} s" for r in table))
+    (out / "table.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
