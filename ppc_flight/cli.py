@@ -17,6 +17,7 @@ from ppc_flight.errors import PPCInputError
 COMMANDS = {
     "carhill": "ppc_flight.carhill.cli",
     "bench": "ppc_flight.bench",
+    "terrain-ref": "ppc_flight.terrain.cli",
 }
 
 

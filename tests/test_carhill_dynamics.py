@@ -24,6 +24,18 @@ def test_slope_is_the_derivative_of_the_height(z):
     assert abs(dynamics.slope(z) - fd) < 1e-5
 
 
+def test_one_euler_step_is_the_papers_difference_equation(tiny_car):
+    """x_k = F x_{k-1} + G a with F = [[1, D], [0, 1]], G = [D^2/2, D], a from (20) at x_{k-1}."""
+    p = dynamics.pack_params(replace(tiny_car.model, dt_s=0.1, control_interval_s=0.1),
+                             tiny_car.reward, "none")
+    z, zd, u, v = 0.3, -0.4, 2.5, 0.07
+    hp = (1 + 5 * z * z) ** -1.5
+    a = u / np.sqrt(1 + hp ** 2) - 9.81 * (hp + v * np.sign(zd)) / (1 + hp ** 2)  # Coulomb (hard)
+    expected = np.array([[1, 0.1], [0, 1]]) @ [z, zd] + np.array([0.005, 0.1]) * a
+    got = dynamics.interval(z, zd, u, v, p)
+    assert np.allclose(got[:2], expected, rtol=0, atol=1e-15) and got[2] == 0.0
+
+
 def _potential(z, g=9.81):
     """U(z) = int_0^z g h'/(1 + h'^2): (20) without friction and thrust is zddot = -U'(z)."""
     return quad(lambda s: g * dynamics.slope(s) / (1 + dynamics.slope(s) ** 2), 0.0, z)[0]
