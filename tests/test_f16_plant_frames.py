@@ -8,7 +8,7 @@ import pytest
 
 from ppc_flight.errors import PPCInputError
 from ppc_flight.f16.frames import FT_PER_M, LocalFrame
-from ppc_flight.f16.plant import PE, PN, PSI, F16Plant, InitialCondition, PlantConfig
+from ppc_flight.f16.plant import H, PE, PN, PSI, F16Plant, InitialCondition, PlantConfig
 from ppc_flight.terrain.dem import Terrain
 
 jsbsim.FGJSBBase().debug_lvl = 0
@@ -71,3 +71,18 @@ def test_plant_reports_its_start_in_grid_coordinates_and_grid_heading():
     true_psi = plant._fdm["attitude/psi-deg"]
     assert abs(true_psi - 30.0) > 1.5
     assert plant.agl_m == pytest.approx(100.0, abs=0.05)
+
+
+def test_start_by_lonlat_and_by_altitude():
+    lon, lat = TERRAIN.local_to_lonlat(np.array([CENTRE[0]]), np.array([CENTRE[1]]))
+    ic = InitialCondition.at_lonlat(TERRAIN, float(lon[0]), float(lat[0]), alt_m=500.0)
+    assert ic.east_m == pytest.approx(CENTRE[0], abs=1e-6)
+    assert ic.north_m == pytest.approx(CENTRE[1], abs=1e-6)
+    plant = F16Plant(PlantConfig(), TERRAIN, ic, np.random.default_rng(0))
+    assert plant.trim.x[H] / FT_PER_M == pytest.approx(500.0, abs=0.05)
+    assert plant.agl_m == pytest.approx(300.0, abs=0.05)          # terrain at 200 m
+    with pytest.raises(PPCInputError, match="alt_m = 150.0 is not above the terrain"):
+        F16Plant(PlantConfig(), TERRAIN, InitialCondition(east_m=CENTRE[0], north_m=CENTRE[1],
+                                                          alt_m=150.0), np.random.default_rng(0))
+    with pytest.raises(PPCInputError, match=r"alt_m = 20000.0 is out of range"):
+        InitialCondition(alt_m=20000.0)

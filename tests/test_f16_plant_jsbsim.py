@@ -27,6 +27,7 @@ def plant(aircraft="f16", terrain=FLAT, seed=0, **cfg):
                     np.random.default_rng(seed))
 
 
+@pytest.fixture(scope="module")
 def jacksboro_start():
     """A Jacksboro DEM point from which 2.5 km due east rise < 20 m (room for 10 s at 50 m AGL)."""
     try:
@@ -44,8 +45,8 @@ def jacksboro_start():
 
 
 @pytest.mark.parametrize("aircraft", ["f16", "f16sl"])
-def test_trim_over_a_dem_point_and_held_controls_stay_within_bounds(aircraft):
-    terrain, east, north = jacksboro_start()
+def test_trim_over_a_dem_point_and_held_controls_stay_within_bounds(aircraft, jacksboro_start):
+    terrain, east, north = jacksboro_start
     ic = InitialCondition(east_m=east, north_m=north, agl_m=50.0, psi_deg=90.0, vt_fps=KMH_600)
     p = F16Plant(PlantConfig(aircraft=aircraft, position_noise_var_ft2=0.0), terrain, ic,
                  np.random.default_rng(0))
@@ -223,6 +224,8 @@ def test_bad_input_gives_clear_messages():
     with pytest.raises(PPCInputError, match="has no terrain elevation"):
         F16Plant(PlantConfig(), FLAT, InitialCondition(east_m=0.0, north_m=0.0),
                  np.random.default_rng(0))
+    with pytest.raises(PPCInputError, match="already terminal: ground_contact"):
+        plant(agl_m=5.0)
     with pytest.raises(PPCInputError, match="rng must be a numpy.random.Generator"):
         F16Plant(PlantConfig(), FLAT, InitialCondition(east_m=MID[0], north_m=MID[1]), 42)
 

@@ -168,12 +168,17 @@ class PlantConfig:
 
 @dataclass(frozen=True)
 class InitialCondition:
-    """Where and how the flight starts: grid position, height, grid heading, true airspeed."""
+    """Where and how the flight starts: grid position, height, grid heading, true airspeed.
+
+    The height is ``agl_m`` above the DEM unless ``alt_m`` (above sea level) is given;
+    :meth:`at_lonlat` places the start by WGS84 longitude/latitude instead of grid metres.
+    """
 
     east_m: float = param(0.0, doc="start easting in the terrain CRS, m")
     north_m: float = param(0.0, doc="start northing in the terrain CRS, m")
     agl_m: float = param(50.0, lo=0.0, hi=15000.0, lo_open=True,
                          doc="start height above the terrain, m")
+    alt_m: float | None = param(None, doc="start altitude above sea level, m (overrides agl_m)")
     psi_deg: float = param(0.0, lo=-360.0, hi=360.0, doc="heading from grid north, deg")
     vt_fps: float = param(600.0 / 1.09728, lo=200.0, hi=1500.0,
                           doc="true airspeed, ft/s (default 600 km/h)")
@@ -183,6 +188,14 @@ class InitialCondition:
         for name in ("east_m", "north_m"):
             if not math.isfinite(getattr(self, name)):
                 raise PPCInputError(f"{name} = {getattr(self, name)!r} must be finite")
+        if self.alt_m is not None and not -500.0 <= self.alt_m <= 15000.0:
+            raise PPCInputError(f"alt_m = {self.alt_m!r} is out of range: allowed [-500.0, 15000.0]")
+
+    @classmethod
+    def at_lonlat(cls, terrain, lon_deg: float, lat_deg: float, **fields) -> "InitialCondition":
+        """The start at WGS84 ``lon_deg``, ``lat_deg`` (converted by ``terrain.lonlat_to_local``)."""
+        east, north = terrain.lonlat_to_local(np.array([lon_deg]), np.array([lat_deg]))
+        return cls(east_m=float(east[0]), north_m=float(north[0]), **fields)
 
 
 @dataclass(frozen=True)
@@ -305,12 +318,16 @@ class F16Plant:
         if not math.isfinite(ground_m):
             raise PPCInputError(f"initial position east_m = {ic.east_m}, north_m = {ic.north_m} "
                                 f"has no terrain elevation (outside the DEM or nodata)")
+        agl_m = ic.agl_m if ic.alt_m is None else ic.alt_m - ground_m
+        if not agl_m > 0.0:
+            raise PPCInputError(f"alt_m = {ic.alt_m} is not above the terrain ({ground_m:.1f} m) "
+                                f"at east_m = {ic.east_m}, north_m = {ic.north_m}")
         lon, lat = self.frame.to_lonlat(*self._pn_pe(ic.east_m, ic.north_m))
         _, _, conv = self.frame.navigation(float(lat[0]), float(lon[0]))
         fdm["ic/lat-geod-deg"] = float(lat[0])
         fdm["ic/long-gc-deg"] = float(lon[0])
         fdm["ic/terrain-elevation-ft"] = ground_m * FT_PER_M
-        fdm["ic/h-agl-ft"] = ic.agl_m * FT_PER_M
+        fdm["ic/h-agl-ft"] = agl_m * FT_PER_M
         fdm["ic/vt-kts"] = ic.vt_fps * _KTS_PER_FPS
         fdm["ic/psi-true-deg"] = (ic.psi_deg - math.degrees(conv)) % 360.0
         fdm["ic/gamma-deg"] = 0.0
@@ -320,7 +337,7 @@ class F16Plant:
         fdm["gear/gear-cmd-norm"] = 0.0
         fdm["gear/gear-pos-norm"] = 0.0
         fdm["propulsion/set-running"] = -1
-        where = (f"aircraft {cfg.aircraft!r} at vt_fps = {ic.vt_fps:.1f}, agl_m = {ic.agl_m}, "
+        where = (f"aircraft {cfg.aircraft!r} at vt_fps = {ic.vt_fps:.1f}, agl_m = {agl_m:.1f}, "
                  f"terrain {ground_m:.1f} m")
         try:
             fdm["simulation/do_simple_trim"] = 1
@@ -350,9 +367,12 @@ class F16Plant:
         self._u_cmd = u.tolist()
         self._psi = None
         self._read()
+        if self.status is not Status.RUNNING:
+            raise PPCInputError(f"the trimmed start of {where} is already terminal: "
+                                f"{self.status_detail}")
         self._log_row()
         return TrimResult(u=u.copy(), x=self.state(), alpha_deg=math.degrees(self._x[ALPHA]),
-                          thrust_lbf=self._thrust_lbf(), residual=float(residual))
+                          thrust_lbf=self._thrust, residual=float(residual))
 
     def _pn_pe(self, east_m: float, north_m: float):
         return ((north_m - self.frame.origin_north_m) * FT_PER_M,
@@ -511,9 +531,6 @@ class F16Plant:
         self._read()
 
     # ----------------------------------------------------------------------------- reporting
-    def _thrust_lbf(self) -> float:
-        return self._thrust
-
     def state(self) -> np.ndarray:
         """The exact state (13,) in the Stevens-Lewis convention (see the module docstring)."""
         x = np.array(self._x)
