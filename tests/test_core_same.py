@@ -23,15 +23,17 @@ def _posterior_particles(rng, n=4000):
     return FilterState(x, w / w.sum(), 0.0, 0.0)
 
 
-@pytest.mark.parametrize("sampler,proposal,scaling,step", [("paper", "all", "constant", 0.05),
-                                                           ("tempered", "block", "inv_sqrt_rho", 1.0)])
-def test_same_recovers_the_closed_form_marginal_map(sampler, proposal, scaling, step):
+@pytest.mark.parametrize("sampler,proposal,scaling,step,estimate", [
+    ("paper", "all", "constant", 0.05, "last"),
+    ("tempered", "block", "inv_sqrt_rho", 1.0, "final_mean")])
+def test_same_recovers_the_closed_form_marginal_map(sampler, proposal, scaling, step, estimate):
     rng = np.random.default_rng(0)
     problem = LinearHorizon()
     u_star, u_det = marginal_map(Y[0]), marginal_map(Y[0], noise=False)
     gap = np.max(np.abs(u_star - u_det))
     assert gap > 0.1  # the disturbances change the optimum: a real test of the marginal
-    cfg = SameConfig(sampler=sampler, proposal=proposal, step_scaling=scaling, step_size=(step,))
+    cfg = SameConfig(sampler=sampler, proposal=proposal, step_scaling=scaling, step_size=(step,),
+                     estimate=estimate)
     planner = SamePlanner(problem, LinearModel(), cfg, InProcessEvaluator(problem))
     rho = StepSchedule(hold=2000, every=20, rho_max=1000).rho_sequence(20000)
     state, diag = planner.plan(np.zeros((3, 1)), Y, Gaussian1D(M_PRED, S_PRED),
@@ -65,8 +67,8 @@ def _iterate(chain, rng, n_iter, proposal_x, proposal_ll, u_low, u_high, step, p
                   u, x0, v, lr, ll, rho_cur, x0, v, ll, px, pv, pll,
                   np.log(rng.random((1, rho))), rng.standard_normal((1, 1, n, 1)), step,
                   u_low, u_high, np.log(rng.random((1, 1))), np.zeros(1, dtype=np.int64),
-                  np.zeros(1), out[0], out[1], flags[0], out[2], flags[1], np.empty(rho),
-                  np.empty((n, 1)))
+                  np.zeros(1), out[0], out[1], flags[0], out[2], flags[1],
+                  np.zeros(1, dtype=np.bool_), np.zeros((n, 1)), np.empty(rho), np.empty((n, 1)))
         yield u[0].copy(), x0[0].copy(), v[0].copy()
 
 

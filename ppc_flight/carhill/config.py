@@ -149,13 +149,13 @@ def with_overrides(cfg: CarHillConfig, *, steps: int | None = None, sampler: str
                    iterations_first: int | None = None, iterations_later: int | None = None
                    ) -> CarHillConfig:
     """A copy with the command-line overrides applied (validated).  ``sampler="paper"`` selects the
-    paper's exact algorithm (no tempering, random walk on all controls, fixed step) for every
-    horizon; ``"tempered"`` the tempered sampler for the first horizon."""
+    paper's exact algorithm (no tempering, random walk on all controls, fixed step, u* = u^[L])
+    for every horizon; ``"tempered"`` the tempered sampler for the first horizon."""
     exp, planner = cfg.experiment, cfg.planner
     if steps is not None:
         exp = replace(exp, steps=steps)
     if sampler == "paper":  # Algorithms 1-3 exactly as written, every horizon
-        exact = dict(sampler="paper", proposal="all", step_scaling="constant")
+        exact = dict(sampler="paper", proposal="all", step_scaling="constant", estimate="last")
         planner = replace(planner, same=replace(planner.same, **exact),
                           same_later=replace(planner.same_later, **exact))
     elif sampler is not None:

@@ -61,39 +61,61 @@ def slope(z):
 
 
 @njit(cache=True)
-def acceleration(z, zd, u, fric, p):
-    """zddot of (20) [m/s^2] for thrust ``u`` [N] and friction coefficient ``fric``."""
+def acceleration(z, zd, u, fric, mass, g, coulomb):
+    """zddot of (20) [m/s^2] for thrust ``u`` [N] and friction coefficient ``fric``; ``coulomb``
+    selects sign(zdot) instead of the printed sign(z)."""
     hp = slope(z)
     d = 1.0 + hp * hp
-    s = np.sign(z) if p[P_FRIC_MODE] == 0.0 else np.sign(zd)
-    return u / (p[P_MASS] * np.sqrt(d)) - p[P_G] * (hp + fric * s) / d
+    s = np.sign(zd) if coulomb else np.sign(z)
+    return u / (mass * np.sqrt(d)) - g * (hp + fric * s) / d
+
+
+@njit(cache=True)
+def euler_step(z, zd, u, fric, dt, mass, g, coulomb):
+    """One Euler step ``x_k = F x_{k-1} + G a`` of length ``dt``; returns ``(z, zd)``."""
+    a = acceleration(z, zd, u, fric, mass, g, coulomb)
+    return z + dt * zd + 0.5 * dt * dt * a, zd + dt * a
+
+
+@njit(cache=True)
+def bound(z, zd, mode, zlo, zhi, zdlo, zdhi, weight):
+    """The state box after a step (``mode`` = ``P_BOUND``): returns ``(z, zd, cost)``, cost ``inf``
+    if rejected, the penalty, or 0; clamping moves the state back into the box."""
+    if mode == 0.0 or (zlo <= z <= zhi and zdlo <= zd <= zdhi):
+        return z, zd, 0.0
+    ez = max(z - zhi, zlo - z, 0.0)
+    ezd = max(zd - zdhi, zdlo - zd, 0.0)
+    if mode == 1.0:
+        return z, zd, np.inf
+    if mode == 2.0:
+        return z, zd, weight * (ez * ez + ezd * ezd)
+    if ez > 0.0:
+        z = min(max(z, zlo), zhi)
+        zd = 0.0
+    return z, min(max(zd, zdlo), zdhi), 0.0
+
+
+@njit(cache=True)
+def unpack(p):
+    """The scalars of the Euler step and of the bound treatment from the parameter vector.
+
+    Kernels read these into locals before their loops: a load from ``p`` inside a loop that
+    stores into other float64 arrays cannot be hoisted (possible aliasing) and stops LLVM from
+    vectorising the loop."""
+    return ((p[P_DT], p[P_MASS], p[P_G], p[P_FRIC_MODE] == 1.0),
+            (p[P_BOUND], p[P_ZLO], p[P_ZHI], p[P_ZDLO], p[P_ZDHI], p[P_PEN_W]))
 
 
 @njit(cache=True)
 def interval(z, zd, u, fric, p):
     """One control interval (``P_SUB`` Euler steps) from ``(z, zd)``; returns ``(z, zd, cost)``
-    where ``cost`` is the bound cost (``inf`` if rejected, the penalty, or 0)."""
-    dt = p[P_DT]
-    mode = p[P_BOUND]
+    where ``cost`` is the accumulated bound cost (``inf`` if rejected)."""
+    (dt, mass, g, coulomb), (mode, zlo, zhi, zdlo, zdhi, w) = unpack(p)
     cost = 0.0
     for _ in range(int(p[P_SUB])):
-        a = acceleration(z, zd, u, fric, p)
-        z, zd = z + dt * zd + 0.5 * dt * dt * a, zd + dt * a
-        if mode == 0.0:
-            continue
-        ez = max(z - p[P_ZHI], p[P_ZLO] - z, 0.0)
-        ezd = max(zd - p[P_ZDHI], p[P_ZDLO] - zd, 0.0)
-        if ez == 0.0 and ezd == 0.0:
-            continue
-        if mode == 1.0:
-            return z, zd, np.inf
-        if mode == 2.0:
-            cost += p[P_PEN_W] * (ez * ez + ezd * ezd)
-        else:
-            if z > p[P_ZHI] or z < p[P_ZLO]:
-                z = min(max(z, p[P_ZLO]), p[P_ZHI])
-                zd = 0.0
-            zd = min(max(zd, p[P_ZDLO]), p[P_ZDHI])
+        z, zd = euler_step(z, zd, u, fric, dt, mass, g, coulomb)
+        z, zd, c = bound(z, zd, mode, zlo, zhi, zdlo, zdhi, w)
+        cost += c
     return z, zd, cost
 
 
@@ -101,18 +123,25 @@ def interval(z, zd, u, fric, p):
 def log_reward_kernel(x0, v, u, p, out):
     """Horizon log-reward (21): ``out[b] = -sum_t (e_t' Q e_t + bound cost_t)``, ``e_t`` the state
     after interval t minus the goal.  ``x0`` ``(B, 2)``, ``v`` ``(B, N, 1)`` friction coefficients,
-    ``u`` ``(N, 1)`` thrust, ``out`` ``(B,)``.  Satisfies the core's kernel contract."""
-    for b in range(x0.shape[0]):
-        z, zd = x0[b, 0], x0[b, 1]
-        total = 0.0
-        for t in range(u.shape[0]):
-            z, zd, cost = interval(z, zd, u[t, 0], v[b, t, 0], p)
-            if cost == np.inf:
-                total = -np.inf
-                break
-            ez, ezd = z - p[P_GOAL_Z], zd - p[P_GOAL_ZD]
-            total -= p[P_QZ] * ez * ez + p[P_QZD] * ezd * ezd + cost
-        out[b] = total
+    ``u`` ``(N, 1)`` thrust, ``out`` ``(B,)``.  Satisfies the core's kernel contract.  The loop over
+    replicates is innermost (structure of arrays), which LLVM vectorises."""
+    (dt, mass, g, coulomb), (mode, zlo, zhi, zdlo, zdhi, w) = unpack(p)
+    gz, gzd, qz, qzd, n_sub = p[P_GOAL_Z], p[P_GOAL_ZD], p[P_QZ], p[P_QZD], int(p[P_SUB])
+    n_b = x0.shape[0]
+    z, zd = x0[:, 0].copy(), x0[:, 1].copy()
+    fric = v[:, :, 0].T.copy()
+    total = np.zeros(n_b)
+    for t in range(u.shape[0]):
+        ut = u[t, 0]
+        for _ in range(n_sub):
+            for b in range(n_b):
+                zn, zdn = euler_step(z[b], zd[b], ut, fric[t, b], dt, mass, g, coulomb)
+                z[b], zd[b], c = bound(zn, zdn, mode, zlo, zhi, zdlo, zdhi, w)
+                total[b] -= c
+        for b in range(n_b):
+            ez, ezd = z[b] - gz, zd[b] - gzd
+            total[b] -= qz * ez * ez + qzd * ezd * ezd
+    out[:] = total
 
 
 @njit(cache=True)

@@ -51,19 +51,24 @@ def summarise(cfg: CarHillConfig, records: list[dict], ref: dict) -> dict:
     records = sorted(records, key=lambda r: r["seed"])
     dp_value = ref["first_horizon_log_reward"]
     tol = cfg.experiment.optimal_rel_tol
+    first = [r["first_plan_log_reward_det"] for r in records]
     det = [r["det_first_horizon"]["log_reward"] for r in records]
-    optimal = [v >= dp_value - tol * abs(dp_value) for v in det]
+
+    def rate(values):
+        return float(np.mean([v >= dp_value - tol * abs(dp_value) for v in values])) if values else None
+
     return {
         "config": cfg.name,
         "seeds": [r["seed"] for r in records],
         "success_rate": float(np.mean([r["success"] for r in records])) if records else None,
         "reached_goal_rate": float(np.mean([r["time_to_goal_s"] is not None for r in records]))
         if records else None,
-        "first_horizon_optimal_rate": float(np.mean(optimal)) if records else None,
+        "first_horizon_optimal_rate": rate(first),
         "optimal_rel_tol": tol,
         "dp_first_horizon_log_reward": dp_value,
-        "median_first_horizon_log_reward": _median(det),
-        "median_closed_loop_first_plan_log_reward": _median([r["first_plan_log_reward_det"] for r in records]),
+        "median_first_horizon_log_reward": _median(first),
+        "det_first_horizon_optimal_rate": rate(det),
+        "median_det_first_horizon_log_reward": _median(det),
         "first_horizon_s": _median([r["first_horizon_s"] for r in records]),
         "det_first_horizon_s": _median([r["det_first_horizon"]["wall_s"] for r in records]),
         "median_step_ms": _median([r["median_step_ms"] for r in records]),

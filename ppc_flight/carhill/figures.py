@@ -14,19 +14,27 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
 
+def _finite(values) -> np.ndarray:
+    """-inf (a replicate rejected by the state box) is drawn as a gap."""
+    a = np.asarray(values, dtype=float)
+    return np.where(np.isfinite(a), a, np.nan)
+
+
 def figure2(record: dict, ref: dict, path: Path) -> None:
-    it = np.arange(len(record["trace_log_reward_proposed"])) * record["trace_stride"]
+    proposed, chain = _finite(record["trace_log_reward_proposed"]), _finite(record["trace_log_reward_chain"])
+    it = np.arange(proposed.size) * record["trace_stride"]
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    ax.plot(it, record["trace_log_reward_proposed"], color="0.2", lw=0.8,
+    ax.plot(it, proposed, color="0.2", lw=0.8,
             label=r"$\rho(l)^{-1}\sum_j \ln r(\tilde c^{[l]}(j), u)$ (Alg. 2 proposals)")
-    ax.plot(it, record["trace_log_reward_chain"], color="tab:blue", lw=0.8, alpha=0.8,
+    ax.plot(it, chain, color="tab:blue", lw=0.8, alpha=0.8,
             label=r"$\rho(l)^{-1}\sum_j \ln r(c^{[l]}(j), u^{[l]})$ (chain)")
     ax.axhline(ref["first_horizon_log_reward"], color="tab:red", ls="--", lw=1,
                label=f"DP optimum (deterministic) {ref['first_horizon_log_reward']:.2f}")
     ax.set_xlabel("MCMC iteration $l$")
     ax.set_ylabel("log reward")
-    lo = np.nanpercentile(record["trace_log_reward_proposed"], 2)
-    ax.set_ylim(max(lo, ref["first_horizon_log_reward"] * 4), ref["first_horizon_log_reward"] * 0.8)
+    best = ref["first_horizon_log_reward"]
+    lo = np.nanpercentile(chain, 2) if np.any(np.isfinite(chain)) else 4 * best
+    ax.set_ylim(max(lo, 4 * best) - 0.05 * abs(best), 0.8 * best)
     ax2 = ax.twinx()
     ax2.plot(it, record["trace_rho"], color="tab:green", lw=1)
     ax2.set_ylabel(r"$\rho(l)$", color="tab:green")

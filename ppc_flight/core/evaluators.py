@@ -31,6 +31,10 @@ class InProcessEvaluator:
     def __init__(self, problem: HorizonProblem):
         self.problem = problem
 
+    def evaluate(self, x0, v, u, params, out) -> None:
+        """``out[b] = log r((x0[b], v[b]), u)``."""
+        self.problem.kernel(x0, v, u, params, out)
+
     def run_block(self, *arrays) -> None:
         run_block(self.problem.kernel, *arrays)
 

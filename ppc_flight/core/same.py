@@ -62,6 +62,10 @@ class SameConfig:
     chains: int = param(8, lo=2, doc="tempered sampler: number of chains")
     min_beta: float = param(0.02, lo=0.0, hi=1.0, lo_open=True, hi_open=True,
                             doc="tempered sampler: inverse temperature of the hottest chain")
+    estimate: str = param("final_mean", choices=("last", "final_mean"),
+                          doc="the plan u*: 'last' = u^[L] (paper); 'final_mean' = the mean of the "
+                              "cold chain over the iterations at the final rho (the concentrated "
+                              "target's mean, a lower-variance estimate of its mode)")
     block_rows: int = param(40000, lo=100, doc="replicate proposals pre-drawn per block (memory)")
 
     def __post_init__(self):
@@ -83,8 +87,9 @@ class SameConfig:
 
 @dataclass(frozen=True)
 class ChainState:
-    """The SAME chain after the last iteration: ``u`` ``(N, nu)``; replicates ``x0`` ``(rho, nx)``,
-    ``v`` ``(rho, N, nv)``; ``log_reward`` ``(rho,)`` = log r(c(j), u); ``log_lik`` ``(rho,)`` =
+    """The SAME chain after the last iteration: ``u`` ``(N, nu)`` the plan u* (see
+    ``SameConfig.estimate``); replicates ``x0`` ``(rho, nx)``,
+    ``v`` ``(rho, N, nv)``; ``log_reward`` ``(rho,)`` = log r(c(j), u*); ``log_lik`` ``(rho,)`` =
     log p(y_k | x_k(j))."""
 
     u: np.ndarray
@@ -130,6 +135,9 @@ class Evaluator(Protocol):
     """Runs blocks of SAME iterations; see :mod:`ppc_flight.core.evaluators`."""
 
     def run_block(self, *arrays: Any) -> None: ...
+
+    def evaluate(self, x0: np.ndarray, v: np.ndarray, u: np.ndarray, params: np.ndarray,
+                 out: np.ndarray) -> None: ...
 
 
 class SamePlanner:
@@ -186,6 +194,8 @@ class SamePlanner:
         acc_swap = np.zeros(n_iter, dtype=np.bool_)
         scratch_lr = np.empty(capacity)
         scratch_u = np.empty((p.horizon, p.nu))
+        average = (rho == rho[-1]) if cfg.estimate == "final_mean" else np.zeros(n_iter, np.bool_)
+        u_sum = np.zeros((p.horizon, p.nu))
 
         start = 0
         for stop in self._block_ends(rho, hold if tempered else n_iter, n_chains):
@@ -209,12 +219,16 @@ class SamePlanner:
                 p.params, betas, r, offsets, u, x0, v, lr, ll, rho_cur, init_x, init_v, init_ll,
                 prop_x, prop_v, prop_ll, log_u_state, eps, self._step, self._u_low, self._u_high,
                 log_u_control, swap_pair, log_u_swap, out["proposed"][sl], out["chain"][sl],
-                acc_u[sl], out["state"][sl], acc_swap[sl], scratch_lr, scratch_u)
+                acc_u[sl], out["state"][sl], acc_swap[sl], average[sl], u_sum, scratch_lr,
+                scratch_u)
             start = stop
 
         n = int(rho_cur[0])
-        state = ChainState(u[0].copy(), x0[0, :n].copy(), v[0, :n].copy(), lr[0, :n].copy(),
-                           ll[0, :n].copy())
+        u_star, lr_star = u[0].copy(), lr[0, :n].copy()
+        if average.any():
+            u_star = u_sum / average.sum()
+            self.evaluator.evaluate(x0[0, :n], v[0, :n], u_star, p.params, lr_star)
+        state = ChainState(u_star, x0[0, :n].copy(), v[0, :n].copy(), lr_star, ll[0, :n].copy())
         diag = SameDiagnostics(rho, out["proposed"], out["chain"], acc_u, out["state"], acc_swap,
                                hold if tempered else 0)
         return state, diag

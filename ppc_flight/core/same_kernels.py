@@ -109,7 +109,7 @@ def run_block(evaluate, params, betas, rho, offsets,
               eps, step, u_low, u_high, log_u_control,
               swap_pair, log_u_swap,
               out_proposed, out_chain, out_acc_control, out_acc_state, out_swap,
-              scratch_lr, scratch_u):
+              average, u_sum, scratch_lr, scratch_u):
     """Run SAME iterations ``l = 0..L-1`` of one block (Algorithm 1, lines 3-6) in place.
 
     Chain state (mutated): ``u`` ``(K, N, nu)``, ``x0`` ``(K, R, nx)``, ``v`` ``(K, R, N, nv)``,
@@ -120,7 +120,9 @@ def run_block(evaluate, params, betas, rho, offsets,
     ``log_u_control`` ``(K, L)``, ``swap_pair``/``log_u_swap`` ``(L,)``.  Outputs per iteration
     (cold chain): the Figure-2 statistic ``mean_j log r(c~(j), u^[l-1])`` of the proposals, the
     chain's ``mean_j log r(c^[l](j), u^[l])``, control acceptance, fraction of replicates accepted,
-    swap acceptance.  ``evaluate(x0, v, u, params, out)`` is the log-reward kernel.
+    swap acceptance.  Where ``average[l]`` is set, the cold chain's ``u`` after the iteration is
+    added to ``u_sum`` ``(N, nu)`` (for the mean-of-final-phase estimate).  ``evaluate(x0, v, u,
+    params, out)`` is the log-reward kernel.
     """
     n_chains = u.shape[0]
     for l in range(rho.shape[0]):
@@ -155,3 +157,5 @@ def run_block(evaluate, params, betas, rho, offsets,
                 out_chain[l] = _ordered_sum(lr[0, :r]) / r
         if n_chains > 1:
             out_swap[l] = swap_step(swap_pair[l], log_u_swap[l], betas, u, x0, v, lr, ll, r)
+        if average[l]:
+            u_sum += u[0]

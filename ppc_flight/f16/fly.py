@@ -1,0 +1,204 @@
+"""Closed-loop F-16 terrain following with PPC over a DEM (paper Section 5.2).
+
+At every control instant k (every 0.32 s)::
+
+    y_k = plant observation (GPS noise on pn, pe, h; the rest exact) + actuator positions + t
+    filter: optimal importance density update (ppc_flight.f16.tf_filter)
+    plan:   SAME from the warm start (shift by one, repeat the last entry); L = 8000 on the first
+            horizon, 4000 later; rho +1 every 1000 / 500 iterations
+    apply:  plant.hold(u*[0], 0.32)   (then the plant's 1 ft^2 position kick)
+
+until ``flight.duration_s``, the end of the reference (minus one horizon), or a terminal plant
+status (ground contact, loss of control, ...: recorded, never raised).
+
+``fly(config, terrain, reference, plant_config, seed)`` returns a :class:`Flight` with the control
+-step records, the plant's full log and :meth:`Flight.summary`.  The same seed gives the same
+flight (the plant and the controller draw from children of ``SeedSequence(seed)``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ppc_flight.core.evaluators import InProcessEvaluator, PoolEvaluator
+from ppc_flight.core.filter import ParticleFilter, PriorMixture
+from ppc_flight.core.same import SamePlanner
+from ppc_flight.core.warmstart import shift_repeat_last
+from ppc_flight.f16 import stevens_lewis as sl
+from ppc_flight.f16.frames import LocalFrame
+from ppc_flight.f16.plant import LOG_COLUMNS, F16Plant, InitialCondition, PlantConfig, Status
+from ppc_flight.f16.tf_config import TFConfig
+from ppc_flight.f16.tf_filter import ObservedPredictive, OptimalProposal, TFStateSpace
+from ppc_flight.f16.tf_problem import H_ATM, M_PER_FT, NX_TF, TerrainFollowingProblem, pack_params
+from ppc_flight.util.progress import Progress
+
+#: per-control-step record columns (``Flight.steps``)
+STEP_COLUMNS = (("t_s",) + tuple("y_" + n for n in sl.STATE_NAMES)
+                + tuple("est_" + n for n in sl.STATE_NAMES[9:12])
+                + tuple("u_" + n for n in sl.INPUT_NAMES)
+                + ("ref_east_m", "ref_north_m", "ref_alt_m", "horizontal_dev_m", "vertical_dev_m",
+                   "filter_ess", "rho", "acceptance_control", "acceptance_state",
+                   "log_reward_chain", "compute_s"))
+
+
+def build_problem(config: TFConfig, terrain, reference, frame: LocalFrame, plant_config: PlantConfig
+                  ) -> TerrainFollowingProblem:
+    """The horizon problem over ``terrain`` for ``reference`` (sampled every control interval)."""
+    ref = reference.resample(config.model.control_interval_s)
+    params = pack_params(config, terrain, np.asarray(ref.east_m), np.asarray(ref.north_m),
+                         np.asarray(ref.alt_m), config.model.control_interval_s,
+                         frame.origin_east_m, frame.origin_north_m, plant_config.actuators,
+                         plant_config.aircraft)
+    return TerrainFollowingProblem(config, params)
+
+
+def observation(plant: F16Plant) -> np.ndarray:
+    """``y`` (NX_TF,): the plant's observation, its actuator positions, its time, and the observed
+    altitude as the structure path's atmosphere altitude."""
+    y = np.empty(NX_TF)
+    y[:13] = plant.observe()
+    y[13:16] = plant.u_pos[1:]
+    y[16] = plant.t_s
+    y[H_ATM] = y[sl.H]
+    return y
+
+
+def initial_controls(config: TFConfig, y: np.ndarray) -> np.ndarray:
+    """``(N, 4)``: the planner model's level trim at the observed speed and altitude, held."""
+    t = sl.trim_level(float(y[sl.VT]), float(y[sl.H]), xcg=config.model.xcg)
+    u = np.clip(t.u, sl.U_MIN, sl.U_MAX)
+    return np.tile(u, (config.model.horizon, 1))
+
+
+@dataclass(frozen=True)
+class Flight:
+    """A finished flight: ``status`` ('ok' or the plant's terminal status), ``steps``
+    (n_steps, len(STEP_COLUMNS)), ``plant_log`` (n, len(LOG_COLUMNS)), ``ref_at_log`` (n, 3)
+    reference east/north/alt at the plant log's times, the frame origin and the wall times."""
+
+    status: str
+    status_detail: str
+    steps: np.ndarray
+    plant_log: np.ndarray
+    ref_at_log: np.ndarray
+    origin_east_m: float
+    origin_north_m: float
+    compute_first_s: float
+    compute_s: float
+    wall_s: float
+
+    def column(self, name: str) -> np.ndarray:
+        return self.plant_log[:, LOG_COLUMNS.index(name)]
+
+    def deviations(self) -> tuple[np.ndarray, np.ndarray]:
+        """Horizontal and vertical (aircraft - reference) deviation (m) at every plant step."""
+        e = self.column("pe_ft") * M_PER_FT + self.origin_east_m
+        n = self.column("pn_ft") * M_PER_FT + self.origin_north_m
+        alt = self.column("h_ft") * M_PER_FT
+        r = self.ref_at_log
+        return np.hypot(e - r[:, 0], n - r[:, 1]), alt - r[:, 2]
+
+    def summary(self) -> dict:
+        dh, dv = self.deviations()
+        duration = float(self.column("t_s")[-1])
+        later = self.steps[1:, STEP_COLUMNS.index("compute_s")]
+        return {
+            "status": self.status, "status_detail": self.status_detail, "duration_s": duration,
+            "control_steps": int(self.steps.shape[0]),
+            "max_horizontal_dev_m": float(dh.max()), "max_vertical_dev_m": float(np.abs(dv).max()),
+            "rms_horizontal_dev_m": float(np.sqrt(np.mean(dh ** 2))),
+            "rms_vertical_dev_m": float(np.sqrt(np.mean(dv ** 2))),
+            "min_agl_m": float(self.column("agl_m").min()),
+            "max_load_factor": float(self.column("nz_g").max()),
+            "min_load_factor": float(self.column("nz_g").min()),
+            "compute_s": self.compute_s,
+            "compute_first_horizon_s": self.compute_first_s,
+            "compute_per_later_horizon_s": float(later.mean()) if later.size else math.nan,
+            "realtime_factor": self.compute_s / duration if duration > 0 else math.nan,
+            "realtime_factor_later": (float(later.mean()) / 0.32 if later.size else math.nan),
+            "wall_s": self.wall_s,
+        }
+
+
+def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: int, *,
+        progress: bool = True) -> Flight:
+    """Fly ``reference`` over ``terrain`` with PPC; see the module docstring."""
+    t_wall = time.perf_counter()
+    m, pc, fc = config.model, config.planner, config.flight
+    seeds = np.random.SeedSequence(seed).spawn(2)
+    plant_rng, rng = np.random.default_rng(seeds[0]), np.random.default_rng(seeds[1])
+    e0, n0 = float(reference.east_m[0]), float(reference.north_m[0])
+    frame = LocalFrame(terrain, 0.5 * (e0 + float(reference.east_m[-1])),
+                       0.5 * (n0 + float(reference.north_m[-1])), origin_east_m=e0,
+                       origin_north_m=n0)
+    ic = InitialCondition(east_m=e0, north_m=n0, agl_m=fc.start_agl_m,
+                          psi_deg=math.degrees(float(reference.heading_rad[0])),
+                          vt_fps=fc.speed_kmh / 3.6 / M_PER_FT)
+    plant = F16Plant(plant_config, terrain, ic, plant_rng, frame=frame)
+    problem = build_problem(config, terrain, reference, frame, plant_config)
+    y = observation(plant)
+    model = TFStateSpace(problem, y, m.gps_noise_var_ft2)
+    pf = ParticleFilter(model, pc.particles, resampling=pc.resampling,
+                        proposal=OptimalProposal(model))
+    rho_first = pc.first_schedule.rho_sequence(pc.iterations_first)
+    rho_later = pc.later_schedule.rho_sequence(pc.iterations_later)
+    capacity = int(max(rho_first.max(), rho_later.max()))
+    evaluator = (PoolEvaluator(problem, pc.pool_workers, capacity) if pc.evaluator == "pool"
+                 else InProcessEvaluator(problem))
+    planner = SamePlanner(problem, model, pc.same, evaluator)
+    end_s = min(fc.duration_s, reference.duration_s - m.horizon * m.control_interval_s)
+    n_steps = max(int(math.floor(end_s / m.control_interval_s + 1e-9)), 1)
+    bar = Progress(n_steps, "fly", enabled=progress)
+    rows = []
+    compute = 0.0
+    compute_first = 0.0
+    try:
+        u_prev = None
+        post = plan = None
+        for k in range(n_steps):
+            t0 = time.perf_counter()
+            if k == 0:
+                new_post = pf.initialise(y, rng)
+                predictive = PriorMixture(model)
+                plan, diag = planner.plan(initial_controls(config, y), y, predictive, new_post,
+                                          rho_first, rng)
+            else:
+                new_post = pf.update(post, u_prev, y, rng)
+                predictive = ObservedPredictive(model, post, u_prev, y)
+                plan, diag = planner.plan(shift_repeat_last(plan.u), y, predictive, new_post,
+                                          rho_later, rng)
+            dt_compute = time.perf_counter() - t0
+            compute += dt_compute
+            if k == 0:
+                compute_first = dt_compute
+            post, u_prev = new_post, plan.u[0].copy()
+            ref = problem.reference_at(y[16])
+            est = post.mean()
+            true = plant.state()
+            dh = math.hypot(true[sl.PE] * M_PER_FT + e0 - ref[0], true[sl.PN] * M_PER_FT + n0 - ref[1])
+            dv = true[sl.H] * M_PER_FT - ref[2]
+            rows.append(np.concatenate([
+                [y[16]], y[:13], est[9:12], u_prev, ref, [dh, dv, post.ess, diag.rho[-1],
+                                                         diag.acceptance_control,
+                                                         diag.acceptance_state,
+                                                         diag.log_reward_chain[-1], dt_compute]]))
+            status = plant.hold(u_prev, m.control_interval_s)
+            bar.update(1, f"t={plant.t_s:6.2f}s dev h {dh:5.1f} m v {dv:+5.1f} m "
+                          f"rtf {compute / max(plant.t_s, 1e-9):5.2f}")
+            if status is not Status.RUNNING:
+                break
+            y = observation(plant)
+    finally:
+        evaluator.close()
+    log = plant.log().data
+    t_log = np.clip(log[:, 0], 0.0, reference.duration_s)
+    ref_log = np.stack([np.interp(t_log, reference.t_s, reference.east_m),
+                        np.interp(t_log, reference.t_s, reference.north_m),
+                        np.interp(t_log, reference.t_s, reference.alt_m)], axis=1)
+    status = "ok" if plant.status is Status.RUNNING else plant.status.value
+    return Flight(status, plant.status_detail, np.array(rows), log, ref_log, e0, n0,
+                  compute_first, compute, time.perf_counter() - t_wall)

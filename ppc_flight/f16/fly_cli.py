@@ -1,0 +1,130 @@
+"""``ppc-flight fly``: F-16 terrain following with PPC over a DEM (paper Section 5.2).
+
+With no arguments: matplotlib's embedded Jacksboro DEM, its default route, the stock JSBSim
+``f16`` and the shipped configuration ``experiments/configs/f16_paper.toml`` (L = 8000 / 4000),
+flying ``flight.duration_s`` of the route.  Writes into ``--out``:
+
+* ``summary.json``: status, duration_s, max/rms horizontal and vertical deviation, min_agl_m,
+  max_load_factor, compute_s, realtime_factor (planning time / flown time), ... and the settings;
+* ``flight_log.npz``: ``plant_log`` (every JSBSim step, columns ``plant_columns``), ``steps`` (every
+  control step: observation, estimate, control, reference, deviations, planner diagnostics;
+  columns ``step_columns``), ``ref_at_log`` (reference east/north/alt at the plant steps);
+* ``fig5_profile.png`` and ``fig6_map.png`` (the paper's Figures 5 and 6).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from ppc_flight.config import to_dict
+from ppc_flight.errors import PPCInputError
+
+HELP = "F-16 terrain following with PPC over a DEM (JSBSim plant; summary, log, Figures 5-6)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--dem", default="jacksboro",
+                        help="'jacksboro' (embedded, default), 'synthetic', or a raster file GDAL reads")
+    parser.add_argument("--crs", default=None, help="CRS of the DEM file when it has none")
+    parser.add_argument("--start", nargs=2, type=float, metavar=("LAT", "LON"),
+                        help="route start (deg); default: the DEM's default route")
+    parser.add_argument("--end", nargs=2, type=float, metavar=("LAT", "LON"),
+                        help="route end (deg); default: the DEM's default route")
+    parser.add_argument("--corridor-m", type=float, default=2000.0,
+                        help="maximum lateral deviation of the reference from the line (m, default 2000)")
+    parser.add_argument("--turn-rate-deg-s", type=float, default=10.0,
+                        help="reference turn-rate limit (deg/s, default 10)")
+    parser.add_argument("--clearance-m", type=float, default=50.0,
+                        help="reference height above ground (m, default 50)")
+    parser.add_argument("--max-climb-deg", type=float, default=15.0,
+                        help="reference climb limit (deg, default 15)")
+    parser.add_argument("--max-dive-deg", type=float, default=None,
+                        help="reference dive limit (deg, default: --max-climb-deg)")
+    parser.add_argument("--resolution-m", type=float, default=None,
+                        help="DEM cell size after reprojection (m; default 90 for jacksboro, else native)")
+    parser.add_argument("--plant", choices=("f16", "f16sl"), default="f16",
+                        help="JSBSim aircraft: stock 'f16' (model mismatch, default) or 'f16sl'")
+    parser.add_argument("--config", default=None,
+                        help="TOML configuration (default experiments/configs/f16_paper.toml)")
+    parser.add_argument("--duration-s", type=float, default=None,
+                        help="flight time (s; default: the configuration's flight.duration_s)")
+    parser.add_argument("--iterations-first", type=int, default=None,
+                        help="SAME iterations on the first horizon (default: configuration, 8000)")
+    parser.add_argument("--iterations-later", type=int, default=None,
+                        help="SAME iterations on later horizons (default: configuration, 4000)")
+    parser.add_argument("--replicates", choices=("structure", "general"), default=None,
+                        help="replicate evaluation (default: configuration, 'structure')")
+    parser.add_argument("--workers", type=int, default=1,
+                        help="1: in-process evaluation (default); W > 1: a pool of W processes")
+    parser.add_argument("--seed", type=int, default=0, help="seed of plant and controller (default 0)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--out", default="out/fly", help="output folder (default out/fly)")
+
+
+def _config(args):
+    from ppc_flight.f16.tf_config import load_config
+
+    cfg = load_config(args.config)
+    planner, model, flight = cfg.planner, cfg.model, cfg.flight
+    if args.iterations_first is not None:
+        planner = replace(planner, iterations_first=args.iterations_first)
+    if args.iterations_later is not None:
+        planner = replace(planner, iterations_later=args.iterations_later)
+    if args.workers < 1:
+        raise PPCInputError(f"--workers = {args.workers} must be >= 1")
+    if args.workers > 1:
+        planner = replace(planner, evaluator="pool", pool_workers=args.workers)
+    if args.replicates is not None:
+        model = replace(model, replicates=args.replicates)
+    if args.duration_s is not None:
+        flight = replace(flight, duration_s=args.duration_s)
+    return replace(cfg, planner=planner, model=model, flight=flight)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ppc_flight.f16.fly import STEP_COLUMNS, fly
+    from ppc_flight.f16.plant import LOG_COLUMNS, PlantConfig
+    from ppc_flight.f16.tf_figures import figure5, figure6
+    from ppc_flight.terrain.cli import _dem_and_route
+    from ppc_flight.terrain.reference import ReferenceConfig, make_reference
+    from ppc_flight.terrain.route import terrain_for_route
+    from ppc_flight.util.io import write_json_atomic
+
+    cfg = _config(args)
+    ref_cfg = ReferenceConfig(
+        corridor_m=args.corridor_m, speed_kmh=cfg.flight.speed_kmh,
+        turn_rate_deg_s=args.turn_rate_deg_s, clearance_m=args.clearance_m,
+        max_climb_deg=args.max_climb_deg,
+        max_dive_deg=args.max_climb_deg if args.max_dive_deg is None else args.max_dive_deg)
+    if args.resolution_m is not None and not (1.0 <= args.resolution_m <= 5000.0):
+        raise PPCInputError(f"--resolution-m = {args.resolution_m} is out of range: allowed [1, 5000]")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    dem, start, end = _dem_and_route(args, out)
+    terrain = terrain_for_route(dem, args.crs, start, end, ref_cfg.corridor_m, args.resolution_m)
+    reference, _ = make_reference(terrain, start, end, ref_cfg)
+    plant_cfg = PlantConfig(aircraft=args.plant)
+    flight = fly(cfg, terrain, reference, plant_cfg, args.seed, progress=not args.quiet)
+    summary = flight.summary()
+    summary.update(plant=args.plant, dem=str(dem), start_latlon=list(start), end_latlon=list(end),
+                   seed=args.seed, reference_duration_s=reference.duration_s,
+                   config=to_dict(cfg), reference_config=to_dict(ref_cfg))
+    write_json_atomic(out / "summary.json", summary)
+    np.savez_compressed(out / "flight_log.npz", plant_log=flight.plant_log,
+                        plant_columns=np.array(LOG_COLUMNS), steps=flight.steps,
+                        step_columns=np.array(STEP_COLUMNS), ref_at_log=flight.ref_at_log,
+                        origin_m=np.array([flight.origin_east_m, flight.origin_north_m]),
+                        config=json.dumps(to_dict(cfg)))
+    figure5(out / "fig5_profile.png", flight, reference, terrain)
+    figure6(out / "fig6_map.png", flight, reference, terrain, ref_cfg.corridor_m)
+    print(f"fly: {summary['status']} after {summary['duration_s']:.1f} s; max deviation "
+          f"{summary['max_horizontal_dev_m']:.1f} m horizontal, {summary['max_vertical_dev_m']:.1f} m "
+          f"vertical; min AGL {summary['min_agl_m']:.1f} m; max nz {summary['max_load_factor']:.2f} g; "
+          f"compute {summary['compute_s']:.1f} s (x{summary['realtime_factor']:.1f} real time); "
+          f"wrote {out}/summary.json, flight_log.npz, fig5_profile.png, fig6_map.png")
+    return 0

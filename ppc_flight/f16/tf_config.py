@@ -1,0 +1,167 @@
+"""Configuration of F-16 terrain following with PPC (paper Section 5.2.1; DESIGN sections 4 and 6).
+
+Every weight and limit of the horizon reward is a named field.  The log-reward of one replicate
+is a sum over the control instants ``i = 1..N`` of the horizon (times ``t_k + 0.32 i``)::
+
+    log r = - sum_i [ (d_h,i / horizontal_scale_m)^2 + (d_v,i / vertical_scale_m)^2
+                      + hinge(ref_alt_i - alt_i, below_ref_limit_m, below_ref_scale_m)
+                      + hinge(nz_i, nz_max) + hinge(-nz_i, -nz_min)            (scale nz_scale)
+                      + hinge(|phi_i|, max_bank_deg) + hinge(|theta_i|, max_pitch_deg)
+                      + hinge(alpha_i, alpha_max_deg) + hinge(-alpha_i, -alpha_min_deg)
+                      + hinge(|beta_i|, max_sideslip_deg)
+                      + hinge(min_clearance_m - agl_i, 0, clearance_scale_m)
+                      + off_dem_penalty [if the point is outside the DEM] ]
+
+    hinge(g, limit, scale) = (max(0, g - limit) / scale)^2
+
+``d_h`` is the horizontal distance and ``d_v`` the altitude difference (m) from the reference point
+of the *same time*; ``agl`` is the height above the DEM (bilinear).  Each hinge is zero where its
+constraint holds and grows quadratically in the violation, measured in units of its scale: the
+penalty functions of paper Section 4 ("discourage it using a penalty function which sharply reduces
+the probability density").  The sideslip hinge is not in the paper's list: it keeps the random-walk
+rudder from flying uncoordinated.
+
+The shipped defaults are the values in ``experiments/configs/f16_paper.toml``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ppc_flight.config import load_toml, param, validate
+from ppc_flight.core.same import SameConfig
+from ppc_flight.core.schedules import StepSchedule
+from ppc_flight.errors import ConfigError
+
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "experiments" / "configs"
+DEFAULT_CONFIG = CONFIG_DIR / "f16_paper.toml"
+
+
+@dataclass(frozen=True)
+class TFRewardConfig:
+    """Weights and limits of the horizon log-reward (module docstring)."""
+
+    horizontal_scale_m: float = param(10.0, lo=0.0, lo_open=True,
+                                      doc="horizontal deviation per unit of log-reward, m")
+    vertical_scale_m: float = param(5.0, lo=0.0, lo_open=True,
+                                    doc="vertical deviation per unit of log-reward, m")
+    below_ref_limit_m: float = param(5.0, lo=0.0, doc="allowed height below the reference, m")
+    below_ref_scale_m: float = param(2.0, lo=0.0, lo_open=True,
+                                     doc="scale of the below-reference hinge, m")
+    nz_max: float = param(5.0, lo=1.0, hi=9.0, doc="largest normal load factor, g")
+    nz_min: float = param(-1.0, lo=-3.0, hi=1.0, doc="smallest normal load factor, g")
+    nz_scale: float = param(0.5, lo=0.0, lo_open=True, doc="scale of the load-factor hinges, g")
+    max_bank_deg: float = param(75.0, lo=0.0, hi=180.0, lo_open=True, doc="largest |bank|, deg")
+    max_pitch_deg: float = param(30.0, lo=0.0, hi=90.0, lo_open=True, doc="largest |pitch|, deg")
+    alpha_min_deg: float = param(-5.0, lo=-20.0, hi=0.0, doc="smallest angle of attack, deg")
+    alpha_max_deg: float = param(20.0, lo=0.0, hi=45.0, doc="largest angle of attack, deg")
+    max_sideslip_deg: float = param(2.0, lo=0.0, hi=30.0, doc="largest |sideslip|, deg")
+    attitude_scale_deg: float = param(2.0, lo=0.0, lo_open=True,
+                                      doc="scale of the bank/pitch/alpha/sideslip hinges, deg")
+    min_clearance_m: float = param(30.0, lo=0.0, hi=500.0, doc="ground clearance below which the "
+                                                                "clearance hinge acts, m")
+    clearance_scale_m: float = param(2.0, lo=0.0, lo_open=True,
+                                     doc="scale of the ground-clearance hinge, m")
+    off_dem_penalty: float = param(1e4, lo=0.0, doc="penalty of a point outside the DEM (per point)")
+
+    def __post_init__(self):
+        validate(self)
+        if self.alpha_min_deg >= self.alpha_max_deg:
+            raise ConfigError(f"reward.alpha_min_deg = {self.alpha_min_deg} must be below "
+                              f"alpha_max_deg = {self.alpha_max_deg}")
+
+
+@dataclass(frozen=True)
+class TFModelConfig:
+    """The planner's prediction model (Stevens-Lewis, RK4) and the noise of paper Section 5.2.1."""
+
+    dt_s: float = param(0.02, lo=0.001, hi=0.32, doc="RK4 step of the prediction model, s")
+    control_interval_s: float = param(0.32, lo=0.01, hi=2.0, doc="sample-and-hold interval, s")
+    horizon: int = param(16, lo=1, hi=64, doc="N control intervals per horizon")
+    xcg: float = param(0.35, lo=0.1, hi=0.6, doc="cg of the prediction model, fraction of chord")
+    position_noise_var_ft2: float = param(1.0, lo=0.0, lo_open=True,
+                                          doc="turbulence: position perturbation variance per "
+                                              "axis at control instants, ft^2")
+    gps_noise_var_ft2: float = param(6.0, lo=0.0, lo_open=True,
+                                     doc="GPS observation noise variance per axis, ft^2")
+    replicates: str = param("structure", choices=("structure", "general"),
+                            doc="'structure': one nominal rollout shared by all replicates, "
+                                "positions offset per replicate (atmosphere along the nominal "
+                                "altitude); 'general': one rollout per replicate")
+    atmosphere: str = param("live", choices=("live", "frozen"),
+                            doc="'live': density/Mach at the rolled-out altitude; 'frozen': at "
+                                "the altitude observed at the start of the horizon")
+    calibrate: bool = param(True, doc="scale the model's aileron/rudder power to the stock f16 "
+                                      "(issue 5 calibration) when the plant is 'f16'")
+    f16_aileron_scale: float = param(0.316, lo=0.0, hi=2.0, lo_open=True,
+                                     doc="aileron control power of the stock f16 / book")
+    f16_rudder_scale: float = param(0.564, lo=0.0, hi=2.0, lo_open=True,
+                                    doc="rudder control power of the stock f16 / book")
+
+    def __post_init__(self):
+        validate(self)
+        steps = self.control_interval_s / self.dt_s
+        if abs(steps - round(steps)) > 1e-9:
+            raise ConfigError(f"model.control_interval_s = {self.control_interval_s} must be a "
+                              f"whole multiple of dt_s = {self.dt_s}")
+
+    @property
+    def steps_per_control(self) -> int:
+        return int(round(self.control_interval_s / self.dt_s))
+
+
+def _default_same() -> SameConfig:
+    return SameConfig(sampler="paper", step_size=(0.02, 0.3, 0.3, 0.3), proposal="block",
+                      step_scaling="inv_sqrt_rho")
+
+
+@dataclass(frozen=True)
+class TFPlannerConfig:
+    """Particle filter and SAME (paper Section 5.2.1: 50 particles, L = 8000 / 4000, rho +1 every
+    1000 / 500 iterations, warm start shift + repeat last)."""
+
+    particles: int = param(50, lo=1, doc="particle-filter size I")
+    resampling: str = param("systematic", choices=("systematic", "multinomial"))
+    iterations_first: int = param(8000, lo=1, doc="SAME iterations L on the first horizon")
+    iterations_later: int = param(4000, lo=1, doc="SAME iterations L on later horizons")
+    first_schedule: StepSchedule = field(default_factory=lambda: StepSchedule(hold=0, every=1000))
+    later_schedule: StepSchedule = field(default_factory=lambda: StepSchedule(hold=0, every=500))
+    same: SameConfig = field(default_factory=_default_same)
+    evaluator: str = param("inprocess", choices=("inprocess", "pool"))
+    pool_workers: int = param(2, lo=1, hi=64)
+
+    def __post_init__(self):
+        validate(self)
+
+
+@dataclass(frozen=True)
+class TFFlightConfig:
+    """The closed-loop flight."""
+
+    duration_s: float = param(30.0, lo=0.32, hi=7200.0,
+                              doc="flown time, s (the flight also ends with the reference)")
+    start_agl_m: float = param(50.0, lo=10.0, hi=1000.0, doc="start height above the DEM, m")
+    speed_kmh: float = param(600.0, lo=300.0, hi=1200.0, doc="trimmed start speed, km/h")
+
+    def __post_init__(self):
+        validate(self)
+
+
+@dataclass(frozen=True)
+class TFConfig:
+    """Everything of one terrain-following run except the terrain, route and plant."""
+
+    name: str = param("paper", doc="label of the configuration")
+    reward: TFRewardConfig = field(default_factory=TFRewardConfig)
+    model: TFModelConfig = field(default_factory=TFModelConfig)
+    planner: TFPlannerConfig = field(default_factory=TFPlannerConfig)
+    flight: TFFlightConfig = field(default_factory=TFFlightConfig)
+
+    def __post_init__(self):
+        validate(self)
+
+
+def load_config(path: str | Path | None = None) -> TFConfig:
+    """The configuration in TOML file ``path`` (default: ``experiments/configs/f16_paper.toml``)."""
+    return load_toml(TFConfig, DEFAULT_CONFIG if path is None else path)

@@ -1,0 +1,101 @@
+"""Structure-exploiting vs general replicate evaluation, the rollout memo, in-process vs pool."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from ppc_flight.core.evaluators import InProcessEvaluator, PoolEvaluator
+from ppc_flight.core.filter import ParticleFilter, PriorMixture
+from ppc_flight.core.same import SamePlanner
+from ppc_flight.f16 import stevens_lewis as sl
+from ppc_flight.f16.tf_filter import OptimalProposal, TFStateSpace
+from ppc_flight.f16.tf_problem import NAV
+from f16_tf_cases import hill_terrain, small_config, straight_problem
+
+
+def _batch(x0, u_trim, n, rng, horizon):
+    """Replicates sharing the non-navigation states, spread in position; a manoeuvring u."""
+    x = np.tile(x0, (n, 1))
+    x[:, NAV] += rng.normal(0.0, 3.0, (n, 3))
+    v = rng.normal(0.0, 1.0, (n, horizon, 3))
+    u = np.tile(u_trim, (horizon, 1))
+    u[:, sl.ELEVATOR] += np.linspace(-2.0, 1.0, horizon)
+    u[:, sl.AILERON] += np.linspace(1.0, -1.0, horizon)
+    u[:, sl.THROTTLE] = 0.6
+    return x, v, u
+
+
+def _problems(**model):
+    cfg = small_config(**model)
+    terrain = hill_terrain()
+    out = {}
+    for rep in ("structure", "general"):
+        c = replace(cfg, model=replace(cfg.model, replicates=rep))
+        out[rep] = straight_problem(c, terrain, alt_m=150.0)
+    return out
+
+
+def test_structure_equals_general_with_frozen_atmosphere():
+    probs = _problems(atmosphere="frozen")
+    ps, x0, u_trim = probs["structure"]
+    pg = probs["general"][0]
+    x, v, u = _batch(x0, u_trim, 12, np.random.default_rng(1), ps.horizon)
+    ls, lg = ps.log_reward(x, v, u), pg.log_reward(x, v, u)
+    assert np.all(np.isfinite(ls)) and np.ptp(ls) > 1.0      # the rows really differ
+    np.testing.assert_allclose(ls, lg, rtol=1e-9, atol=1e-9)
+    # the one-interval transition too
+    np.testing.assert_allclose(ps.predict(x, u[0]), pg.predict(x, u[0]), rtol=1e-11, atol=1e-8)
+
+
+def test_structure_with_live_atmosphere_is_close_but_not_equal():
+    probs = _problems(atmosphere="live")
+    ps, x0, u_trim = probs["structure"]
+    pg = probs["general"][0]
+    x, v, u = _batch(x0, u_trim, 12, np.random.default_rng(1), ps.horizon)
+    ls, lg = ps.log_reward(x, v, u), pg.log_reward(x, v, u)
+    assert not np.allclose(ls, lg, rtol=1e-9, atol=0.0)       # atmosphere along the nominal
+    np.testing.assert_allclose(ls, lg, rtol=2e-2, atol=0.05)
+
+
+def test_memo_hit_equals_fresh_computation():
+    ps, x0, u_trim = _problems()["structure"]
+    rng = np.random.default_rng(2)
+    x, v, u = _batch(x0, u_trim, 6, rng, ps.horizon)
+    u2 = u.copy()
+    u2[3, sl.RUDDER] += 0.5
+    fresh = ps.params.copy()
+    first = ps.log_reward(x, v, u)
+    ps.log_reward(x, v, u2)                      # fills the second memo slot
+    again = ps.log_reward(x, v, u)               # a hit
+    np.testing.assert_array_equal(first, again)
+    other = replace_params(ps, fresh)
+    np.testing.assert_array_equal(other.log_reward(x, v, u2), ps.log_reward(x, v, u2))
+
+
+def replace_params(problem, params):
+    from ppc_flight.f16.tf_problem import TerrainFollowingProblem
+    return TerrainFollowingProblem(problem.config, params)
+
+
+def _plan(problem, x0, u_trim, evaluator, seed):
+    model = TFStateSpace(problem, x0, 6.0)
+    pf = ParticleFilter(model, 20, proposal=OptimalProposal(model))
+    rng = np.random.default_rng(seed)
+    post = pf.initialise(x0, rng)
+    planner = SamePlanner(problem, model, problem.config.planner.same, evaluator)
+    rho = problem.config.planner.first_schedule.rho_sequence(150)
+    u_init = np.tile(u_trim, (problem.horizon, 1))
+    return planner.plan(u_init, x0, PriorMixture(model), post, rho, rng)
+
+
+@pytest.mark.parametrize("rep", ["structure", "general"])
+def test_inprocess_and_pool_plans_agree(rep):
+    problem, x0, u_trim = _problems()[rep]
+    a, da = _plan(problem, x0, u_trim, InProcessEvaluator(problem), 5)
+    with PoolEvaluator(problem, 2, 8) as pool:
+        b, db = _plan(problem, x0, u_trim, pool, 5)
+    np.testing.assert_array_equal(a.u, b.u)
+    np.testing.assert_array_equal(a.log_reward, b.log_reward)
+    np.testing.assert_array_equal(da.accepted_control, db.accepted_control)
+    assert 0.0 < da.acceptance_control < 1.0
