@@ -7,7 +7,8 @@ Measured in one run, so that ratios are meaningful on a noisy shared machine:
 * the horizon log-reward kernel (40 replicates x 20 intervals x 5 Euler steps): numba vs a
   vectorised-numpy implementation;
 * the first horizon (paper schedule, 50000 iterations) and a later horizon (4000 iterations) in
-  wall time, and the real-time factor = planning time / control interval (0.1 s).
+  wall time, and the real-time factor = planning time / control interval (0.1 s), for the paper's
+  exact sampler and for the shipped configuration's samplers.
 """
 
 from __future__ import annotations
@@ -90,16 +91,17 @@ def run(args: argparse.Namespace) -> int:
     per_iter["pool_over_inprocess_rho_40"] = per_iter["pool"]["rho_40_us"] / per_iter["inprocess"]["rho_40_us"]
     result["same_iteration"] = per_iter
 
-    # 3. first and later horizons, paper sampler and tempered sampler, in-process
+    # 3. first and later horizons: the paper's exact sampler and the shipped configuration
     horizons = {}
-    for sampler in ("paper", "tempered"):
-        c = with_overrides(cfg, sampler=sampler)
+    for variant, c in (("paper_sampler", cfg), ("shipped_config", load_config(args.config))):
         planner, inputs, rng = _planner_setup(c, InProcessEvaluator(CarHorizon(c)))
+        later_planner = SamePlanner(planner.problem, planner.model, c.planner.same_later,
+                                    planner.evaluator)
         first = c.planner.first_schedule.rho_sequence(c.planner.iterations_first)
         later = c.planner.later_schedule.rho_sequence(c.planner.iterations_later)
         t_first = _best_time(lambda: planner.plan(*inputs, first, rng), 1 if args.quick else 2)
-        t_later = _best_time(lambda: planner.plan(*inputs, later, rng), repeat)
-        horizons[sampler] = {"first_horizon_s": t_first, "later_horizon_ms": t_later * 1e3,
+        t_later = _best_time(lambda: later_planner.plan(*inputs, later, rng), repeat)
+        horizons[variant] = {"first_horizon_s": t_first, "later_horizon_ms": t_later * 1e3,
                              "realtime_factor_later": t_later / c.model.control_interval_s,
                              "episode_20_steps_s": t_first + 19 * t_later}
     result["horizons"] = horizons

@@ -42,17 +42,17 @@ DEFAULT_CONFIG = CONFIG_DIR / "f16_paper.toml"
 class TFRewardConfig:
     """Weights and limits of the horizon log-reward (module docstring)."""
 
-    horizontal_scale_m: float = param(10.0, lo=0.0, lo_open=True,
+    horizontal_scale_m: float = param(6.0, lo=0.0, lo_open=True,
                                       doc="horizontal deviation per unit of log-reward, m")
-    vertical_scale_m: float = param(5.0, lo=0.0, lo_open=True,
+    vertical_scale_m: float = param(3.0, lo=0.0, lo_open=True,
                                     doc="vertical deviation per unit of log-reward, m")
     below_ref_limit_m: float = param(5.0, lo=0.0, doc="allowed height below the reference, m")
     below_ref_scale_m: float = param(2.0, lo=0.0, lo_open=True,
                                      doc="scale of the below-reference hinge, m")
     nz_max: float = param(5.0, lo=1.0, hi=9.0, doc="largest normal load factor, g")
-    nz_min: float = param(-1.0, lo=-3.0, hi=1.0, doc="smallest normal load factor, g")
+    nz_min: float = param(-2.5, lo=-3.0, hi=1.0, doc="smallest normal load factor, g")
     nz_scale: float = param(0.5, lo=0.0, lo_open=True, doc="scale of the load-factor hinges, g")
-    max_bank_deg: float = param(75.0, lo=0.0, hi=180.0, lo_open=True, doc="largest |bank|, deg")
+    max_bank_deg: float = param(80.0, lo=0.0, hi=180.0, lo_open=True, doc="largest |bank|, deg")
     max_pitch_deg: float = param(30.0, lo=0.0, hi=90.0, lo_open=True, doc="largest |pitch|, deg")
     alpha_min_deg: float = param(-5.0, lo=-20.0, hi=0.0, doc="smallest angle of attack, deg")
     alpha_max_deg: float = param(20.0, lo=0.0, hi=45.0, doc="largest angle of attack, deg")
@@ -119,14 +119,15 @@ def _default_same() -> SameConfig:
 @dataclass(frozen=True)
 class TFPlannerConfig:
     """Particle filter and SAME (paper Section 5.2.1: 50 particles, L = 8000 / 4000, rho +1 every
-    1000 / 500 iterations, warm start shift + repeat last)."""
+    1000 / 500 iterations, warm start shift + repeat last).  The schedules start at rho(1) = 1
+    (Section 3.1) and hold it for one period: rho = 1..8 on both horizons."""
 
     particles: int = param(50, lo=1, doc="particle-filter size I")
     resampling: str = param("systematic", choices=("systematic", "multinomial"))
     iterations_first: int = param(8000, lo=1, doc="SAME iterations L on the first horizon")
     iterations_later: int = param(4000, lo=1, doc="SAME iterations L on later horizons")
-    first_schedule: StepSchedule = field(default_factory=lambda: StepSchedule(hold=0, every=1000))
-    later_schedule: StepSchedule = field(default_factory=lambda: StepSchedule(hold=0, every=500))
+    first_schedule: StepSchedule = field(default_factory=lambda: StepSchedule(hold=1000, every=1000))
+    later_schedule: StepSchedule = field(default_factory=lambda: StepSchedule(hold=500, every=500))
     same: SameConfig = field(default_factory=_default_same)
     evaluator: str = param("inprocess", choices=("inprocess", "pool"))
     pool_workers: int = param(2, lo=1, hi=64)
