@@ -52,7 +52,7 @@ def _single_chain(horizon, rho, u0, x0, v0, p):
             np.array([rho], dtype=np.int64))
 
 
-def _iterate(chain, rng, n_iter, proposal_x, proposal_ll, u_low, u_high, step, p):
+def _iterate(chain, rng, n_iter, proposal_x, proposal_ll, u_low, u_high, step, p, reflect=False):
     """Drive the compiled ``run_block`` one iteration per call; yields the chain state."""
     u, x0, v, lr, ll, rho_cur = chain
     rho, n = int(rho_cur[0]), u.shape[1]
@@ -66,7 +66,7 @@ def _iterate(chain, rng, n_iter, proposal_x, proposal_ll, u_low, u_high, step, p
         run_block(linear_kernel, p, ones, np.array([rho]), np.zeros(1, dtype=np.int64),
                   u, x0, v, lr, ll, rho_cur, x0, v, ll, px, pv, pll,
                   np.log(rng.random((1, rho))), rng.standard_normal((1, 1, n, 1)), step,
-                  u_low, u_high, np.log(rng.random((1, 1))), np.zeros(1, dtype=np.int64),
+                  u_low, u_high, reflect, np.log(rng.random((1, 1))), np.zeros(1, dtype=np.int64),
                   np.zeros(1), out[0], out[1], flags[0], out[2], flags[1],
                   np.zeros(1, dtype=np.bool_), np.zeros((n, 1)), np.empty(rho), np.empty((n, 1)))
         yield u[0].copy(), x0[0].copy(), v[0].copy()
@@ -109,6 +109,29 @@ def test_algorithm3_control_sampler_leaves_its_target_invariant():
     assert abs(u.mean() - mean) < 0.02
     assert abs(u.var() / var - 1) < 0.08
     assert stats.kstest(u[::10], stats.norm(mean, np.sqrt(var)).cdf).pvalue > 1e-3
+
+
+@pytest.mark.parametrize("reflect", [True, False])
+def test_control_walk_in_a_box_samples_the_truncated_target(reflect):
+    """As above, with a control box cutting the Gaussian at mean - 0.5 sd and mean + 1.5 sd: the
+    reflected walk and the rejecting (paper) walk must both sample the truncated normal."""
+    rng = np.random.default_rng(3)
+    p = np.array([A, Q, LAM])
+    x0 = np.array([[0.3], [-0.5], [1.0]])
+    v0 = np.array([[[0.2]], [[0.1]], [[-0.4]]])
+    b = A * x0[:, 0] + v0[:, 0, 0]
+    sd = np.sqrt(1 / (2 * (3 * Q + 3 * LAM)))
+    mean = -Q * b.sum() / (3 * (Q + LAM))
+    lo, hi = mean - 0.5 * sd, mean + 1.5 * sd
+    chain = _single_chain(1, 3, np.full((1, 1), mean), x0, v0, p)
+    samples = [u[0, 0] for u, _, _ in _iterate(
+        chain, rng, 30000, lambda r, n: np.zeros((n, 1)), lambda x: np.full(x.shape[0], -np.inf),
+        np.full(1, lo), np.full(1, hi), np.full(1, 1.5 * sd), p, reflect=reflect)]
+    u = np.array(samples[1000:])
+    assert u.min() >= lo and u.max() <= hi
+    exact = stats.truncnorm(-0.5, 1.5, loc=mean, scale=sd)
+    assert abs(u.mean() - exact.mean()) < 0.1 * sd
+    assert stats.kstest(u[::10], exact.cdf).pvalue > 1e-3
 
 
 def test_log_domain_rewards_far_below_exp_minus_700_still_move_the_chain(tiny_car):

@@ -119,3 +119,17 @@ def test_trimmed_hold_has_small_log_reward_and_a_dive_is_penalised(case):
     dive = u.copy()
     dive[:, sl.ELEVATOR] += 3.0   # nose down: below the reference, towards the ground
     assert problem.log_reward(x0[None], v, dive)[0] < hold - 10.0
+
+
+def test_shipped_config_is_the_default_and_bad_values_are_named(tmp_path):
+    from ppc_flight.errors import ConfigError
+    from ppc_flight.f16.tf_config import TFConfig, load_config
+
+    assert load_config() == TFConfig()
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[reward]\nnz_max = 20.0\n")
+    with pytest.raises(ConfigError, match=r"reward\.nz_max = 20\.0 is out of range"):
+        load_config(bad)
+    bad.write_text("[model]\ndt_s = 0.03\n")
+    with pytest.raises(ConfigError, match="whole multiple"):
+        load_config(bad)

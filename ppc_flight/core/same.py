@@ -14,6 +14,10 @@ iteration ``l``:
 3. Algorithm 3: a random-walk proposal ``u' = u + step * N(0, I)``, rejected outright outside the
    control box, otherwise accepted with (18).
 
+``control_box = "reflect"`` folds the proposal back into the box at its faces instead of rejecting
+it (a reflected random walk: still symmetric, so (18) is unchanged); it matters where the optimum
+lies on the box, where about half of the rejecting proposals are wasted per component at a face.
+
 ``sampler = "paper"`` with ``proposal = "all"`` and ``step_scaling = "constant"`` is exactly this.
 ``proposal = "block"`` perturbs a random contiguous run of the controls only, and
 ``step_scaling = "inv_sqrt_rho"`` shrinks the step as ``1/sqrt(rho)`` (the target's curvature grows
@@ -22,8 +26,13 @@ population MCMC the paper suggests, Jasra et al. 2007) during the hold phase of 
 first iterations at the starting rho): ``chains`` copies of the chain at inverse temperatures
 ``beta`` from 1 down to ``min_beta`` (geometric; ``p~^(beta rho)``, i.e. a fractional rho), with an
 exchange move between a random neighbouring pair every iteration.  After the hold phase the cold
-chain (beta = 1) continues alone.  Acceptances are computed in the log domain
-(:mod:`ppc_flight.core.same_kernels`).
+chain (beta = 1) continues alone; ``temper_fraction`` > 0 extends the tempering phase to the first
+``max(hold, temper_fraction * L)`` iterations (the chains stay at ``p~^(beta rho(l))`` while rho
+grows), so that the cold chain keeps exchanging with hot chains while the annealing selects its
+mode.  ``chain_init = "faces"`` starts
+the chains other than the cold one alternately at the upper and lower faces of the control box
+(over-dispersed starts: where a chain starts does not change what it samples, only how soon).
+Acceptances are computed in the log domain (:mod:`ppc_flight.core.same_kernels`).
 
 The planner is stateless: :meth:`SamePlanner.plan` takes everything it needs and returns the final
 :class:`ChainState` and separate :class:`SameDiagnostics`.
@@ -66,6 +75,16 @@ class SameConfig:
                           doc="the plan u*: 'last' = u^[L] (paper); 'final_mean' = the mean of the "
                               "cold chain over the iterations at the final rho (the concentrated "
                               "target's mean, a lower-variance estimate of its mode)")
+    control_box: str = param("reject", choices=("reject", "reflect"),
+                             doc="'reject': proposals outside the control box are rejected (paper "
+                                 "Section 4); 'reflect': folded back in at its faces (symmetric)")
+    temper_fraction: float = param(0.0, lo=0.0, hi=1.0,
+                                   doc="tempered sampler: tempering lasts max(hold, fraction * L) "
+                                       "iterations (0: the hold phase of the schedule only)")
+    chain_init: str = param("copy", choices=("copy", "faces"),
+                            doc="tempered sampler: 'copy': every chain starts at u_init; 'faces': "
+                                "the cold chain does, the others alternately at the upper and "
+                                "lower faces of the control box")
     block_rows: int = param(40000, lo=100, doc="replicate proposals pre-drawn per block (memory)")
 
     def __post_init__(self):
@@ -174,12 +193,15 @@ class SamePlanner:
         rho = np.asarray(rho, dtype=np.int64)
         n_iter = rho.size
         hold = int(np.argmax(rho != rho[0])) if np.any(rho != rho[0]) else n_iter
+        hold = max(hold, min(int(round(cfg.temper_fraction * n_iter)), n_iter))
         tempered = cfg.sampler == "tempered" and hold > 0
         betas = cfg.betas() if tempered else np.ones(1)
         n_chains = betas.size
         capacity = int(rho.max())
 
         u = np.repeat(u_init[None], n_chains, axis=0)
+        if cfg.chain_init == "faces":
+            u[1::2], u[2::2] = self._u_high, self._u_low
         x0 = np.zeros((n_chains, capacity, p.nx))
         v = np.zeros((n_chains, capacity, p.horizon, p.nv))
         lr = np.zeros((n_chains, capacity))
@@ -218,9 +240,9 @@ class SamePlanner:
             self.evaluator.run_block(
                 p.params, betas, r, offsets, u, x0, v, lr, ll, rho_cur, init_x, init_v, init_ll,
                 prop_x, prop_v, prop_ll, log_u_state, eps, self._step, self._u_low, self._u_high,
-                log_u_control, swap_pair, log_u_swap, out["proposed"][sl], out["chain"][sl],
-                acc_u[sl], out["state"][sl], acc_swap[sl], average[sl], u_sum, scratch_lr,
-                scratch_u)
+                cfg.control_box == "reflect", log_u_control, swap_pair, log_u_swap,
+                out["proposed"][sl], out["chain"][sl], acc_u[sl], out["state"][sl], acc_swap[sl],
+                average[sl], u_sum, scratch_lr, scratch_u)
             start = stop
 
         n = int(rho_cur[0])

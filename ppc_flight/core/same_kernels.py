@@ -61,15 +61,24 @@ def state_step(beta, lp, px, pv, pll, log_u, x0, v, lr, ll):
 
 
 @njit(cache=True)
-def propose_control(u, eps, step, u_low, u_high, out):
+def propose_control(u, eps, step, u_low, u_high, reflect, out):
     """Random-walk proposal ``out = u + step * eps`` (``u, eps, out`` ``(N, nu)``, ``step, u_low,
-    u_high`` ``(nu,)``); returns False if it leaves the control box (rejected, paper Section 4)."""
+    u_high`` ``(nu,)``).  ``reflect`` False: returns False if it leaves the control box (rejected,
+    paper Section 4).  ``reflect`` True: every component is folded back into ``[u_low, u_high]``
+    at the faces (mirror images, period ``2 (u_high - u_low)``) and True is returned; with
+    independent, per-component symmetric increments the folded kernel is still symmetric,
+    q(u'|u) = q(u|u'), so (18) is unchanged."""
     inside = True
     for t in range(u.shape[0]):
         for i in range(u.shape[1]):
-            out[t, i] = u[t, i] + step[i] * eps[t, i]
-            if out[t, i] < u_low[i] or out[t, i] > u_high[i]:
+            y = u[t, i] + step[i] * eps[t, i]
+            if reflect:
+                width = u_high[i] - u_low[i]
+                s = (y - u_low[i]) % (2.0 * width)
+                y = u_low[i] + (2.0 * width - s if s > width else s)
+            elif y < u_low[i] or y > u_high[i]:
                 inside = False
+            out[t, i] = y
     return inside
 
 
@@ -106,7 +115,7 @@ def run_block(evaluate, params, betas, rho, offsets,
               u, x0, v, lr, ll, rho_cur,
               init_x, init_v, init_ll,
               prop_x, prop_v, prop_ll, log_u_state,
-              eps, step, u_low, u_high, log_u_control,
+              eps, step, u_low, u_high, reflect, log_u_control,
               swap_pair, log_u_swap,
               out_proposed, out_chain, out_acc_control, out_acc_state, out_swap,
               average, u_sum, scratch_lr, scratch_u):
@@ -117,7 +126,8 @@ def run_block(evaluate, params, betas, rho, offsets,
     replicates in use (R is the capacity).  Pre-drawn randomness: ``init_*`` (new replicates,
     indexed by slot, Algorithm 2 line 1), ``prop_*``/``log_u_state`` ``(K, S, ...)`` the independent
     proposals of iteration ``l`` at ``offsets[l]:offsets[l]+rho[l]``, ``eps`` ``(K, L, N, nu)``,
-    ``log_u_control`` ``(K, L)``, ``swap_pair``/``log_u_swap`` ``(L,)``.  Outputs per iteration
+    ``log_u_control`` ``(K, L)``, ``reflect`` (bool, control-box handling of
+    :func:`propose_control`), ``swap_pair``/``log_u_swap`` ``(L,)``.  Outputs per iteration
     (cold chain): the Figure-2 statistic ``mean_j log r(c~(j), u^[l-1])`` of the proposals, the
     chain's ``mean_j log r(c^[l](j), u^[l])``, control acceptance, fraction of replicates accepted,
     swap acceptance.  Where ``average[l]`` is set, the cold chain's ``u`` after the iteration is
@@ -144,7 +154,7 @@ def run_block(evaluate, params, betas, rho, offsets,
                                prop_ll[c, o:o + r], log_u_state[c, o:o + r],
                                x0[c, :r], v[c, :r], lr[c, :r], ll[c, :r])
             accepted = False
-            if propose_control(u[c], eps[c, l], step, u_low, u_high, scratch_u):
+            if propose_control(u[c], eps[c, l], step, u_low, u_high, reflect, scratch_u):
                 lq = scratch_lr[:r]
                 evaluate(x0[c, :r], v[c, :r], scratch_u, params, lq)
                 if _accept(log_u_control[c, l], control_log_ratio(betas[c], lq, lr[c, :r])):
