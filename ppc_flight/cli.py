@@ -15,6 +15,7 @@ from ppc_flight.errors import PPCInputError
 
 #: sub-command name -> module implementing it
 COMMANDS = {
+    "fly": "ppc_flight.f16.fly_cli",
     "carhill": "ppc_flight.carhill.cli",
     "bench": "ppc_flight.bench",
     "terrain-ref": "ppc_flight.terrain.cli",

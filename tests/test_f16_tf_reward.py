@@ -1,7 +1,6 @@
 """Each reward/penalty term of the F-16 terrain-following horizon problem (tf_config docstring)."""
 
 import math
-from dataclasses import replace
 
 import numpy as np
 import pytest

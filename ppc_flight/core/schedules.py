@@ -25,7 +25,8 @@ class StepSchedule:
 
     Car up the hill (Section 5.1.1): first horizon ``hold=10000, every=1000`` (rho reaches 41 after
     50000 iterations; the paper reports 40), later horizons ``hold=2000, every=500``.
-    F-16 (Section 5.2.1): ``hold=0`` with ``every=1000`` / ``500``.
+    F-16 (Section 5.2.1, "rho was incremented every 1000 iterations", rho(1) = 1):
+    ``hold=1000, every=1000`` / ``hold=500, every=500``.
     """
 
     hold: int = param(0, lo=0, doc="iterations at the starting rho")

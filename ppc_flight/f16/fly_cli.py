@@ -90,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
     from ppc_flight.f16.fly import STEP_COLUMNS, fly
     from ppc_flight.f16.plant import LOG_COLUMNS, PlantConfig
     from ppc_flight.f16.tf_figures import figure5, figure6
-    from ppc_flight.terrain.cli import _dem_and_route
+    from ppc_flight.terrain.cli import dem_and_route
     from ppc_flight.terrain.reference import ReferenceConfig, make_reference
     from ppc_flight.terrain.route import terrain_for_route
     from ppc_flight.util.io import write_json_atomic
@@ -105,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
         raise PPCInputError(f"--resolution-m = {args.resolution_m} is out of range: allowed [1, 5000]")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    dem, start, end = _dem_and_route(args, out)
+    dem, start, end = dem_and_route(args, out)
     terrain = terrain_for_route(dem, args.crs, start, end, ref_cfg.corridor_m, args.resolution_m)
     reference, _ = make_reference(terrain, start, end, ref_cfg)
     plant_cfg = PlantConfig(aircraft=args.plant)

@@ -27,8 +27,6 @@ from ppc_flight.core.filter import FilterState
 from ppc_flight.core.resampling import multinomial
 from ppc_flight.f16.tf_problem import NAV, TerrainFollowingProblem
 
-_SHARED = np.setdiff1d(np.arange(18), NAV)
-
 
 def _log_normal3(d: np.ndarray, var: float) -> np.ndarray:
     """``log N(d; 0, var I_3)`` for rows of ``d`` (B, 3)."""

@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
         raise PPCInputError(f"--resolution-m = {args.resolution_m} is out of range: allowed [1, 5000]")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    dem, start, end = _dem_and_route(args, out)
+    dem, start, end = dem_and_route(args, out)
     terrain = terrain_for_route(dem, args.crs, start, end, config.corridor_m, args.resolution_m)
     ref, info = make_reference(terrain, start, end, config)
     info_compute_s = time.perf_counter() - t0
@@ -93,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _dem_and_route(args: argparse.Namespace, out: Path):
+def dem_and_route(args: argparse.Namespace, out: Path):
     """``(dem, start, end)``: the DEM name/path and the route, defaults filled in."""
     from ppc_flight.terrain.jacksboro import DEFAULT_ROUTE
 

@@ -1,0 +1,151 @@
+"""Benchmark of the F-16 terrain-following planner: structure-exploiting vs general replicate
+evaluation, in-process vs pool evaluators, and the effect of the structure path's atmosphere
+approximation.  Writes ``DIR/bench_f16_planner.json``; all ratios come from one run.
+
+    python experiments/bench_f16_planner.py --out DIR [--iterations 4000] [--workers 2]
+
+Setting: the Jacksboro default route, the aircraft trimmed at 600 km/h on the reference start
+(the planner model's own trim), the shipped configuration; one "later" horizon = ``--iterations``
+SAME iterations with rho +1 every 500 (rho reaches 8 at 4000).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from ppc_flight.core.evaluators import InProcessEvaluator, PoolEvaluator
+from ppc_flight.core.filter import ParticleFilter, PriorMixture
+from ppc_flight.core.same import SamePlanner
+from ppc_flight.f16 import stevens_lewis as sl
+from ppc_flight.f16.fly import build_problem
+from ppc_flight.f16.frames import LocalFrame
+from ppc_flight.f16.plant import PlantConfig
+from ppc_flight.f16.tf_config import load_config
+from ppc_flight.f16.tf_filter import OptimalProposal, TFStateSpace
+from ppc_flight.f16.tf_problem import NAV, NX_TF
+from ppc_flight.terrain.jacksboro import DEFAULT_ROUTE
+from ppc_flight.terrain.reference import ReferenceConfig, make_reference
+from ppc_flight.terrain.route import terrain_for_route
+
+
+def _setup(cfg):
+    terrain = terrain_for_route("jacksboro", None, DEFAULT_ROUTE[0], DEFAULT_ROUTE[1], 2000.0)
+    ref, _ = make_reference(terrain, DEFAULT_ROUTE[0], DEFAULT_ROUTE[1], ReferenceConfig())
+    e0, n0 = float(ref.east_m[0]), float(ref.north_m[0])
+    frame = LocalFrame(terrain, 0.5 * (e0 + ref.east_m[-1]), 0.5 * (n0 + ref.north_m[-1]),
+                       origin_east_m=e0, origin_north_m=n0)
+    trim = sl.trim_level(cfg.flight.speed_kmh / 3.6 / 0.3048, float(ref.alt_m[0]) / 0.3048)
+    x = np.zeros(NX_TF)
+    x[:13] = trim.x
+    x[sl.PN] = x[sl.PE] = 0.0
+    x[sl.PSI] = float(ref.heading_rad[0])
+    x[13:16] = trim.u[1:]
+    x[17] = x[sl.H]
+    return terrain, ref, frame, x, trim.u
+
+
+def _problem(cfg, setup, replicates, plant="f16"):
+    terrain, ref, frame, _, _ = setup
+    c = replace(cfg, model=replace(cfg.model, replicates=replicates))
+    return build_problem(c, terrain, ref, frame, PlantConfig(aircraft=plant))
+
+
+def _kernel_times(problem, x0, u_trim, rho, repeats=200):
+    rng = np.random.default_rng(0)
+    x = np.tile(x0, (rho, 1))
+    x[:, NAV] += rng.normal(0.0, 2.4, (rho, 3))
+    v = problem.sample_disturbances(rho, rng)
+    u = np.tile(u_trim, (problem.horizon, 1))
+    problem.log_reward(x, v, u)
+    t = time.perf_counter()
+    for i in range(repeats):          # a new u every call: memo misses
+        u[0, 1] = u_trim[1] + 1e-9 * (i + 1)
+        problem.log_reward(x, v, u)
+    miss = (time.perf_counter() - t) / repeats
+    t = time.perf_counter()
+    for _ in range(repeats):
+        problem.log_reward(x, v, u)
+    hit = (time.perf_counter() - t) / repeats
+    return miss, hit
+
+
+def _plan(problem, x0, u_trim, evaluator, rho, seed=0):
+    model = TFStateSpace(problem, x0, problem.config.model.gps_noise_var_ft2)
+    pf = ParticleFilter(model, problem.config.planner.particles, proposal=OptimalProposal(model))
+    rng = np.random.default_rng(seed)
+    post = pf.initialise(x0, rng)
+    planner = SamePlanner(problem, model, problem.config.planner.same, evaluator)
+    t = time.perf_counter()
+    state, diag = planner.plan(np.tile(u_trim, (problem.horizon, 1)), x0, PriorMixture(model), post,
+                               rho, rng)
+    return time.perf_counter() - t, state, diag
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--iterations", type=int, default=4000)
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args()
+    cfg = load_config()
+    setup = _setup(cfg)
+    x0, u_trim = setup[3], setup[4]
+    rho = cfg.planner.later_schedule.rho_sequence(args.iterations)
+    result = {"iterations": args.iterations, "rho_max": int(rho.max()), "workers": args.workers,
+              "cpu_count": os.cpu_count(), "load_average": list(os.getloadavg()),
+              "kernel_ms": {}, "horizon_s": {}}
+    problems = {rep: _problem(cfg, setup, rep) for rep in ("structure", "general")}
+    for rep, problem in problems.items():
+        for r in (1, 4, 8):
+            miss, hit = _kernel_times(problem, x0, u_trim, r, repeats=200 if rep == "structure" else 40)
+            result["kernel_ms"][f"{rep}_rho{r}"] = {"new_u": 1e3 * miss, "repeated_u": 1e3 * hit}
+    plans = {}
+    warm = rho[:50]     # compile / load the numba caches (and start the pool) before timing
+    for rep, problem in problems.items():
+        inproc = InProcessEvaluator(problem)
+        _plan(problem, x0, u_trim, inproc, warm)
+        wall, state, diag = _plan(problem, x0, u_trim, inproc, rho)
+        result["horizon_s"][f"inprocess_{rep}"] = wall
+        plans[rep] = (state, diag)
+        with PoolEvaluator(problem, args.workers, int(rho.max())) as pool:
+            _plan(problem, x0, u_trim, pool, warm)
+            wall, _, _ = _plan(problem, x0, u_trim, pool, rho)
+        result["horizon_s"][f"pool{args.workers}_{rep}"] = wall
+    h = result["horizon_s"]
+    base = h["inprocess_general"]
+    result["speedup_vs_inprocess_general"] = {k: base / v for k, v in h.items()}
+    result["default_choice"] = min(h, key=h.get)
+    # the atmosphere approximation: both plans scored by the general (exact) kernel
+    general = problems["general"]
+    rng = np.random.default_rng(9)
+    xs = np.tile(x0, (400, 1))
+    xs[:, NAV] += rng.normal(0.0, 2.4, (400, 3))
+    vs = general.sample_disturbances(400, rng)
+    ls = problems["structure"].log_reward(xs, vs, plans["structure"][0].u)
+    lg = general.log_reward(xs, vs, plans["structure"][0].u)
+    result["approximation"] = {
+        "replicate_log_reward_abs_diff_mean": float(np.mean(np.abs(ls - lg))),
+        "replicate_log_reward_abs_diff_max": float(np.max(np.abs(ls - lg))),
+        "replicate_log_reward_mean_general": float(np.mean(lg)),
+        "plan_structure_expected_log_reward_exact": float(np.mean(lg)),
+        "plan_general_expected_log_reward_exact": float(np.mean(
+            general.log_reward(xs, vs, plans["general"][0].u))),
+        "plan_max_abs_control_diff": np.abs(plans["structure"][0].u - plans["general"][0].u
+                                            ).max(axis=0).tolist(),
+        "acceptance_control": {k: float(d.acceptance_control) for k, (_, d) in plans.items()},
+    }
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "bench_f16_planner.json").write_text(json.dumps(result, indent=2))
+    print(json.dumps(result, indent=2))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,30 @@
+"""Reproduce the paper's F-16 terrain-following run (Section 5.2, Figures 5 and 6): the whole
+default Jacksboro route (about 206 s of flight at 600 km/h) with the shipped configuration.
+
+    python experiments/f16_terrain_following.py --out DIR [--plant f16|f16sl] [fly options ...]
+
+Any further option is passed to ``ppc-flight fly`` (e.g. ``--dem PATH --start LAT LON --end LAT
+LON``); ``--duration-s`` defaults to the whole route here.  Writes what ``fly`` writes:
+``summary.json``, ``flight_log.npz``, ``fig5_profile.png``, ``fig6_map.png``.  With 4000
+iterations per horizon this takes about 10x the flown time on 2 cores (~35 min).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ppc_flight.f16 import fly_cli
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if "--duration-s" not in argv:
+        argv += ["--duration-s", "7200"]      # the flight ends with the reference
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    fly_cli.add_arguments(parser)
+    return fly_cli.run(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
