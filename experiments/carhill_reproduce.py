@@ -4,7 +4,9 @@ samplers, >= 50 seeds, and the DP grid-convergence table.
     python experiments/carhill_reproduce.py --seeds 50 --out runs/carhill-reproduce
 
 writes ``OUT/<config>-<sampler>/`` (the ``ppc-flight carhill`` outputs, resumable),
-``OUT/dp_convergence.json`` and ``OUT/table.md`` (the README's results table).
+``OUT/dp_convergence.json`` and ``OUT/table.md`` (the README's results table, one row per run
+folder in OUT, so that e.g. ``--samplers paper --seeds 20`` adds the paper's sampler beside an
+earlier 50-seed run).
 """
 
 from __future__ import annotations
@@ -19,7 +21,8 @@ from ppc_flight.carhill.config import load_config, with_overrides
 from ppc_flight.carhill.experiment import run_experiment
 from ppc_flight.util.io import write_json_atomic
 
-COLUMNS = ("success_rate", "first_horizon_optimal_rate", "dp_first_horizon_log_reward",
+COLUMNS = ("success_rate", "reached_goal_rate", "first_horizon_optimal_rate",
+           "det_first_horizon_optimal_rate", "dp_first_horizon_log_reward",
            "median_first_horizon_log_reward", "median_time_to_goal_s", "dp_min_time_s",
            "first_horizon_s", "median_step_ms", "episode_s", "acceptance_control",
            "acceptance_state")
@@ -34,12 +37,14 @@ def main() -> None:
     ap.add_argument("--out", default="runs/carhill-reproduce")
     args = ap.parse_args()
     out = Path(args.out)
-    rows = []
     for name in args.configs:
         for sampler in args.samplers:
             cfg = with_overrides(load_config(name), sampler=sampler)
-            s = run_experiment(cfg, list(range(args.seeds)), args.workers, out / f"{name}-{sampler}")
-            rows.append((name, sampler, s))
+            run_experiment(cfg, list(range(args.seeds)), args.workers, out / f"{name}-{sampler}")
+    rows = []  # every run in OUT, also those of earlier invocations (e.g. fewer seeds of a sampler)
+    for summary in sorted(out.glob("*/summary.json")):
+        s = json.loads(summary.read_text())
+        rows.append((s["config"], f"{s['sampler']} ({len(s['seeds'])} seeds)", s))
     conv_file = out / "dp_convergence.json"
     if not conv_file.exists():
         write_json_atomic(conv_file, {n: dp.grid_convergence(load_config(n)) for n in args.configs})

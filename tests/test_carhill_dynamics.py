@@ -58,7 +58,8 @@ def test_energy_of_the_model_is_conserved_to_the_euler_order(tiny_car):
 
 @pytest.mark.parametrize("friction", ["position", "coulomb"])
 def test_numba_log_reward_equals_independent_numpy(tiny_car, friction):
-    cfg = replace(tiny_car, model=replace(tiny_car.model, friction=friction))
+    cfg = replace(tiny_car, model=replace(tiny_car.model, friction=friction),
+                  reward=replace(tiny_car.reward, constraint="reject"))
     problem = CarHorizon(cfg)
     rng = np.random.default_rng(0)
     x0 = np.column_stack([rng.uniform(-0.9, 0.9, 64), rng.uniform(-1.5, 1.5, 64)])

@@ -17,7 +17,6 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -129,7 +128,6 @@ def run_experiment(cfg: CarHillConfig, seeds: list[int], workers: int, out: str 
                       f"first horizon {record['first_horizon_s']:.1f}s")
 
     if workers > 1 and len(todo) > 1:
-        _compile_here(cfg)
         with mp.get_context("spawn").Pool(min(workers, len(todo))) as pool:
             for record in pool.imap_unordered(_run_seed_star, [(cfg, s) for s in todo]):
                 finished(record)
@@ -141,16 +139,6 @@ def run_experiment(cfg: CarHillConfig, seeds: list[int], workers: int, out: str 
     figure2(sorted(records, key=lambda r: r["seed"])[0], ref, out / "fig2_log_reward.png")
     figure3(cfg, sorted(records, key=lambda r: r["seed"]), out / "fig3_trajectory.png")
     return summary
-
-
-def _compile_here(cfg: CarHillConfig) -> None:
-    """Compile (or load from numba's cache) every kernel of an episode in this process before the
-    worker processes start, so that they only read the cache: numba's cache index is not safe
-    against several processes compiling and saving the same function at once."""
-    pl, ex = cfg.planner, cfg.experiment
-    tiny = replace(cfg, planner=replace(pl, iterations_first=8, iterations_later=4),
-                   experiment=replace(ex, steps=2))
-    run_seed(tiny, 0)
 
 
 def _run_seed_star(args):

@@ -9,7 +9,10 @@ advance and hands the block to :func:`run_block`.  ``run_block`` is one source w
   process-pool evaluator), while the per-replicate loops stay in the compiled helpers below.
 
 Both consume the same pre-drawn numbers and sum replicate log-rewards in the same order, so they
-give bit-identical chains.  Chains are batched over a leading axis K (K > 1: parallel tempering,
+give bit-identical chains.  ``run_block`` itself is compiled without numba's disk cache: a
+first-class function argument makes its cache key depend on the kernel's address in the process,
+so a cached entry could never be reused and concurrent processes would race on the cache index;
+it is compiled once per process (a few seconds) while every helper and kernel it calls is cached.  Chains are batched over a leading axis K (K > 1: parallel tempering,
 chain 0 is the cold chain whose diagnostics are recorded).
 
 Acceptance ratios (``beta`` is the chain's inverse temperature; 1 for the paper's sampler):
@@ -110,7 +113,7 @@ def _swap_rows(a, i):
     a[i + 1] = tmp
 
 
-@njit(cache=True)
+@njit(cache=False)
 def run_block(evaluate, params, betas, rho, offsets,
               u, x0, v, lr, ll, rho_cur,
               init_x, init_v, init_ll,
