@@ -22,7 +22,9 @@ def _plan(cfg, evaluator, seed=5):
 def test_inprocess_and_pool_evaluators_are_bit_identical(tiny_car):
     problem = CarHorizon(tiny_car)
     ref_state, ref_diag = _plan(tiny_car, InProcessEvaluator(problem))
-    assert ref_diag.tempered_iterations == 50  # the tempered phase and the swaps are exercised
+    # the tempered phase (hold 50, extended to temper_fraction of 300) and its swaps are exercised
+    assert ref_diag.tempered_iterations == max(50, round(tiny_car.planner.same.temper_fraction * 300))
+    assert ref_diag.accepted_swap.any()
     for workers in (1, 2):
         with PoolEvaluator(problem, workers, capacity=8) as pool:
             state, diag = _plan(tiny_car, pool)
