@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
@@ -43,7 +43,10 @@ class RecedingHorizonController:
     """PPC: particle filter + SAME planner with warm starts.
 
     ``planners`` is one :class:`SamePlanner` or a pair (first horizon, later horizons), e.g. with a
-    more exploratory sampler for the long first horizon; ``first_rho`` / ``later_rho`` are the annealing schedules (as ``(L,)`` rho arrays) of the first
+    more exploratory sampler for the long first horizon.  ``predictive(previous_posterior, u_prev,
+    y)`` builds the proposal (12) of Algorithm 2 at k >= 1; the default is the filter's mixture,
+    which ignores ``y`` (a problem whose states are partly observed exactly fills them in from y).
+    ``first_rho`` / ``later_rho`` are the annealing schedules (as ``(L,)`` rho arrays) of the first
     and the later horizons; ``warm_start`` maps the previous plan ``(N, nu)`` to the next initial
     trajectory (:mod:`ppc_flight.core.warmstart`); ``u_init`` ``(N, nu)`` starts the first horizon.
     """
@@ -51,7 +54,8 @@ class RecedingHorizonController:
     def __init__(self, particle_filter: ParticleFilter,
                  planners: SamePlanner | tuple[SamePlanner, SamePlanner],
                  first_rho: np.ndarray, later_rho: np.ndarray,
-                 warm_start: Callable[[np.ndarray], np.ndarray], u_init: np.ndarray):
+                 warm_start: Callable[[np.ndarray], np.ndarray], u_init: np.ndarray, *,
+                 predictive: Callable[[FilterState, np.ndarray, np.ndarray], Any] | None = None):
         self.filter = particle_filter
         self.first_planner, self.later_planner = (planners if isinstance(planners, tuple)
                                                   else (planners, planners))
@@ -59,6 +63,7 @@ class RecedingHorizonController:
         self.later_rho = np.asarray(later_rho, dtype=np.int64)
         self.warm_start = warm_start
         self.u_init = np.asarray(u_init, dtype=np.float64)
+        self.predictive = predictive or (lambda state, u_prev, y: particle_filter.predictive(state, u_prev))
 
     def start(self, y0: np.ndarray, rng: np.random.Generator) -> ControlStep:
         """k = 0: filter from the prior, plan the first horizon (the long one)."""
@@ -72,7 +77,7 @@ class RecedingHorizonController:
         """k >= 1: filter update with the applied ``previous.u`` and ``y_k``; warm-started plan."""
         t0 = time.perf_counter()
         posterior = self.filter.update(previous.posterior, previous.u, y, rng)
-        predictive = self.filter.predictive(previous.posterior, previous.u)
+        predictive = self.predictive(previous.posterior, previous.u, y)
         u_init = self.warm_start(previous.plan.u)
         plan, diag = self.later_planner.plan(u_init, y, predictive, posterior, self.later_rho, rng)
         return ControlStep(previous.k + 1, plan.u[0].copy(), plan, diag, posterior,

@@ -1,6 +1,6 @@
 """Closed-loop F-16 terrain following with PPC over a DEM (paper Section 5.2).
 
-At every control instant k (every 0.32 s)::
+At every control instant k (every 0.32 s), through the core's ``RecedingHorizonController``::
 
     y_k = plant observation (GPS noise on pn, pe, h; the rest exact) + actuator positions + t
     filter: optimal importance density update (ppc_flight.f16.tf_filter)
@@ -25,7 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ppc_flight.core.evaluators import InProcessEvaluator, PoolEvaluator
-from ppc_flight.core.filter import ParticleFilter, PriorMixture
+from ppc_flight.core.controller import RecedingHorizonController
+from ppc_flight.core.filter import ParticleFilter
 from ppc_flight.core.same import SamePlanner
 from ppc_flight.core.warmstart import shift_repeat_last
 from ppc_flight.f16 import stevens_lewis as sl
@@ -149,44 +150,34 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
     capacity = int(max(rho_first.max(), rho_later.max()))
     evaluator = (PoolEvaluator(problem, pc.pool_workers, capacity) if pc.evaluator == "pool"
                  else InProcessEvaluator(problem))
-    planner = SamePlanner(problem, model, pc.same, evaluator)
+    controller = RecedingHorizonController(
+        pf, SamePlanner(problem, model, pc.same, evaluator), rho_first, rho_later,
+        shift_repeat_last, initial_controls(config, y),
+        predictive=lambda post, u_prev, y_k: ObservedPredictive(model, post, u_prev, y_k))
     end_s = min(fc.duration_s, reference.duration_s - m.horizon * m.control_interval_s)
     n_steps = max(int(math.floor(end_s / m.control_interval_s + 1e-9)), 1)
     bar = Progress(n_steps, "fly", enabled=progress)
     rows = []
     compute = 0.0
-    compute_first = 0.0
     try:
-        u_prev = None
-        post = plan = None
+        step = controller.start(y, rng)
+        compute_first = step.wall_s
         for k in range(n_steps):
-            t0 = time.perf_counter()
-            if k == 0:
-                new_post = pf.initialise(y, rng)
-                predictive = PriorMixture(model)
-                plan, diag = planner.plan(initial_controls(config, y), y, predictive, new_post,
-                                          rho_first, rng)
-            else:
-                new_post = pf.update(post, u_prev, y, rng)
-                predictive = ObservedPredictive(model, post, u_prev, y)
-                plan, diag = planner.plan(shift_repeat_last(plan.u), y, predictive, new_post,
-                                          rho_later, rng)
-            dt_compute = time.perf_counter() - t0
-            compute += dt_compute
-            if k == 0:
-                compute_first = dt_compute
-            post, u_prev = new_post, plan.u[0].copy()
+            if k > 0:
+                step = controller.step(step, y, rng)
+            compute += step.wall_s
+            post, diag, u = step.posterior, step.diagnostics, step.u
             ref = problem.reference_at(y[16])
             est = post.mean()
             true = plant.state()
             dh = math.hypot(true[sl.PE] * M_PER_FT + e0 - ref[0], true[sl.PN] * M_PER_FT + n0 - ref[1])
             dv = true[sl.H] * M_PER_FT - ref[2]
             rows.append(np.concatenate([
-                [y[16]], y[:13], est[9:12], u_prev, ref, [dh, dv, post.ess, diag.rho[-1],
-                                                         diag.acceptance_control,
-                                                         diag.acceptance_state,
-                                                         diag.log_reward_chain[-1], dt_compute]]))
-            status = plant.hold(u_prev, m.control_interval_s)
+                [y[16]], y[:13], est[9:12], u, ref, [dh, dv, post.ess, diag.rho[-1],
+                                                    diag.acceptance_control,
+                                                    diag.acceptance_state,
+                                                    diag.log_reward_chain[-1], step.wall_s]]))
+            status = plant.hold(u, m.control_interval_s)
             bar.update(1, f"t={plant.t_s:6.2f}s dev h {dh:5.1f} m v {dv:+5.1f} m "
                           f"rtf {compute / max(plant.t_s, 1e-9):5.2f}")
             if status is not Status.RUNNING:
