@@ -23,30 +23,13 @@ import numpy as np
 
 from ppc_flight.config import to_dict
 from ppc_flight.errors import PPCInputError
+from ppc_flight.terrain.cli import add_route_arguments, dem_and_route
 
 HELP = "F-16 terrain following with PPC over a DEM (JSBSim plant; summary, log, Figures 5-6)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--dem", default="jacksboro",
-                        help="'jacksboro' (embedded, default), 'synthetic', or a raster file GDAL reads")
-    parser.add_argument("--crs", default=None, help="CRS of the DEM file when it has none")
-    parser.add_argument("--start", nargs=2, type=float, metavar=("LAT", "LON"),
-                        help="route start (deg); default: the DEM's default route")
-    parser.add_argument("--end", nargs=2, type=float, metavar=("LAT", "LON"),
-                        help="route end (deg); default: the DEM's default route")
-    parser.add_argument("--corridor-m", type=float, default=2000.0,
-                        help="maximum lateral deviation of the reference from the line (m, default 2000)")
-    parser.add_argument("--turn-rate-deg-s", type=float, default=10.0,
-                        help="reference turn-rate limit (deg/s, default 10)")
-    parser.add_argument("--clearance-m", type=float, default=50.0,
-                        help="reference height above ground (m, default 50)")
-    parser.add_argument("--max-climb-deg", type=float, default=15.0,
-                        help="reference climb limit (deg, default 15)")
-    parser.add_argument("--max-dive-deg", type=float, default=None,
-                        help="reference dive limit (deg, default: --max-climb-deg)")
-    parser.add_argument("--resolution-m", type=float, default=None,
-                        help="DEM cell size after reprojection (m; default 90 for jacksboro, else native)")
+    add_route_arguments(parser)
     parser.add_argument("--plant", choices=("f16", "f16sl"), default="f16",
                         help="JSBSim aircraft: stock 'f16' (model mismatch, default) or 'f16sl'")
     parser.add_argument("--config", default=None,
@@ -61,7 +44,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="replicate evaluation (default: configuration, 'structure')")
     parser.add_argument("--workers", type=int, default=1,
                         help="1: in-process evaluation (default); W > 1: a pool of W processes")
-    parser.add_argument("--seed", type=int, default=0, help="seed of plant and controller (default 0)")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="seed of plant and controller (and of --dem synthetic; default 0)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--out", default="out/fly", help="output folder (default out/fly)")
 
@@ -90,7 +74,6 @@ def run(args: argparse.Namespace) -> int:
     from ppc_flight.f16.fly import STEP_COLUMNS, fly
     from ppc_flight.f16.plant import LOG_COLUMNS, PlantConfig
     from ppc_flight.f16.tf_figures import figure5, figure6
-    from ppc_flight.terrain.cli import dem_and_route
     from ppc_flight.terrain.reference import ReferenceConfig, make_reference
     from ppc_flight.terrain.route import terrain_for_route
     from ppc_flight.util.io import write_json_atomic

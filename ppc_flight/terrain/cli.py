@@ -24,19 +24,18 @@ HELP = "terrain-following reference trajectory over a DEM (CSV, GeoJSON, summary
 _SYNTHETIC_INSET_M = 3000.0
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
+def add_route_arguments(parser: argparse.ArgumentParser) -> None:
+    """The DEM and route options shared by ``terrain-ref`` and ``fly``."""
     parser.add_argument("--dem", default="jacksboro",
                         help="'jacksboro' (embedded, default), 'synthetic', or a raster file GDAL reads")
     parser.add_argument("--crs", default=None,
                         help="CRS of the DEM file when it has none (or to override it), e.g. EPSG:4326")
-    parser.add_argument("--seed", type=int, default=0, help="seed of --dem synthetic (default 0)")
     parser.add_argument("--start", nargs=2, type=float, metavar=("LAT", "LON"),
                         help="start point (deg); default: the DEM's default route")
     parser.add_argument("--end", nargs=2, type=float, metavar=("LAT", "LON"),
                         help="end point (deg); default: the DEM's default route")
     parser.add_argument("--corridor-m", type=float, default=2000.0,
                         help="maximum lateral deviation from the straight line (m, default 2000)")
-    parser.add_argument("--speed-kmh", type=float, default=600.0, help="ground speed (km/h, default 600)")
     parser.add_argument("--turn-rate-deg-s", type=float, default=10.0,
                         help="maximum turn rate (deg/s, default 10)")
     parser.add_argument("--clearance-m", type=float, default=50.0,
@@ -47,6 +46,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="maximum dive angle (deg, default: --max-climb-deg)")
     parser.add_argument("--resolution-m", type=float, default=None,
                         help="grid cell size after reprojection (m; default 90 for jacksboro, else native)")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_route_arguments(parser)
+    parser.add_argument("--seed", type=int, default=0, help="seed of --dem synthetic (default 0)")
+    parser.add_argument("--speed-kmh", type=float, default=600.0, help="ground speed (km/h, default 600)")
     parser.add_argument("--lateral-step-m", type=float, default=0.0,
                         help="DP lateral node spacing (m; default: the grid cell size)")
     parser.add_argument("--stage-m", type=float, default=0.0,
