@@ -57,6 +57,8 @@ def test_table_grids_and_shapes():
 def test_engine_pieces():
     assert sl.tgear(0.77) == pytest.approx(50.0, abs=0.01)
     assert sl.tgear(1.0) == pytest.approx(100.0)
+    for t in (0.1, 0.5, 0.76, 0.9, 1.0):
+        assert sl.tgear_inverse(sl.tgear(t)) == pytest.approx(t, abs=1e-12)
     assert sl.power_rate(90.0, sl.tgear(0.9)) == pytest.approx(5.0 * (sl.tgear(0.9) - 90.0))
     assert sl.power_rate(20.0, 80.0) == pytest.approx((1.9 - 0.036 * 40.0) * 40.0)  # to 60
     assert sl.power_rate(60.0, 10.0) == pytest.approx(5.0 * (40.0 - 60.0))

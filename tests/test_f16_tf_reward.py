@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ppc_flight.f16 import stevens_lewis as sl
-from ppc_flight.f16.tf_problem import load_factor, position_penalty, state_penalty
+from ppc_flight.f16.tf_problem import load_factor, position_penalty, state_penalty, terrain_view
 from f16_tf_cases import GROUND_M, VT_FPS, flat_terrain, small_config, straight_problem
 
 FT = 0.3048
@@ -20,7 +20,7 @@ def case():
 
 
 def _pos(problem, pn_ft, pe_ft, h_ft, t_s):
-    return position_penalty(pn_ft, pe_ft, h_ft, t_s, problem.params)
+    return position_penalty(pn_ft, pe_ft, h_ft, t_s, problem.params, terrain_view(problem.params))
 
 
 def test_position_terms_zero_on_reference_and_quadratic_off_it(case):

@@ -102,7 +102,6 @@ class DPResult:
 
 class _Lattice:
     def __init__(self, cfg: CarHillConfig, bound_mode: str, cells: tuple[int, int], levels: int):
-        self.cfg = cfg
         self.p = dynamics.pack_params(cfg.model, cfg.reward, bound_mode)
         self.nz, self.nzd = cells
         self.dz = (LATTICE_Z[1] - LATTICE_Z[0]) / self.nz
@@ -116,9 +115,10 @@ class _Lattice:
                       self.dz, self.dzd, self.nz, self.nzd, self.cell_best, keep_first)
 
 
-def _backtrack(x0, history, last_index, controls):
+def _backtrack(history, last_index, controls):
+    """The control sequence ``(n, 1)`` that reached ``last_index`` of the last stage."""
     u, idx = [], last_index
-    for parents, ctrls, states in reversed(history):
+    for parents, ctrls in reversed(history):
         u.append(controls[ctrls[idx]])
         idx = parents[idx]
     return np.array(u[::-1])[:, None]
@@ -143,9 +143,9 @@ def horizon_optimum(cfg: CarHillConfig, x0=None, *, cells=(400, 400), levels=41)
         states, acc, parent, ctrl = lat.stage(states, acc, False)
         if states.shape[0] == 0:
             raise RuntimeError("no feasible trajectory on the DP lattice")
-        history.append((parent, ctrl, states))
+        history.append((parent, ctrl))
     best = int(np.argmax(acc))
-    u = _backtrack(x0, history, best, lat.controls)
+    u = _backtrack(history, best, lat.controls)
     return DPResult(float(acc[best]), u, _rollout_states(cfg, x0, u, cfg.reward.constraint),
                     cells, levels)
 
@@ -161,10 +161,10 @@ def minimum_time(cfg: CarHillConfig, x0=None, *, cells=(400, 400), levels=41,
     history = []
     for step in range(1, max_steps + 1):
         states, acc, parent, ctrl = lat.stage(states, acc, True)
-        history.append((parent, ctrl, states))
+        history.append((parent, ctrl))
         inside = np.flatnonzero(_in_goal(states, gz, gzd, e.goal_z_tol, e.goal_zdot_tol))
         if inside.size:
-            u = _backtrack(x0, history, int(inside[0]), lat.controls)
+            u = _backtrack(history, int(inside[0]), lat.controls)
             return DPResult(step * cfg.model.control_interval_s, u,
                             _rollout_states(cfg, x0, u, cfg.model.plant_bounds), cells, levels)
     return DPResult(np.inf, np.zeros((0, 1)), x0[None], cells, levels)

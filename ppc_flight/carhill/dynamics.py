@@ -22,14 +22,14 @@ import numpy as np
 from numba import njit
 
 P_DT, P_SUB, P_MASS, P_G, P_FRIC_MODE, P_ZLO, P_ZHI, P_ZDLO, P_ZDHI, P_BOUND, P_PEN_W, \
-    P_GOAL_Z, P_GOAL_ZD, P_QZ, P_QZD, P_UMAX = range(16)
-N_PARAMS = 16
+    P_GOAL_Z, P_GOAL_ZD, P_QZ, P_QZD = range(15)
+N_PARAMS = 15
 BOUND_MODES = {"none": 0, "reject": 1, "penalty": 2, "clamp": 3}
 FRICTION_MODES = {"position": 0, "coulomb": 1}
 
 
 def pack_params(model, reward, bound_mode: str) -> np.ndarray:
-    """The ``(16,)`` parameter vector of the kernels from the model/reward configs."""
+    """The ``(15,)`` parameter vector of the kernels from the model/reward configs."""
     p = np.zeros(N_PARAMS)
     p[P_DT], p[P_SUB], p[P_MASS], p[P_G] = model.dt_s, model.substeps, model.mass_kg, model.g_mps2
     p[P_FRIC_MODE] = FRICTION_MODES[model.friction]
@@ -39,7 +39,6 @@ def pack_params(model, reward, bound_mode: str) -> np.ndarray:
     p[P_PEN_W] = reward.penalty_weight
     p[P_GOAL_Z], p[P_GOAL_ZD] = reward.goal
     p[P_QZ], p[P_QZD] = reward.q
-    p[P_UMAX] = model.u_max
     return p
 
 

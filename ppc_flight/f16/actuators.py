@@ -39,7 +39,6 @@ from numba import njit
 
 from ppc_flight.config import param, validate
 
-N_CONTROLS = 4
 CONTROL_NAMES = ("throttle", "elevator_deg", "aileron_deg", "rudder_deg")
 
 

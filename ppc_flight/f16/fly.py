@@ -91,6 +91,7 @@ class Flight:
     compute_first_s: float
     compute_s: float
     wall_s: float
+    control_interval_s: float
 
     def column(self, name: str) -> np.ndarray:
         return self.plant_log[:, LOG_COLUMNS.index(name)]
@@ -120,7 +121,8 @@ class Flight:
             "compute_first_horizon_s": self.compute_first_s,
             "compute_per_later_horizon_s": float(later.mean()) if later.size else math.nan,
             "realtime_factor": self.compute_s / duration if duration > 0 else math.nan,
-            "realtime_factor_later": (float(later.mean()) / 0.32 if later.size else math.nan),
+            "realtime_factor_later": (float(later.mean()) / self.control_interval_s
+                                      if later.size else math.nan),
             "wall_s": self.wall_s,
         }
 
@@ -192,4 +194,4 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
                         np.interp(t_log, reference.t_s, reference.alt_m)], axis=1)
     status = "ok" if plant.status is Status.RUNNING else plant.status.value
     return Flight(status, plant.status_detail, np.array(rows), log, ref_log, e0, n0,
-                  compute_first, compute, time.perf_counter() - t_wall)
+                  compute_first, compute, time.perf_counter() - t_wall, m.control_interval_s)

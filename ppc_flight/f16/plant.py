@@ -60,7 +60,6 @@ import math
 from array import array
 from dataclasses import dataclass, field
 from enum import Enum
-from pathlib import Path
 
 import jsbsim
 import numpy as np
@@ -71,11 +70,11 @@ from ppc_flight.errors import PPCInputError
 from ppc_flight.f16 import stevens_lewis as sl
 from ppc_flight.f16.actuators import CONTROL_NAMES, ActuatorConfig, actuator_step
 from ppc_flight.f16.frames import FT_PER_M, LocalFrame
+from ppc_flight.f16.jsbsim_f16sl import AIRCRAFT_DIR
 from ppc_flight.terrain.sampling import bilinear_elevation
 
 AIRCRAFT = ("f16", "f16sl")
 #: JSBSim aircraft path holding ``f16sl`` (this repository's ``aircraft/``).
-AIRCRAFT_DIR = Path(__file__).resolve().parents[2] / "aircraft"
 STATE_NAMES = sl.STATE_NAMES
 VT, ALPHA, BETA, PHI, THETA, PSI, P, Q, R, PN, PE, H, POW = (sl.VT, sl.ALPHA, sl.BETA, sl.PHI,
                                                             sl.THETA, sl.PSI, sl.P, sl.Q, sl.R,
@@ -382,9 +381,8 @@ class F16Plant:
         """The trimmed controls (4,) in the book's units, read back from JSBSim."""
         io = self._io
         thr, el, ail, rdr = (self._fdm[name] for name in io.trimmed)
-        if self.config.aircraft == "f16":   # invert tgear(thtl) / 50
-            pw = 50.0 * thr
-            thr = pw / 64.94 if pw <= 50.0 else (pw + 117.38) / 217.38
+        if self.config.aircraft == "f16":   # the stock engine reads tgear(thtl) / 50
+            thr = sl.tgear_inverse(50.0 * thr)
         g_el, g_ail, g_rdr = io.gains
         return np.array([thr, el / g_el, ail / g_ail, rdr / g_rdr])
 

@@ -216,6 +216,12 @@ def tgear(throttle):
     return 217.38 * throttle - 117.38
 
 
+def tgear_inverse(power):
+    """The throttle setting whose :func:`tgear` is ``power`` (0-100), split at power 50 (the book's
+    two pieces meet there to within 0.004)."""
+    return power / 64.94 if power <= 50.0 else (power + 117.38) / 217.38
+
+
 @njit(cache=True)
 def power_rate(pow_actual, pow_command):
     """Power-level derivative (1/s) with the book's afterburner logic (``PDOT``, ``RTAU``)."""

@@ -65,7 +65,6 @@ from ppc_flight.f16.tf_config import TFConfig
 from ppc_flight.terrain.sampling import bilinear_elevation
 
 NX_TF = 18
-SURFACES = slice(13, 16)
 T_S = 16
 H_ATM = 17
 NAV = np.array([sl.PN, sl.PE, sl.H])
@@ -80,7 +79,8 @@ _HEADER = 40
 _CACHE_SLOTS = 2
 
 
-def _slot_size(n: int) -> int:
+@njit(cache=True)
+def _slot_size(n):
     """Memo slot: [last use, shared penalty, u (n*4), shared states key (NX_TF), states (n*13)]."""
     return 2 + 4 * n + NX_TF + 13 * n
 
@@ -233,9 +233,17 @@ def state_penalty(s, nz, params):
 
 
 @njit(cache=True)
-def position_penalty(pn, pe, h, t, params):
+def terrain_view(params):
+    """The DEM grid packed into ``params``, as a ``(rows, cols)`` view."""
+    oz, nr, nc = int(params[_OFF_Z]), int(params[_NR]), int(params[_NC])
+    return params[oz:oz + nr * nc].reshape((nr, nc))
+
+
+@njit(cache=True)
+def position_penalty(pn, pe, h, t, params, z):
     """Reference deviation, below-reference and ground-clearance terms of one point
-    (``pn, pe, h`` ft in the frame, ``t`` s since the reference start)."""
+    (``pn, pe, h`` ft in the frame, ``t`` s since the reference start); ``z`` is
+    :func:`terrain_view` of ``params`` (built once per kernel call, not per point)."""
     e = pe * M_PER_FT + params[_E0]
     n = pn * M_PER_FT + params[_N0]
     alt = h * M_PER_FT
@@ -257,9 +265,6 @@ def position_penalty(pn, pe, h, t, params):
     dv = alt - ra
     c = ((e - re) ** 2 + (n - rn) ** 2) / params[_HS] ** 2 + (dv / params[_VS]) ** 2
     c += _hinge(-dv - params[_BL], params[_BS])
-    oz = int(params[_OFF_Z])
-    z = params[oz:oz + int(params[_NR]) * int(params[_NC])].reshape((int(params[_NR]),
-                                                                      int(params[_NC])))
     ground = bilinear_elevation(z, params[_TX0], params[_TY0], params[_TDX], params[_TDY], e, n)
     if ground != ground:
         return c + params[_OFFDEM]
@@ -273,7 +278,7 @@ def _memo_slot(xn, u, params):
     n = u.shape[0]
     if n != int(params[_CACHE_N]):
         return -1
-    size = 2 + 17 * n + NX_TF
+    size = _slot_size(n)
     for s in range(_CACHE_SLOTS):
         o = int(params[_OFF_CACHE]) + s * size
         if params[o] < 0.0:
@@ -299,7 +304,7 @@ def _memo_store(xn, u, states, shared, params):
     n = u.shape[0]
     if n != int(params[_CACHE_N]):
         return
-    size = 2 + 17 * n + NX_TF
+    size = _slot_size(n)
     o = int(params[_OFF_CACHE])
     for s in range(1, _CACHE_SLOTS):
         os_ = int(params[_OFF_CACHE]) + s * size
@@ -329,6 +334,7 @@ def tf_log_reward(x0, v, u, params, out):
     states = np.empty((n, 13))
     nz = np.empty(n)
     surf = np.empty(3)
+    z = terrain_view(params)
     if params[_STRUCT] > 0.5:
         xn = x0[0].copy()
         xn[9] = 0.0
@@ -355,7 +361,7 @@ def tf_log_reward(x0, v, u, params, out):
                 de += v[b, i, 1]
                 dh += v[b, i, 2]
                 c += position_penalty(states[i, 9] + dn, states[i, 10] + de, states[i, 11] + dh,
-                                      x0[b, T_S] + dtc * (i + 1), params)
+                                      x0[b, T_S] + dtc * (i + 1), params, z)
             out[b] = -c
     else:
         for b in range(nb):
@@ -364,7 +370,7 @@ def tf_log_reward(x0, v, u, params, out):
             for i in range(n):
                 c += state_penalty(states[i], nz[i], params)
                 c += position_penalty(states[i, 9], states[i, 10], states[i, 11],
-                                      x0[b, T_S] + dtc * (i + 1), params)
+                                      x0[b, T_S] + dtc * (i + 1), params, z)
             out[b] = -c
 
 

@@ -102,6 +102,8 @@ def dem_and_route(args: argparse.Namespace, out: Path):
     """``(dem, start, end)``: the DEM name/path and the route, defaults filled in."""
     from ppc_flight.terrain.jacksboro import DEFAULT_ROUTE
 
+    if args.seed < 0:
+        raise PPCInputError(f"--seed = {args.seed} is out of range: allowed [0, inf)")
     if (args.start is None) != (args.end is None):
         raise PPCInputError("give both --start LAT LON and --end LAT LON, or neither (default route)")
     dem = args.dem

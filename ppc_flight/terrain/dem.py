@@ -292,10 +292,12 @@ def open_dem(path: Path, crs: object = None):
         yield src, src_crs
 
 
-def dem_footprint(path: str | Path, crs: object = None) -> tuple[CRS, tuple[float, float, float, float]]:
-    """``(crs, (left, bottom, right, top))`` of a raster file, without reading its pixels."""
+def dem_footprint(path: str | Path, crs: object = None
+                  ) -> tuple[CRS, tuple[float, float, float, float], float]:
+    """``(crs, (left, bottom, right, top), native cell size in m)`` of a raster file, without
+    reading its pixels."""
     with open_dem(Path(path), crs) as (src, src_crs):
-        return src_crs, tuple(src.bounds)
+        return src_crs, tuple(src.bounds), _native_resolution_m(src, src_crs)
 
 
 def footprint_contains(src_crs: CRS, bounds, lon_deg, lat_deg) -> np.ndarray:

@@ -1,7 +1,7 @@
 r"""Smooth ground track: the DP polyline with every vertex replaced by its tangent circular arc.
 
 At an interior vertex P_k between unit directions ``w_{k-1}`` and ``w_k`` turning by ``theta_k``
-(signed, positive = left), the arc of radius R starts ``t_k = R tan(|theta_k| / 2)`` before P_k and
+(signed, positive = right/clockwise), the arc of radius R starts ``t_k = R tan(|theta_k| / 2)`` before P_k and
 ends ``t_k`` after it.  :mod:`~ppc_flight.terrain.lateral` guarantees ``t_k <= L / 2`` on both
 adjacent segments, so arcs never overlap and the track is made of straight pieces and arcs of radius
 R: its turn rate at ground speed V is 0 or exactly ``V / R``.  Arcs lie inside the polyline's convex

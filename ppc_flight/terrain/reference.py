@@ -190,7 +190,7 @@ def make_reference(terrain, start_latlon, end_latlon, config: ReferenceConfig = 
     vertices = np.stack(grid.points(np.arange(grid.n_stages + 1), j), axis=1)
     ref, min_agl = _profile(terrain, vertices, config)
     straight, _ = _profile(terrain, np.array(ends), config)
-    u, v = grid.axes
+    _, v = grid.axes
     lateral = (ref.east_m - ends[0][0]) * v[0] + (ref.north_m - ends[0][1]) * v[1]
     info = ReferenceInfo(grid, j, vertices, dp_cost, straight_cost, straight, min_agl,
                          float(np.abs(lateral).max()), time.perf_counter() - t0)

@@ -42,7 +42,7 @@ def terrain_for_route(dem: str | Path, crs: object, start_latlon, end_latlon, co
         if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
             raise PPCInputError(f"{name} = ({lat}, {lon}) is not a valid LAT LON in degrees")
     path = dem_path(str(dem))
-    src_crs, src_bounds = dem_footprint(path, crs)
+    src_crs, src_bounds, native_m = dem_footprint(path, crs)
     inside = footprint_contains(src_crs, src_bounds, [lon_a, lon_b], [lat_a, lat_b])
     for name, lat, lon, ok in (("start", lat_a, lon_a, inside[0]), ("end", lat_b, lon_b, inside[1])):
         if not ok:
@@ -57,7 +57,7 @@ def terrain_for_route(dem: str | Path, crs: object, start_latlon, end_latlon, co
                         for i in (0, 1) for s in (-1.0, 1.0)])
     if resolution_m is None and str(dem) == "jacksboro":
         resolution_m = 90.0
-    margin = _MARGIN_CELLS * (resolution_m or 100.0)
+    margin = _MARGIN_CELLS * (resolution_m or native_m)
     bounds = (corners[:, 0].min() - margin, corners[:, 1].min() - margin,
               corners[:, 0].max() + margin, corners[:, 1].max() + margin)
     return Terrain.from_file(path, crs, local_crs=local, bounds_local=bounds,

@@ -12,7 +12,7 @@ import json
 import os
 import tempfile
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 
 def write_json_atomic(path: str | Path, obj: Any) -> None:
@@ -64,6 +64,3 @@ class JsonLines:
             fh.write(json.dumps(record) + "\n")
             fh.flush()
             os.fsync(fh.fileno())
-
-    def __iter__(self) -> Iterator[dict]:
-        return iter(self.read())
