@@ -23,7 +23,7 @@ import numpy as np
 
 from ppc_flight.config import to_dict
 from ppc_flight.errors import PPCInputError
-from ppc_flight.terrain.cli import add_route_arguments, dem_and_route
+from ppc_flight.terrain.cli import add_route_arguments, route_reference
 
 HELP = "F-16 terrain following with PPC over a DEM (JSBSim plant; summary, log, Figures 5-6)"
 
@@ -74,23 +74,11 @@ def run(args: argparse.Namespace) -> int:
     from ppc_flight.f16.fly import STEP_COLUMNS, fly
     from ppc_flight.f16.plant import LOG_COLUMNS, PlantConfig
     from ppc_flight.f16.tf_figures import figure5, figure6
-    from ppc_flight.terrain.reference import ReferenceConfig, make_reference
-    from ppc_flight.terrain.route import terrain_for_route
     from ppc_flight.util.io import write_json_atomic
 
     cfg = _config(args)
-    ref_cfg = ReferenceConfig(
-        corridor_m=args.corridor_m, speed_kmh=cfg.flight.speed_kmh,
-        turn_rate_deg_s=args.turn_rate_deg_s, clearance_m=args.clearance_m,
-        max_climb_deg=args.max_climb_deg,
-        max_dive_deg=args.max_climb_deg if args.max_dive_deg is None else args.max_dive_deg)
-    if args.resolution_m is not None and not (1.0 <= args.resolution_m <= 5000.0):
-        raise PPCInputError(f"--resolution-m = {args.resolution_m} is out of range: allowed [1, 5000]")
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    dem, start, end = dem_and_route(args, out)
-    terrain = terrain_for_route(dem, args.crs, start, end, ref_cfg.corridor_m, args.resolution_m)
-    reference, _ = make_reference(terrain, start, end, ref_cfg)
+    ref_cfg, dem, start, end, terrain, reference, _ = route_reference(args, out, cfg.flight.speed_kmh)
     plant_cfg = PlantConfig(aircraft=args.plant)
     flight = fly(cfg, terrain, reference, plant_cfg, args.seed, progress=not args.quiet)
     summary = flight.summary()

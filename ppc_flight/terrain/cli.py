@@ -61,26 +61,36 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="out/terrain-ref", help="output folder (default out/terrain-ref)")
 
 
-def run(args: argparse.Namespace) -> int:
-    from ppc_flight.terrain.output import plot_reference, summarise, write_csv, write_geojson
+def route_reference(args: argparse.Namespace, out: Path, speed_kmh: float, **config_fields):
+    """From the options of :func:`add_route_arguments`: ``(config, dem, start, end, terrain,
+    reference, info)`` -- the validated ReferenceConfig (``config_fields`` add e.g. DP spacings),
+    the DEM and route, the reprojected terrain and the reference trajectory."""
     from ppc_flight.terrain.reference import ReferenceConfig, make_reference
     from ppc_flight.terrain.route import terrain_for_route
 
-    t0 = time.perf_counter()
     config = ReferenceConfig(
-        corridor_m=args.corridor_m, speed_kmh=args.speed_kmh, turn_rate_deg_s=args.turn_rate_deg_s,
+        corridor_m=args.corridor_m, speed_kmh=speed_kmh, turn_rate_deg_s=args.turn_rate_deg_s,
         clearance_m=args.clearance_m, max_climb_deg=args.max_climb_deg,
         max_dive_deg=args.max_climb_deg if args.max_dive_deg is None else args.max_dive_deg,
-        lateral_step_m=args.lateral_step_m, stage_m=args.stage_m)
-    if args.dt_s < 0.0:
-        raise PPCInputError(f"--dt-s = {args.dt_s} must be >= 0 (0 = every track node)")
+        **config_fields)
     if args.resolution_m is not None and not (1.0 <= args.resolution_m <= 5000.0):
         raise PPCInputError(f"--resolution-m = {args.resolution_m} is out of range: allowed [1, 5000]")
-    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     dem, start, end = dem_and_route(args, out)
     terrain = terrain_for_route(dem, args.crs, start, end, config.corridor_m, args.resolution_m)
-    ref, info = make_reference(terrain, start, end, config)
+    reference, info = make_reference(terrain, start, end, config)
+    return config, dem, start, end, terrain, reference, info
+
+
+def run(args: argparse.Namespace) -> int:
+    from ppc_flight.terrain.output import plot_reference, summarise, write_csv, write_geojson
+
+    t0 = time.perf_counter()
+    if args.dt_s < 0.0:
+        raise PPCInputError(f"--dt-s = {args.dt_s} must be >= 0 (0 = every track node)")
+    out = Path(args.out)
+    config, dem, start, end, terrain, ref, info = route_reference(
+        args, out, args.speed_kmh, lateral_step_m=args.lateral_step_m, stage_m=args.stage_m)
     info_compute_s = time.perf_counter() - t0
     table = ref.resample(args.dt_s) if args.dt_s > 0.0 else ref
     write_csv(out / "reference.csv", table)
