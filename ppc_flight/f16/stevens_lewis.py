@@ -259,9 +259,11 @@ def thrust(pow_level, h_ft, mach, model):
 
 # ----------------------------------------------------------------------------- the derivative
 @njit(cache=True)
-def xdot_row(x, u, model, out):
+def xdot_row(x, u, model, out, h_atm=np.nan):
     """State derivative of one row: ``x`` (13,), ``u`` (4,), ``model`` from :func:`model_vector`;
-    writes ``out`` (13,) (which may not alias ``x``).  Callable from other numba kernels."""
+    writes ``out`` (13,) (which may not alias ``x``).  ``h_atm`` (ft), if given, replaces the
+    altitude in the atmosphere and the engine (the only places h enters; NaN: ``x``'s own).
+    Callable from other numba kernels."""
     vt = x[0]
     alpha = x[1] * 57.29577951308232
     beta = x[2] * 57.29577951308232
@@ -271,7 +273,7 @@ def xdot_row(x, u, model, out):
     p = x[6]
     q = x[7]
     r = x[8]
-    alt = x[11]
+    alt = x[11] if h_atm != h_atm else h_atm
     el = u[1]
     dail = u[2] / 20.0
     drdr = u[3] / 30.0
@@ -385,24 +387,25 @@ def _xdot_batch(x, u, model, out):
 
 
 @njit(cache=True)
-def rk4_step(x, u, model, dt, out, work):
+def rk4_step(x, u, model, dt, out, work, h_atm=np.nan):
     """One classical RK4 step of length ``dt`` s with ``u`` held: ``x`` (13,) -> ``out`` (13,)
-    (``out`` may be ``x``).  ``work`` is (5, 13) scratch.  Callable from other numba kernels."""
+    (``out`` may be ``x``).  ``work`` is (5, 13) scratch; ``h_atm`` as in :func:`xdot_row`.
+    Callable from other numba kernels."""
     k1 = work[0]
     k2 = work[1]
     k3 = work[2]
     k4 = work[3]
     xt = work[4]
-    xdot_row(x, u, model, k1)
+    xdot_row(x, u, model, k1, h_atm)
     for j in range(NX):
         xt[j] = x[j] + 0.5 * dt * k1[j]
-    xdot_row(xt, u, model, k2)
+    xdot_row(xt, u, model, k2, h_atm)
     for j in range(NX):
         xt[j] = x[j] + 0.5 * dt * k2[j]
-    xdot_row(xt, u, model, k3)
+    xdot_row(xt, u, model, k3, h_atm)
     for j in range(NX):
         xt[j] = x[j] + dt * k3[j]
-    xdot_row(xt, u, model, k4)
+    xdot_row(xt, u, model, k4, h_atm)
     h6 = dt / 6.0
     for j in range(NX):
         out[j] = x[j] + h6 * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j])

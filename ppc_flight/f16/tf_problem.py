@@ -124,38 +124,6 @@ def pack_params(config: TFConfig, terrain, ref_east_m: np.ndarray, ref_north_m: 
 
 # ----------------------------------------------------------------------------- dynamics
 @njit(cache=True)
-def _deriv(x, u, model, h_atm, out, tmp):
-    """Stevens-Lewis derivative of ``x`` (13,) with the atmosphere at ``h_atm`` ft (NaN: at
-    ``x``'s own altitude; the derivative depends on h only through the atmosphere)."""
-    if h_atm != h_atm:
-        sl.xdot_row(x, u, model, out)
-    else:
-        for j in range(13):
-            tmp[j] = x[j]
-        tmp[11] = h_atm
-        sl.xdot_row(tmp, u, model, out)
-
-
-@njit(cache=True)
-def _rk4(x, u, model, dt, h_atm, work):
-    """One classical RK4 step of ``x`` (13,) in place; ``work`` (6, 13) scratch."""
-    k1, k2, k3, k4, xt, tmp = work[0], work[1], work[2], work[3], work[4], work[5]
-    _deriv(x, u, model, h_atm, k1, tmp)
-    for j in range(13):
-        xt[j] = x[j] + 0.5 * dt * k1[j]
-    _deriv(xt, u, model, h_atm, k2, tmp)
-    for j in range(13):
-        xt[j] = x[j] + 0.5 * dt * k2[j]
-    _deriv(xt, u, model, h_atm, k3, tmp)
-    for j in range(13):
-        xt[j] = x[j] + dt * k3[j]
-    _deriv(xt, u, model, h_atm, k4, tmp)
-    h6 = dt / 6.0
-    for j in range(13):
-        x[j] += h6 * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j])
-
-
-@njit(cache=True)
 def load_factor(x, xdot, g):
     """Normal load factor ``nz`` (g, +1 in level flight) of state ``x`` (13,) with derivative
     ``xdot`` (13,): ``-(body-z specific force) / g``, with ``wdot`` from ``VTdot, alphadot, betadot``."""
@@ -191,7 +159,7 @@ def rollout(x_init, v_row, add_noise, u, params, states, nz, surfaces):
         pos[0, j + 1] = x_init[13 + j]
     cmd = np.empty((1, 4))
     ue = np.empty(4)
-    work = np.empty((6, 13))
+    work = np.empty((5, 13))
     xd = np.empty(13)
     for i in range(u.shape[0]):
         for j in range(4):
@@ -202,14 +170,14 @@ def rollout(x_init, v_row, add_noise, u, params, states, nz, surfaces):
             ue[1] = pos[0, 1]
             ue[2] = pos[0, 2] * ail
             ue[3] = pos[0, 3] * rud
-            _rk4(x, ue, model, dt, h_atm, work)
+            sl.rk4_step(x, ue, model, dt, x, work, h_atm)
         if add_noise:
             x[9] += v_row[i, 0]
             x[10] += v_row[i, 1]
             x[11] += v_row[i, 2]
         for j in range(13):
             states[i, j] = x[j]
-        _deriv(x, ue, model, h_atm, xd, work[5])
+        sl.xdot_row(x, ue, model, xd, h_atm)
         nz[i] = load_factor(x, xd, g)
     for j in range(3):
         surfaces[j] = pos[0, j + 1]
