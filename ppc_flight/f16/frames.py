@@ -64,15 +64,20 @@ def _poly_en_conv(coef_e, coef_n, exps, dlat_s, dlon_s):
     return e, n, math.atan2(de_dlat, dn_dlat)
 
 
+@njit(cache=True)
+def _poly_en_conv_batch(coef_e, coef_n, exps, dlat_s, dlon_s):
+    """:func:`_poly_en_conv` over arrays ``dlat_s``, ``dlon_s`` (B,); returns three (B,) arrays."""
+    e = np.empty(dlat_s.shape[0])
+    n = np.empty(dlat_s.shape[0])
+    conv = np.empty(dlat_s.shape[0])
+    for b in range(dlat_s.shape[0]):
+        e[b], n[b], conv[b] = _poly_en_conv(coef_e, coef_n, exps, dlat_s[b], dlon_s[b])
+    return e, n, conv
+
+
 def _design(dlat_s: np.ndarray, dlon_s: np.ndarray) -> np.ndarray:
     """(B, n_terms) monomials of the scaled offsets (B,)."""
     return dlat_s[:, None] ** _EXPONENTS[:, 0] * dlon_s[:, None] ** _EXPONENTS[:, 1]
-
-
-def _design_dlat(dlat_s: np.ndarray, dlon_s: np.ndarray) -> np.ndarray:
-    """(B, n_terms) derivatives of the monomials with respect to the scaled latitude offset."""
-    i, k = _EXPONENTS[:, 0], _EXPONENTS[:, 1]
-    return i * dlat_s[:, None] ** np.maximum(i - 1, 0) * dlon_s[:, None] ** k
 
 
 class LocalFrame:
@@ -135,12 +140,12 @@ class LocalFrame:
         return float(max(np.max(np.abs(fe - e)), np.max(np.abs(fn - n))))
 
     def lonlat_to_en_conv(self, lat_deg, lon_deg):
-        """Grid ``(east_m, north_m, conv_rad)`` of geodetic ``lat_deg``, ``lon_deg`` (arrays)."""
-        dlat, dlon = (np.atleast_1d(v).ravel() for v in self._scaled(lat_deg, lon_deg))
-        a = _design(dlat, dlon)
-        d = _design_dlat(dlat, dlon)
-        return (a @ self.coef_e + self.centre_east_m, a @ self.coef_n + self.centre_north_m,
-                np.arctan2(d @ self.coef_e, d @ self.coef_n))
+        """Grid ``(east_m, north_m, conv_rad)`` of geodetic ``lat_deg``, ``lon_deg`` (arrays), by
+        the same compiled polynomial as the plant's per-step :meth:`navigation`."""
+        dlat, dlon = (np.atleast_1d(np.asarray(v, dtype=np.float64)).ravel()
+                      for v in self._scaled(lat_deg, lon_deg))
+        e, n, conv = _poly_en_conv_batch(self.coef_e, self.coef_n, _EXPONENTS, dlat, dlon)
+        return e + self.centre_east_m, n + self.centre_north_m, conv
 
     def navigation(self, lat_deg: float, lon_deg: float):
         """``(pn_ft, pe_ft, conv_rad)`` for one position (scalars; the plant's per-step path)."""
