@@ -25,7 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ppc_flight.f16 import stevens_lewis as sl
+from ppc_flight.aircraft import stevens_lewis as sl
+from ppc_flight.aircraft.trim import trim_level
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from f16_numpy_reference import xdot_numpy  # noqa: E402
@@ -63,7 +64,7 @@ def main() -> int:
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
 
     rng = np.random.default_rng(np.random.SeedSequence(2024))
-    trim = sl.trim_level(502.0, 0.0)
+    trim = trim_level(502.0, 0.0)
     model = sl.model_vector()
 
     def batch(b):

@@ -23,13 +23,14 @@ import numpy as np
 from ppc_flight.core.evaluators import InProcessEvaluator, PoolEvaluator
 from ppc_flight.core.filter import ParticleFilter, PriorMixture
 from ppc_flight.core.same import SamePlanner
-from ppc_flight.f16 import stevens_lewis as sl
-from ppc_flight.f16.fly import build_problem
-from ppc_flight.f16.frames import LocalFrame
-from ppc_flight.f16.plant import PlantConfig
-from ppc_flight.f16.tf_config import load_config
-from ppc_flight.f16.tf_filter import OptimalProposal, TFStateSpace
-from ppc_flight.f16.tf_problem import NAV, NX_TF
+from ppc_flight.aircraft import stevens_lewis as sl
+from ppc_flight.aircraft.trim import trim_level
+from ppc_flight.terrain_following.flight import build_problem
+from ppc_flight.aircraft.frames import LocalFrame
+from ppc_flight.aircraft.jsbsim_plant import PlantConfig
+from ppc_flight.terrain_following.config import load_config
+from ppc_flight.terrain_following.filter import OptimalProposal, TFStateSpace
+from ppc_flight.terrain_following.problem import NAV, NX_TF
 from ppc_flight.terrain.jacksboro import DEFAULT_ROUTE
 from ppc_flight.terrain.reference import ReferenceConfig, make_reference
 from ppc_flight.terrain.route import terrain_for_route
@@ -41,7 +42,7 @@ def _setup(cfg):
     e0, n0 = float(ref.east_m[0]), float(ref.north_m[0])
     frame = LocalFrame(terrain, 0.5 * (e0 + ref.east_m[-1]), 0.5 * (n0 + ref.north_m[-1]),
                        origin_east_m=e0, origin_north_m=n0)
-    trim = sl.trim_level(cfg.flight.speed_kmh / 3.6 / 0.3048, float(ref.alt_m[0]) / 0.3048)
+    trim = trim_level(cfg.flight.speed_kmh / 3.6 / 0.3048, float(ref.alt_m[0]) / 0.3048)
     x = np.zeros(NX_TF)
     x[:13] = trim.x
     x[sl.PN] = x[sl.PE] = 0.0

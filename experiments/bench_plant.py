@@ -22,7 +22,7 @@ from pathlib import Path
 import jsbsim
 import numpy as np
 
-from ppc_flight.f16.plant import F16Plant, InitialCondition, PlantConfig
+from ppc_flight.aircraft.jsbsim_plant import F16Plant, InitialCondition, PlantConfig
 from ppc_flight.terrain.dem import Terrain
 
 

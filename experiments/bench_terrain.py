@@ -51,7 +51,7 @@ def _command_prefix() -> tuple[list[str], str]:
         registered = False
     if registered:
         return [sys.executable, "-m", "ppc_flight.cli", "terrain-ref"], "ppc-flight terrain-ref"
-    code = ("import sys, ppc_flight.cli as c; c.COMMANDS = {'terrain-ref': 'ppc_flight.terrain.cli'};"
+    code = ("import sys, ppc_flight.cli as c; c.COMMANDS = {'terrain-ref': 'ppc_flight.commands.terrain_ref'};"
             " sys.exit(c.main(sys.argv[1:]))")
     return [sys.executable, "-c", code, "terrain-ref"], "ppc_flight.cli.main with only terrain-ref"
 

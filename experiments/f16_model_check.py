@@ -9,7 +9,8 @@ import argparse
 import numpy as np
 
 from ppc_flight.errors import PPCInputError
-from ppc_flight.f16 import stevens_lewis as sl
+from ppc_flight.aircraft import stevens_lewis as sl
+from ppc_flight.aircraft.trim import trim_level, trim_pullup, trim_turn
 
 X_CHECK = np.array([500.0, 0.5, -0.2, -1.0, 1.0, -1.0, 0.7, -0.8, 0.9, 1000.0, 900.0, 10000.0, 90.0])
 U_CHECK = np.array([0.9, 20.0, -15.0, -20.0])
@@ -33,7 +34,7 @@ def main() -> int:
     print("  VT ft/s  throttle  elevator deg  alpha deg  pow     max|residual|")
     for vt in (130, 150, 200, 250, 300, 350, 400, 502, 600, 700, 800, 900):
         try:
-            t = sl.trim_level(float(vt), args.h_ft, xcg=args.xcg)
+            t = trim_level(float(vt), args.h_ft, xcg=args.xcg)
         except PPCInputError as e:
             print(f"  {vt:7d}  no trim: {str(e).split(': ', 1)[1][:80]}")
             continue
@@ -43,19 +44,19 @@ def main() -> int:
     print("\nBook Table 3.6-3 level trims at 502 ft/s, h = 0 (book: 0.1485/-1.931/0.03936, "
           "0.1385/-0.7588/0.03691, 0.1325/-0.0559/0.03544)")
     for xcg in (0.30, 0.35, 0.38):
-        t = sl.trim_level(502.0, 0.0, xcg=xcg)
+        t = trim_level(502.0, 0.0, xcg=xcg)
         print(f"  xcg {xcg:.2f}: throttle {t.u[sl.THROTTLE]:.6f}  elevator {t.u[sl.ELEVATOR]:.6f} deg  "
               f"alpha {t.x[sl.ALPHA]:.7f} rad")
 
-    t = sl.trim_turn(502.0, 0.0, 0.3, xcg=0.35)
+    t = trim_turn(502.0, 0.0, 0.3, xcg=0.35)
     print(f"\nCoordinated turn 0.3 rad/s, 502 ft/s, h = 0, xcg = 0.35: throttle {t.u[0]:.4f}, "
           f"elevator {t.u[1]:.4f}, aileron {t.u[2]:.4f}, rudder {t.u[3]:.4f} deg, "
           f"alpha {t.x[sl.ALPHA]:.5f}, beta {t.x[sl.BETA]:.3e}, phi {t.x[sl.PHI]:.5f} rad")
-    t = sl.trim_pullup(502.0, 0.0, 0.3, xcg=0.35)
+    t = trim_pullup(502.0, 0.0, 0.3, xcg=0.35)
     print(f"Pull-up 0.3 rad/s, 502 ft/s, h = 0, xcg = 0.35: throttle {t.u[0]:.4f}, "
           f"elevator {t.u[1]:.4f} deg, alpha {np.degrees(t.x[sl.ALPHA]):.4f} deg")
 
-    t = sl.trim_level(502.0, 0.0, xcg=0.35)
+    t = trim_level(502.0, 0.0, xcg=0.35)
     traj = sl.simulate(t.x, np.tile(t.u, (20, 1)), steps_per_control=25, xcg=0.35)
     drift = traj[-1] - t.x
     drift[sl.PN] -= 502.0 * 10.0

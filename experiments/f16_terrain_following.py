@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ppc_flight.f16 import fly_cli
+from ppc_flight.commands import fly as fly_cli
 
 
 def main(argv: list[str] | None = None) -> int:

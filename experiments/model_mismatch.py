@@ -3,7 +3,7 @@
 Each model is trimmed level at 600 km/h, ``--agl-m`` (default 150 m) above flat terrain at sea
 level, then flown 10 s with the same command *increments* on top of its own trim: an elevator,
 aileron or rudder doublet (+a for 1 s from t = 1 s, then -a for 1 s) or a throttle step at 1 s.
-The commands go through the shared actuator model (:mod:`ppc_flight.f16.actuators`); the S-L model
+The commands go through the shared actuator model (:mod:`ppc_flight.aircraft.actuators`); the S-L model
 is integrated with RK4 at the plant's step on the actuator positions.
 
 ``python experiments/model_mismatch.py --out DIR`` writes ``DIR/mismatch.png`` and
@@ -30,9 +30,10 @@ from pathlib import Path
 import jsbsim
 import numpy as np
 
-from ppc_flight.f16 import stevens_lewis as sl
-from ppc_flight.f16.actuators import ActuatorConfig, actuator_step
-from ppc_flight.f16.plant import F16Plant, InitialCondition, PlantConfig
+from ppc_flight.aircraft import stevens_lewis as sl
+from ppc_flight.aircraft.trim import trim_level
+from ppc_flight.aircraft.actuators import ActuatorConfig, actuator_step
+from ppc_flight.aircraft.jsbsim_plant import F16Plant, InitialCondition, PlantConfig
 from ppc_flight.terrain.dem import Terrain
 
 VT_FPS = 600.0 / 1.09728
@@ -82,7 +83,7 @@ def fly_sl(h_ft: float, manoeuvre: str, gains=(1.0, 1.0)):
 
     ``gains`` = (aileron, rudder) control-power factors: the model sees ``gain x deflection``
     (the book's model is linear in both, so this scales every aileron or rudder term)."""
-    trim = sl.trim_level(VT_FPS, h_ft)
+    trim = trim_level(VT_FPS, h_ft)
     n = round(DURATION_S / DT_S)
     cmd = np.clip(trim.u + increments(manoeuvre, n), sl.U_MIN, sl.U_MAX)
     act = ActuatorConfig()

@@ -2,9 +2,16 @@
 
 Stochastic nonlinear MPC solved as Bayesian inference: a particle filter tracks the state and the
 SAME algorithm (annealed MCMC over the control trajectory and rho replicated disturbance samples)
-plans the controls.  Sub-packages: ``core`` (problem-agnostic PPC), ``carhill`` (car up the hill),
-``f16`` (Stevens-Lewis model, JSBSim plant, terrain following), ``terrain`` (DEMs and reference
-trajectories).
+plans the controls.  Sub-packages:
+
+* ``core`` -- problem-agnostic PPC: model contract, filter, SAME, evaluators, controller, loop;
+* ``carhill`` -- car up the hill, with its DP optimum;
+* ``aircraft`` -- the F-16: Stevens-Lewis model, trim, actuators, frames, JSBSim plant;
+* ``terrain`` -- DEMs in, terrain-following reference trajectories out;
+* ``terrain_following`` -- the F-16 terrain-following PPC problem and its flight;
+* ``commands`` -- the ``ppc-flight`` subcommands (``cli`` is the dispatcher);
+* ``configs`` -- shipped TOML configurations; ``jsbsim_aircraft`` -- the f16sl JSBSim aircraft;
+* ``util`` -- validated configs, atomic files, progress output.
 """
 
 __version__ = "0.1.0"

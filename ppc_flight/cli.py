@@ -15,10 +15,10 @@ from ppc_flight.errors import PPCInputError
 
 #: sub-command name -> module implementing it
 COMMANDS = {
-    "fly": "ppc_flight.f16.fly_cli",
-    "carhill": "ppc_flight.carhill.cli",
-    "bench": "ppc_flight.bench",
-    "terrain-ref": "ppc_flight.terrain.cli",
+    "fly": "ppc_flight.commands.fly",
+    "carhill": "ppc_flight.commands.carhill",
+    "bench": "ppc_flight.commands.bench",
+    "terrain-ref": "ppc_flight.commands.terrain_ref",
 }
 
 

@@ -1,7 +1,7 @@
 """A straightforward vectorised-numpy Stevens-Lewis F-16 derivative (test and benchmark helper).
 
-Written independently of the numba kernel in :mod:`ppc_flight.f16.stevens_lewis`: the tables
-are read from :mod:`ppc_flight.f16.tables` through their breakpoint grids (``np.searchsorted``
+Written independently of the numba kernel in :mod:`ppc_flight.aircraft.stevens_lewis`: the tables
+are read from :mod:`ppc_flight.aircraft.tables` through their breakpoint grids (``np.searchsorted``
 cells, linear extrapolation at the edges) and every operation is a whole-batch numpy
 expression.  Used by ``tests/test_f16_model_consistency.py`` as a second implementation and by
 ``experiments/bench_f16_model.py`` as the speed baseline.  Not part of the package.
@@ -9,7 +9,7 @@ expression.  Used by ``tests/test_f16_model_consistency.py`` as a second impleme
 
 import numpy as np
 
-from ppc_flight.f16 import tables as tb
+from ppc_flight.aircraft import tables as tb
 
 
 def _cell(grid, v):

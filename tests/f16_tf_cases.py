@@ -6,10 +6,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from ppc_flight.f16 import stevens_lewis as sl
-from ppc_flight.f16.actuators import ActuatorConfig
-from ppc_flight.f16.tf_config import TFConfig, load_config
-from ppc_flight.f16.tf_problem import NX_TF, TerrainFollowingProblem, pack_params
+from ppc_flight.aircraft import stevens_lewis as sl
+from ppc_flight.aircraft.trim import trim_level
+from ppc_flight.aircraft.actuators import ActuatorConfig
+from ppc_flight.terrain_following.config import TFConfig, load_config
+from ppc_flight.terrain_following.problem import NX_TF, TerrainFollowingProblem, pack_params
 from ppc_flight.terrain.dem import Terrain
 from ppc_flight.terrain.reference import ReferenceConfig, make_reference
 
@@ -58,7 +59,7 @@ def straight_problem(cfg: TFConfig, terrain: Terrain, alt_m: float = GROUND_M + 
     ref_n = n0 + VT_FPS * 0.3048 * t
     params = pack_params(cfg, terrain, np.full(t.size, e0), ref_n, np.full(t.size, alt_m),
                          cfg.model.control_interval_s, e0, n0, ActuatorConfig(), aircraft)
-    trim = sl.trim_level(VT_FPS, alt_m / 0.3048)
+    trim = trim_level(VT_FPS, alt_m / 0.3048)
     x = np.zeros(NX_TF)
     x[:13] = trim.x
     x[sl.PN] = x[sl.PE] = 0.0

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from ppc_flight.errors import PPCInputError
-from ppc_flight.f16 import stevens_lewis as sl
-from ppc_flight.f16 import tables as tb
+from ppc_flight.aircraft import stevens_lewis as sl
+from ppc_flight.aircraft import tables as tb
 
 X_CHECK = np.array([500.0, 0.5, -0.2, -1.0, 1.0, -1.0, 0.7, -0.8, 0.9, 1000.0, 900.0, 10000.0, 90.0])
 U_CHECK = np.array([0.9, 20.0, -15.0, -20.0])

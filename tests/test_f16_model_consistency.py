@@ -6,7 +6,8 @@ import pytest
 from numba import njit
 
 from f16_numpy_reference import xdot_numpy
-from ppc_flight.f16 import stevens_lewis as sl
+from ppc_flight.aircraft import stevens_lewis as sl
+from ppc_flight.aircraft.trim import trim_level
 
 # lateral-directional states/inputs that change sign in the mirror image (x-z plane)
 MIRROR_X = np.array([1, 1, -1, -1, 1, -1, -1, 1, -1, 1, -1, 1, 1.0])
@@ -76,7 +77,7 @@ def test_engine_momentum_breaks_mirror_symmetry():
 
 def test_rk4_is_fourth_order():
     """Smooth manoeuvre (alpha stays within the 0-5 deg cell, centred lateral controls)."""
-    t = sl.trim_level(502.0, 0.0)
+    t = trim_level(502.0, 0.0)
     x0 = t.x.copy()
     x0[[sl.BETA, sl.PHI, sl.P, sl.R]] = [0.03, 0.1, 0.1, 0.05]
     u = t.u.copy()
@@ -95,7 +96,7 @@ def test_rk4_is_fourth_order():
 
 
 def test_trimmed_state_holds_for_10_s():
-    t = sl.trim_level(502.0, 0.0, xcg=0.35)
+    t = trim_level(502.0, 0.0, xcg=0.35)
     traj = sl.simulate(t.x, np.tile(t.u, (20, 1)), dt=0.02, steps_per_control=25, xcg=0.35,
                        every_step=True)
     assert traj.shape == (501, 13)
@@ -117,7 +118,7 @@ def test_trimmed_state_holds_for_10_s():
 
 def test_simulate_sample_and_hold_and_saturation():
     rng = np.random.default_rng(np.random.SeedSequence(5))
-    t = sl.trim_level(600.0, 3000.0)
+    t = trim_level(600.0, 3000.0)
     b, n, s = 3, 4, 5
     x0 = np.tile(t.x, (b, 1))
     u = t.u + rng.normal(0.0, [0.05, 1.0, 1.0, 1.0], (b, n, 4))

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from ppc_flight.config import from_mapping
+from ppc_flight.util.validation import from_mapping
 from ppc_flight.errors import ConfigError
-from ppc_flight.f16 import stevens_lewis as sl
-from ppc_flight.f16.actuators import ActuatorConfig, actuator_step
+from ppc_flight.aircraft import stevens_lewis as sl
+from ppc_flight.aircraft.actuators import ActuatorConfig, actuator_step
 
 ACT = ActuatorConfig()
 ARGS = (ACT.tau_s_array(), ACT.rate_array(), ACT.lo_array(), ACT.hi_array())

@@ -6,9 +6,9 @@ import jsbsim
 import numpy as np
 import pytest
 
-from ppc_flight.f16 import jsbsim_f16sl
-from ppc_flight.f16 import stevens_lewis as sl
-from ppc_flight.f16.plant import LOG_COLUMNS, F16Plant, InitialCondition, PlantConfig
+from ppc_flight.aircraft import f16sl
+from ppc_flight.aircraft import stevens_lewis as sl
+from ppc_flight.aircraft.jsbsim_plant import LOG_COLUMNS, F16Plant, InitialCondition, PlantConfig
 from ppc_flight.terrain.dem import Terrain
 
 jsbsim.FGJSBBase().debug_lvl = 0
@@ -19,12 +19,12 @@ POS = slice(LOG_COLUMNS.index("pos_throttle"), LOG_COLUMNS.index("pos_throttle")
 
 
 def test_committed_aircraft_files_equal_the_generated_ones():
-    for rel, text in jsbsim_f16sl.generate().items():
-        assert (jsbsim_f16sl.AIRCRAFT_DIR / "f16sl" / rel).read_text() == text, rel
+    for rel, text in f16sl.generate().items():
+        assert (f16sl.AIRCRAFT_DIR / "f16sl" / rel).read_text() == text, rel
 
 
 def test_table_extension_reproduces_the_books_linear_extrapolation():
-    grid, ext = jsbsim_f16sl._extend(np.array([0.0, 5.0, 10.0]), np.array([1.0, 2.0, 4.0]), 0, 10.0)
+    grid, ext = f16sl._extend(np.array([0.0, 5.0, 10.0]), np.array([1.0, 2.0, 4.0]), 0, 10.0)
     np.testing.assert_array_equal(grid, [-10.0, 0.0, 5.0, 10.0, 20.0])
     np.testing.assert_array_equal(ext, [-1.0, 1.0, 2.0, 4.0, 8.0])
 

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from ppc_flight.errors import PPCInputError
-from ppc_flight.f16.frames import FT_PER_M, LocalFrame
-from ppc_flight.f16.plant import H, PE, PN, PSI, F16Plant, InitialCondition, PlantConfig
+from ppc_flight.aircraft.frames import FT_PER_M, LocalFrame
+from ppc_flight.aircraft.jsbsim_plant import F16Plant, InitialCondition, PlantConfig
+from ppc_flight.aircraft.stevens_lewis import H, PE, PN, PSI
 from ppc_flight.terrain.dem import Terrain
 
 jsbsim.FGJSBBase().debug_lvl = 0

@@ -7,11 +7,13 @@ import numpy as np
 import pytest
 
 from ppc_flight.errors import ConfigError, PPCInputError
-from ppc_flight.f16 import stevens_lewis as sl
-from ppc_flight.f16.frames import FT_PER_M
-from ppc_flight.f16.plant import (ALPHA, H, LOG_COLUMNS, P, PE, PHI, PN, POW, Q, R, VT, F16Plant,
-                                  InitialCondition, PlantConfig, Status)
+from ppc_flight.aircraft import stevens_lewis as sl
+from ppc_flight.aircraft.frames import FT_PER_M
+from ppc_flight.aircraft.jsbsim_plant import (LOG_COLUMNS, F16Plant, InitialCondition, PlantConfig,
+                                              Status)
+from ppc_flight.aircraft.stevens_lewis import ALPHA, H, P, PE, PHI, PN, POW, Q, R, VT
 from ppc_flight.terrain.dem import Terrain
+from ppc_flight.terrain.jacksboro import jacksboro_terrain
 
 jsbsim.FGJSBBase().debug_lvl = 0
 
@@ -31,7 +33,7 @@ def plant(aircraft="f16", terrain=FLAT, seed=0, **cfg):
 def jacksboro_start():
     """A Jacksboro DEM point from which 2.5 km due east rise < 20 m (room for 10 s at 50 m AGL)."""
     try:
-        terrain = Terrain.jacksboro()
+        terrain = jacksboro_terrain()
     except Exception as e:   # the embedded DEM ships with matplotlib's sample data
         pytest.skip(f"Jacksboro DEM unavailable: {e}")
     z = terrain.elevation

@@ -7,9 +7,9 @@ import math
 import numpy as np
 
 from ppc_flight.core.filter import ParticleFilter
-from ppc_flight.f16 import stevens_lewis as sl
-from ppc_flight.f16.tf_filter import ObservedPredictive, OptimalProposal, TFStateSpace
-from ppc_flight.f16.tf_problem import NAV
+from ppc_flight.aircraft import stevens_lewis as sl
+from ppc_flight.terrain_following.filter import ObservedPredictive, OptimalProposal, TFStateSpace
+from ppc_flight.terrain_following.problem import NAV
 from f16_tf_cases import flat_terrain, small_config, straight_problem
 
 

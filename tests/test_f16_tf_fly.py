@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from ppc_flight.errors import PPCInputError
-from ppc_flight.f16 import fly_cli
-from ppc_flight.f16.fly import STEP_COLUMNS, fly
-from ppc_flight.f16.plant import LOG_COLUMNS, PlantConfig
+from ppc_flight.commands import fly as fly_cli
+from ppc_flight.terrain_following.flight import STEP_COLUMNS, fly
+from ppc_flight.aircraft.jsbsim_plant import LOG_COLUMNS, PlantConfig
 from ppc_flight.terrain.dem import Terrain
 from f16_tf_cases import DX_M, GROUND_M, hill_terrain, route, small_config
 

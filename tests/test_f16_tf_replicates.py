@@ -8,9 +8,9 @@ import pytest
 from ppc_flight.core.evaluators import InProcessEvaluator, PoolEvaluator
 from ppc_flight.core.filter import ParticleFilter, PriorMixture
 from ppc_flight.core.same import SamePlanner
-from ppc_flight.f16 import stevens_lewis as sl
-from ppc_flight.f16.tf_filter import OptimalProposal, TFStateSpace
-from ppc_flight.f16.tf_problem import NAV
+from ppc_flight.aircraft import stevens_lewis as sl
+from ppc_flight.terrain_following.filter import OptimalProposal, TFStateSpace
+from ppc_flight.terrain_following.problem import NAV
 from f16_tf_cases import hill_terrain, small_config, straight_problem
 
 
@@ -74,7 +74,7 @@ def test_memo_hit_equals_fresh_computation():
 
 
 def replace_params(problem, params):
-    from ppc_flight.f16.tf_problem import TerrainFollowingProblem
+    from ppc_flight.terrain_following.problem import TerrainFollowingProblem
     return TerrainFollowingProblem(problem.config, params)
 
 

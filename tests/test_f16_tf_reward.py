@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from ppc_flight.f16 import stevens_lewis as sl
-from ppc_flight.f16.tf_problem import load_factor, position_penalty, state_penalty, terrain_view
+from ppc_flight.aircraft import stevens_lewis as sl
+from ppc_flight.aircraft.trim import trim_level, trim_turn
+from ppc_flight.terrain_following.problem import load_factor, position_penalty, state_penalty, terrain_view
 from f16_tf_cases import GROUND_M, VT_FPS, flat_terrain, small_config, straight_problem
 
 FT = 0.3048
@@ -96,12 +97,12 @@ def _nz_independent(x, xd, omega):
 
 
 def test_load_factor_level_and_coordinated_turn():
-    t = sl.trim_level(VT_FPS, 1000.0)
+    t = trim_level(VT_FPS, 1000.0)
     xd = sl.derivative(t.x, t.u)
     # level: the body-z share of 1 g is cos(theta)
     assert load_factor(t.x, xd, sl.G_FPS2) == pytest.approx(math.cos(t.x[sl.THETA]), abs=1e-9)
     omega = 0.2
-    turn = sl.trim_turn(VT_FPS, 1000.0, omega)
+    turn = trim_turn(VT_FPS, 1000.0, omega)
     xd = sl.derivative(turn.x, turn.u)
     expect = _nz_independent(turn.x, xd, omega)
     assert expect > 1.5
@@ -122,7 +123,7 @@ def test_trimmed_hold_has_small_log_reward_and_a_dive_is_penalised(case):
 
 def test_shipped_config_is_the_default_and_bad_values_are_named(tmp_path):
     from ppc_flight.errors import ConfigError
-    from ppc_flight.f16.tf_config import TFConfig, load_config
+    from ppc_flight.terrain_following.config import TFConfig, load_config
 
     assert load_config() == TFConfig()
     bad = tmp_path / "bad.toml"

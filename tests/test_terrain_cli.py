@@ -11,7 +11,7 @@ import ppc_flight.cli as cli
 from ppc_flight.terrain.dem import Terrain, north_up_transform
 from ppc_flight.terrain.jacksboro import DEFAULT_ROUTE
 
-MODULE = "ppc_flight.terrain.cli"
+MODULE = "ppc_flight.commands.terrain_ref"
 
 
 @pytest.fixture

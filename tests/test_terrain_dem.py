@@ -8,7 +8,7 @@ import rasterio
 
 from ppc_flight.errors import PPCInputError
 from ppc_flight.terrain.dem import Terrain, north_up_transform, utm_crs
-from ppc_flight.terrain.jacksboro import jacksboro_arrays, jacksboro_geotiff
+from ppc_flight.terrain.jacksboro import jacksboro_arrays, jacksboro_geotiff, jacksboro_terrain
 
 DEMS = Path(__file__).resolve().parents[1].parent / "shared" / "dems"
 needs_dems = pytest.mark.skipif(not DEMS.is_dir(), reason=f"real DEMs folder {DEMS} is absent")
@@ -52,7 +52,7 @@ def _lonlat_bilinear(z_north_first, lon, lat, north_first=True):
 
 
 def test_jacksboro_terrain_puts_north_row_north(fresh_cache):
-    terrain = Terrain.jacksboro(resolution_m=30.0)
+    terrain = jacksboro_terrain(resolution_m=30.0)
     assert terrain.crs.to_epsg() == 32616
     rng = np.random.default_rng(0)
     lon = rng.uniform(JB_WEST + 0.01, JB_EAST - 0.01, 400)
@@ -71,7 +71,7 @@ def test_jacksboro_terrain_puts_north_row_north(fresh_cache):
 
 
 def test_lonlat_round_trip_below_a_decimetre():
-    terrain = Terrain.jacksboro()
+    terrain = jacksboro_terrain()
     rng = np.random.default_rng(1)
     e = rng.uniform(*terrain.extent_m[:2], 1000)
     n = rng.uniform(*terrain.extent_m[2:], 1000)

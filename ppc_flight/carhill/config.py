@@ -11,7 +11,8 @@ Every ambiguity of the paper is an explicit field:
   ``"none"`` (the hills go on) or ``"clamp"``.
 * ``reward.q`` (the diagonal of Q in (21), "e.g. the identity") and ``reward.goal``.
 
-Two configurations ship in ``experiments/configs/``: ``carhill_paper.toml`` and ``carhill_hard.toml``.
+Two configurations ship as package data in ``ppc_flight/configs/``: ``carhill_paper.toml`` and
+``carhill_hard.toml``.
 """
 
 from __future__ import annotations
@@ -19,12 +20,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from ppc_flight.config import load_toml, param, validate
+from ppc_flight.configs import shipped
+from ppc_flight.util.validation import load_toml, param, validate
 from ppc_flight.core.same import SameConfig
 from ppc_flight.core.schedules import StepSchedule
 from ppc_flight.errors import ConfigError
 
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "experiments" / "configs"
 NAMED = {"paper": "carhill_paper.toml", "hard": "carhill_hard.toml"}
 
 
@@ -139,10 +140,11 @@ class CarHillConfig:
 
 def load_config(spec: str) -> CarHillConfig:
     """``"paper"``, ``"hard"`` or a path to a TOML file with the same tables."""
-    path = CONFIG_DIR / NAMED[spec] if spec in NAMED else Path(spec)
-    if spec not in NAMED and path.suffix != ".toml":
+    if spec in NAMED:
+        return load_toml(CarHillConfig, shipped(NAMED[spec]))
+    if Path(spec).suffix != ".toml":
         raise ConfigError(f"--config {spec!r}: use 'paper', 'hard' or a path to a .toml file")
-    return load_toml(CarHillConfig, path)
+    return load_toml(CarHillConfig, Path(spec))
 
 
 def with_overrides(cfg: CarHillConfig, *, steps: int | None = None, sampler: str | None = None,

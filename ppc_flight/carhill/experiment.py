@@ -25,7 +25,7 @@ from ppc_flight.carhill import dp
 from ppc_flight.carhill.config import CarHillConfig
 from ppc_flight.carhill.episode import run_seed
 from ppc_flight.carhill.figures import figure2, figure3
-from ppc_flight.config import to_dict
+from ppc_flight.util.validation import to_dict
 from ppc_flight.errors import PPCInputError
 from ppc_flight.util.io import JsonLines, write_json_atomic
 from ppc_flight.util.progress import Progress

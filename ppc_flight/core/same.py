@@ -45,7 +45,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from ppc_flight.config import param, validate
+from ppc_flight.util.validation import param, validate
 from ppc_flight.core.filter import FilterState
 from ppc_flight.core.model import HorizonProblem, StateSpaceModel
 from ppc_flight.core.resampling import multinomial

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ppc_flight.config import param, validate
+from ppc_flight.util.validation import param, validate
 from ppc_flight.errors import ConfigError
 
 

@@ -245,17 +245,6 @@ class Terrain:
         return cls(dst[::-1], west + 0.5 * res, north - (ny - 0.5) * res, res, res, dst_crs,
                    source=str(path), source_crs=src_crs, source_bounds=src_bounds)
 
-    @classmethod
-    def jacksboro(cls, *, local_crs: object = None,
-                  bounds_local: tuple[float, float, float, float] | None = None,
-                  resolution_m: float = 90.0) -> "Terrain":
-        """The Jacksboro fault DEM embedded in matplotlib, georeferenced as documented in
-        :mod:`ppc_flight.terrain.jacksboro`, on a ``resolution_m`` grid (default 90 m, UTM 16N)."""
-        from ppc_flight.terrain.jacksboro import jacksboro_geotiff
-
-        return cls.from_file(jacksboro_geotiff(), local_crs=local_crs, bounds_local=bounds_local,
-                             resolution_m=resolution_m)
-
     # ------------------------------------------------------------------ output
     def to_geotiff(self, path: str | Path) -> Path:
         """Write the grid as a north-up float32 GeoTIFF (nodata NaN) in ``crs``; returns the path."""

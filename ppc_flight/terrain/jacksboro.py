@@ -9,8 +9,8 @@ correct georeference is therefore
     transform = rasterio.transform.from_origin(xmin, ymin, dx, dy),   CRS = EPSG:4326.
 
 :func:`jacksboro_geotiff` writes that once as a GeoTIFF into the terrain cache (see
-``terrain_data/README.md``) and returns its path; :meth:`Terrain.jacksboro
-<ppc_flight.terrain.dem.Terrain.jacksboro>` reads it through the ordinary file path.
+``terrain_data/README.md``) and returns its path; :func:`jacksboro_terrain` reads it through the
+ordinary file path.
 
 ``DEFAULT_ROUTE`` is the documented default route: 30.2 km from north-west to south-east across
 the Valley-and-Ridge strike (the ridges run south-west to north-east), meeting several ridges of
@@ -26,7 +26,7 @@ import numpy as np
 import rasterio
 from matplotlib import cbook
 
-from ppc_flight.terrain.dem import north_up_transform
+from ppc_flight.terrain.dem import Terrain, north_up_transform
 
 #: default route ((start_lat, start_lon), (end_lat, end_lon)) in degrees
 DEFAULT_ROUTE = ((36.709, -84.367), (36.471, -84.208))
@@ -35,14 +35,14 @@ _FILE = "jacksboro_fault_dem.tif"
 
 
 def cache_dir() -> Path:
-    """The terrain cache folder: ``$PPC_FLIGHT_TERRAIN_CACHE`` if set, else ``terrain_data/cache/``
-    of the source checkout, else ``~/.cache/ppc-flight/terrain`` (created on demand)."""
+    """The terrain cache folder: ``$PPC_FLIGHT_TERRAIN_CACHE`` if set, else
+    ``$XDG_CACHE_HOME/ppc-flight/terrain`` (``~/.cache/ppc-flight/terrain``), created on demand."""
     env = os.environ.get("PPC_FLIGHT_TERRAIN_CACHE")
     if env:
         path = Path(env)
     else:
-        repo_data = Path(__file__).resolve().parents[2] / "terrain_data"
-        path = repo_data / "cache" if repo_data.is_dir() else Path.home() / ".cache/ppc-flight/terrain"
+        base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+        path = Path(base) / "ppc-flight" / "terrain"
     path.mkdir(parents=True, exist_ok=True)
     return path
 
@@ -67,3 +67,12 @@ def jacksboro_geotiff() -> Path:
         dst.write(z.astype(np.int16), 1)
     os.replace(tmp, path)
     return path
+
+
+def jacksboro_terrain(*, local_crs: object = None,
+                      bounds_local: tuple[float, float, float, float] | None = None,
+                      resolution_m: float = 90.0) -> Terrain:
+    """The Jacksboro fault DEM on a ``resolution_m`` grid (default 90 m, UTM 16N), read from
+    :func:`jacksboro_geotiff` like any DEM file."""
+    return Terrain.from_file(jacksboro_geotiff(), local_crs=local_crs, bounds_local=bounds_local,
+                             resolution_m=resolution_m)

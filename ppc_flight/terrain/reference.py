@@ -34,7 +34,7 @@ import numpy as np
 import rasterio.warp
 from rasterio.crs import CRS
 
-from ppc_flight.config import param, validate
+from ppc_flight.util.validation import param, validate
 from ppc_flight.errors import PPCInputError
 from ppc_flight.terrain.lateral import CorridorGrid, make_grid, optimise_lateral
 from ppc_flight.terrain.path import fillet_track

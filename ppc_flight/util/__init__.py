@@ -1,1 +1,2 @@
-"""Small shared utilities: atomic files, JSON-lines logs, progress output."""
+"""Small shared utilities: validated configuration dataclasses (``validation``), atomic files and
+JSON-lines logs (``io``), progress output (``progress``)."""

@@ -21,9 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ppc_flight.config import to_dict
+from ppc_flight.util.validation import to_dict
 from ppc_flight.errors import PPCInputError
-from ppc_flight.terrain.cli import add_route_arguments, route_reference
+from ppc_flight.commands.terrain_ref import add_route_arguments, route_reference
 
 HELP = "F-16 terrain following with PPC over a DEM (JSBSim plant; summary, log, Figures 5-6)"
 
@@ -51,7 +51,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _config(args):
-    from ppc_flight.f16.tf_config import load_config
+    from ppc_flight.terrain_following.config import load_config
 
     cfg = load_config(args.config)
     planner, model, flight = cfg.planner, cfg.model, cfg.flight
@@ -71,9 +71,9 @@ def _config(args):
 
 
 def run(args: argparse.Namespace) -> int:
-    from ppc_flight.f16.fly import STEP_COLUMNS, fly
-    from ppc_flight.f16.plant import LOG_COLUMNS, PlantConfig
-    from ppc_flight.f16.tf_figures import figure5, figure6
+    from ppc_flight.terrain_following.flight import STEP_COLUMNS, fly
+    from ppc_flight.aircraft.jsbsim_plant import LOG_COLUMNS, PlantConfig
+    from ppc_flight.terrain_following.figures import figure5, figure6
     from ppc_flight.util.io import write_json_atomic
 
     cfg = _config(args)

@@ -21,7 +21,7 @@ penalty functions of paper Section 4 ("discourage it using a penalty function wh
 the probability density").  The sideslip hinge is not in the paper's list: it keeps the random-walk
 rudder from flying uncoordinated.
 
-The shipped defaults are the values in ``experiments/configs/f16_paper.toml``.
+The shipped defaults are the values in ``ppc_flight/configs/f16_paper.toml``.
 """
 
 from __future__ import annotations
@@ -29,13 +29,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ppc_flight.config import load_toml, param, validate
+from ppc_flight.configs import shipped
+
+from ppc_flight.util.validation import load_toml, param, validate
 from ppc_flight.core.same import SameConfig
 from ppc_flight.core.schedules import StepSchedule
 from ppc_flight.errors import ConfigError
 
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "experiments" / "configs"
-DEFAULT_CONFIG = CONFIG_DIR / "f16_paper.toml"
+DEFAULT_CONFIG = "f16_paper.toml"
 
 
 @dataclass(frozen=True)
@@ -164,5 +165,5 @@ class TFConfig:
 
 
 def load_config(path: str | Path | None = None) -> TFConfig:
-    """The configuration in TOML file ``path`` (default: ``experiments/configs/f16_paper.toml``)."""
-    return load_toml(TFConfig, DEFAULT_CONFIG if path is None else path)
+    """The configuration in TOML file ``path`` (default: the shipped ``f16_paper.toml``)."""
+    return load_toml(TFConfig, shipped(DEFAULT_CONFIG) if path is None else path)

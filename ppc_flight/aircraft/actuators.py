@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ppc_flight.config import param, validate
+from ppc_flight.util.validation import param, validate
 
 CONTROL_NAMES = ("throttle", "elevator_deg", "aileron_deg", "rudder_deg")
 

@@ -2,7 +2,7 @@
 
 The plant is the "real" aircraft of the terrain-following experiment.  Each step of ``dt_s``::
 
-    u_pos  = actuator_step(u_pos, u_cmd, dt)          # ppc_flight.f16.actuators (same as planner)
+    u_pos  = actuator_step(u_pos, u_cmd, dt)          # ppc_flight.aircraft.actuators (same as planner)
     JSBSim surfaces <- u_pos (FCS switched off), terrain elevation <- DEM under the aircraft
     JSBSim.run();  x = state in the Stevens-Lewis convention;  status check;  log row
 
@@ -15,9 +15,9 @@ stock ``f16`` engine (F100-PW-229, ``augmethod`` 2) reads ``fcs/throttle-pos-nor
 afterburner, so it gets the book's commanded power ``tgear(thtl) / 50`` (idle 0, MIL 1 at thtl =
 0.77, max 2); the ``f16sl`` aircraft reads ``thtl`` itself.
 
-**State** ``x`` (13,) exactly as ``ppc_flight.f16.stevens_lewis``: ``[VT ft/s, alpha, beta, phi,
+**State** ``x`` (13,) exactly as ``ppc_flight.aircraft.stevens_lewis``: ``[VT ft/s, alpha, beta, phi,
 theta, psi rad, P, Q, R rad/s, pn ft north, pe ft east, h ft up, pow 0-100]`` with ``pn, pe`` in
-the terrain-grid frame of :mod:`ppc_flight.f16.frames` and ``psi`` from grid north (continuous, not
+the terrain-grid frame of :mod:`ppc_flight.aircraft.frames` and ``psi`` from grid north (continuous, not
 wrapped).  ``VT, alpha, beta`` are of the velocity relative to the ground (equal to the air-relative
 values without wind).  ``pow``: for ``f16sl`` the engine state of its power-lag system; for the
 stock ``f16`` the book power level whose Stevens-Lewis thrust equals JSBSim's present thrust at
@@ -38,6 +38,7 @@ AB3 0.28 deg (see ``tests/test_f16_plant_f16sl.py``).  JSBSim's start-up banner 
 Example
 -------
 >>> import numpy as np
+>>> from ppc_flight.aircraft import stevens_lewis as sl
 >>> from ppc_flight.terrain.dem import Terrain
 >>> terrain = Terrain.from_array(np.full((41, 41), 100.0), dx_m=500.0)
 >>> ic = InitialCondition(east_m=terrain.x0_m + 10_000.0, north_m=terrain.y0_m + 10_000.0,
@@ -45,7 +46,7 @@ Example
 >>> plant = F16Plant(PlantConfig(), terrain, ic, np.random.default_rng(0))
 >>> plant.hold(plant.trim.u, 0.32).value, plant.log().data.shape
 ('running', (39, 27))
->>> round(float(np.degrees(plant.state()[PSI])), 1)
+>>> round(float(np.degrees(plant.state()[sl.PSI])), 1)
 45.0
 
 **Terminal status** (checked after every step; the run stops, nothing is raised): ``ground_contact``
@@ -65,22 +66,18 @@ import jsbsim
 import numpy as np
 from numba import njit
 
-from ppc_flight.config import param, validate
+from ppc_flight.util.validation import param, validate
 from ppc_flight.errors import PPCInputError
-from ppc_flight.f16 import stevens_lewis as sl
-from ppc_flight.f16.actuators import CONTROL_NAMES, ActuatorConfig, actuator_step
-from ppc_flight.f16.frames import FT_PER_M, LocalFrame
-from ppc_flight.f16.jsbsim_f16sl import AIRCRAFT_DIR
+from ppc_flight.aircraft import stevens_lewis as sl
+from ppc_flight.aircraft.actuators import CONTROL_NAMES, ActuatorConfig, actuator_step
+from ppc_flight.aircraft.frames import FT_PER_M, LocalFrame
+from ppc_flight.aircraft.f16sl import AIRCRAFT_DIR
 from ppc_flight.terrain.sampling import bilinear_elevation
 
 AIRCRAFT = ("f16", "f16sl")
 #: JSBSim aircraft path holding ``f16sl`` (this repository's ``aircraft/``).
-STATE_NAMES = sl.STATE_NAMES
-VT, ALPHA, BETA, PHI, THETA, PSI, P, Q, R, PN, PE, H, POW = (sl.VT, sl.ALPHA, sl.BETA, sl.PHI,
-                                                            sl.THETA, sl.PSI, sl.P, sl.Q, sl.R,
-                                                            sl.PN, sl.PE, sl.H, sl.POW)
 #: Columns of :attr:`PlantLog.data`.
-LOG_COLUMNS = (("t_s",) + STATE_NAMES + tuple("cmd_" + n for n in CONTROL_NAMES)
+LOG_COLUMNS = (("t_s",) + sl.STATE_NAMES + tuple("cmd_" + n for n in CONTROL_NAMES)
                + tuple("pos_" + n for n in CONTROL_NAMES)
                + ("terrain_m", "agl_m", "nz_g", "thrust_lbf", "mach"))
 _KTS_PER_FPS = 0.3048 * 3600.0 / 1852.0
@@ -198,7 +195,7 @@ class InitialCondition:
 
 
 @dataclass(frozen=True)
-class TrimResult:
+class JSBSimTrim:
     """JSBSim's trim: controls ``u`` (4,), state ``x`` (13,), and what the trim left over."""
 
     u: np.ndarray
@@ -311,7 +308,7 @@ class F16Plant:
             self._elevation = lambda e, n: float(
                 terrain.elevation_m(np.array([e]), np.array([n]))[0])
 
-    def _trim(self, ic: InitialCondition) -> TrimResult:
+    def _trim(self, ic: InitialCondition) -> JSBSimTrim:
         fdm, cfg = self._fdm, self.config
         ground_m = self._elevation(ic.east_m, ic.north_m)
         if not math.isfinite(ground_m):
@@ -370,7 +367,7 @@ class F16Plant:
             raise PPCInputError(f"the trimmed start of {where} is already terminal: "
                                 f"{self.status_detail}")
         self._log_row()
-        return TrimResult(u=u.copy(), x=self.state(), alpha_deg=math.degrees(self._x[ALPHA]),
+        return JSBSimTrim(u=u.copy(), x=self.state(), alpha_deg=math.degrees(self._x[sl.ALPHA]),
                           thrust_lbf=self._thrust, residual=float(residual))
 
     def _pn_pe(self, east_m: float, north_m: float):
@@ -532,19 +529,19 @@ class F16Plant:
     def state(self) -> np.ndarray:
         """The exact state (13,) in the Stevens-Lewis convention (see the module docstring)."""
         x = np.array(self._x)
-        x[POW] = self._power_pct()
+        x[sl.POW] = self._power_pct()
         return x
 
     def observe(self) -> np.ndarray:
         """The state with GPS noise ``N(0, gps_noise_var_ft2)`` on pn, pe, h; (13,)."""
         x = self.state()
-        x[[PN, PE, H]] += self.rng.normal(0.0, math.sqrt(self.config.gps_noise_var_ft2), 3)
+        x[[sl.PN, sl.PE, sl.H]] += self.rng.normal(0.0, math.sqrt(self.config.gps_noise_var_ft2), 3)
         return x
 
     def _power_pct(self) -> float:
         if self._pow_node is not None:
             return self._pow_node.get_double_value()
-        return float(power_from_thrust(np.array([self._thrust]), np.array([self._x[H]]),
+        return float(power_from_thrust(np.array([self._thrust]), np.array([self._x[sl.H]]),
                                        np.array([self._mach]))[0])
 
     @property

@@ -3,8 +3,8 @@
 **State** of the planner and the filter, ``x`` ``(NX_TF,) = (18,)``::
 
     x[0:13]   Stevens-Lewis state [VT, alpha, beta, phi, theta, psi, P, Q, R, pn, pe, h, pow]
-              (ft, rad, rad/s; pn/pe/h in the frame of ppc_flight.f16.frames, h up)
-    x[13:16]  elevator, aileron, rudder actuator positions, deg (ppc_flight.f16.actuators)
+              (ft, rad, rad/s; pn/pe/h in the frame of ppc_flight.aircraft.frames, h up)
+    x[13:16]  elevator, aileron, rudder actuator positions, deg (ppc_flight.aircraft.actuators)
     x[16]     time since the reference start, s
     x[17]     altitude of the atmosphere of the structure path, ft (the observed h at t_k)
 
@@ -43,7 +43,7 @@ worker keeps its own.
 With ``model.atmosphere = "frozen"`` both use the atmosphere at ``x[17]`` for the whole horizon,
 and then they agree to round-off (tested).
 
-**Reward**: :mod:`ppc_flight.f16.tf_config` (per control instant: reference deviation at the same
+**Reward**: :mod:`ppc_flight.terrain_following.config` (per control instant: reference deviation at the same
 time, below-reference, load factor, bank/pitch/alpha/sideslip, ground clearance against the DEM).
 The reference is held at its last point beyond its end.
 
@@ -59,9 +59,9 @@ import math
 import numpy as np
 from numba import njit
 
-from ppc_flight.f16 import stevens_lewis as sl
-from ppc_flight.f16.actuators import ActuatorConfig, actuator_step
-from ppc_flight.f16.tf_config import TFConfig
+from ppc_flight.aircraft import stevens_lewis as sl
+from ppc_flight.aircraft.actuators import ActuatorConfig, actuator_step
+from ppc_flight.terrain_following.config import TFConfig
 from ppc_flight.terrain.sampling import bilinear_elevation
 
 NX_TF = 18
@@ -391,7 +391,7 @@ class TerrainFollowingProblem:
     """The :class:`~ppc_flight.core.model.HorizonProblem` of F-16 terrain following; picklable.
 
     ``TerrainFollowingProblem(config, params)`` with ``params`` from :func:`pack_params` (see
-    :func:`ppc_flight.f16.fly.build_problem` for building it from a terrain and a reference).
+    :func:`ppc_flight.terrain_following.flight.build_problem` for building it from a terrain and a reference).
     """
 
     nx = NX_TF

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ppc_flight.config import to_dict
+from ppc_flight.util.validation import to_dict
 from ppc_flight.errors import PPCInputError
 
 HELP = "terrain-following reference trajectory over a DEM (CSV, GeoJSON, summary, figure)"

@@ -27,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import typing
+from importlib.resources.abc import Traversable
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -162,9 +163,10 @@ def from_mapping(cls: type, mapping: Mapping[str, Any], prefix: str = "") -> Any
         raise
 
 
-def load_toml(cls: type, path: str | Path) -> Any:
-    """Load the dataclass ``cls`` from a TOML file; a missing or malformed file is a ConfigError."""
-    path = Path(path)
+def load_toml(cls: type, path: str | Path | Traversable) -> Any:
+    """Load the dataclass ``cls`` from a TOML file (a path, or package data as a
+    :class:`~importlib.resources.abc.Traversable`); a missing or malformed file is a ConfigError."""
+    path = path if isinstance(path, Traversable) else Path(path)
     try:
         with path.open("rb") as fh:
             data = tomllib.load(fh)

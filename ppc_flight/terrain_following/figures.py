@@ -1,4 +1,4 @@
-"""Figures 5 and 6 of the paper for a flown terrain-following run (:class:`~ppc_flight.f16.fly.Flight`).
+"""Figures 5 and 6 of the paper for a flown terrain-following run (:class:`~ppc_flight.terrain_following.flight.Flight`).
 
 * ``figure5(path, flight, reference, terrain)``: top, the terrain elevation under the reference
   (grey), the reference altitude and the aircraft's altitude (black x at the control instants)
@@ -16,7 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ppc_flight.f16.tf_problem import M_PER_FT  # noqa: E402
+from ppc_flight.terrain_following.problem import M_PER_FT  # noqa: E402
 
 
 def _flown(flight):

@@ -3,7 +3,7 @@
 At every control instant k (every 0.32 s), through the core's ``RecedingHorizonController``::
 
     y_k = plant observation (GPS noise on pn, pe, h; the rest exact) + actuator positions + t
-    filter: optimal importance density update (ppc_flight.f16.tf_filter)
+    filter: optimal importance density update (ppc_flight.terrain_following.filter)
     plan:   SAME from the warm start (shift by one, repeat the last entry); L = 8000 on the first
             horizon, 4000 later; rho +1 every 1000 / 500 iterations
     apply:  plant.hold(u*[0], 0.32)   (then the plant's 1 ft^2 position kick)
@@ -29,12 +29,13 @@ from ppc_flight.core.controller import RecedingHorizonController
 from ppc_flight.core.filter import ParticleFilter
 from ppc_flight.core.same import SamePlanner
 from ppc_flight.core.warmstart import shift_repeat_last
-from ppc_flight.f16 import stevens_lewis as sl
-from ppc_flight.f16.frames import LocalFrame
-from ppc_flight.f16.plant import LOG_COLUMNS, F16Plant, InitialCondition, PlantConfig, Status
-from ppc_flight.f16.tf_config import TFConfig
-from ppc_flight.f16.tf_filter import ObservedPredictive, OptimalProposal, TFStateSpace
-from ppc_flight.f16.tf_problem import H_ATM, M_PER_FT, NX_TF, TerrainFollowingProblem, pack_params
+from ppc_flight.aircraft import stevens_lewis as sl
+from ppc_flight.aircraft.trim import trim_level
+from ppc_flight.aircraft.frames import LocalFrame
+from ppc_flight.aircraft.jsbsim_plant import LOG_COLUMNS, F16Plant, InitialCondition, PlantConfig, Status
+from ppc_flight.terrain_following.config import TFConfig
+from ppc_flight.terrain_following.filter import ObservedPredictive, OptimalProposal, TFStateSpace
+from ppc_flight.terrain_following.problem import H_ATM, M_PER_FT, NX_TF, TerrainFollowingProblem, pack_params
 from ppc_flight.util.progress import Progress
 
 #: per-control-step record columns (``Flight.steps``)
@@ -70,7 +71,7 @@ def observation(plant: F16Plant) -> np.ndarray:
 
 def initial_controls(config: TFConfig, y: np.ndarray) -> np.ndarray:
     """``(N, 4)``: the planner model's level trim at the observed speed and altitude, held."""
-    t = sl.trim_level(float(y[sl.VT]), float(y[sl.H]), xcg=config.model.xcg)
+    t = trim_level(float(y[sl.VT]), float(y[sl.H]), xcg=config.model.xcg)
     u = np.clip(t.u, sl.U_MIN, sl.U_MAX)
     return np.tile(u, (config.model.horizon, 1))
 

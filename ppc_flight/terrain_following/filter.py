@@ -1,6 +1,6 @@
 """The F-16's particle filter: position-only uncertainty, optimal importance density (paper 5.2.1).
 
-Model (state layout in :mod:`ppc_flight.f16.tf_problem`): over one control interval
+Model (state layout in :mod:`ppc_flight.terrain_following.problem`): over one control interval
 
     x_k = f(x_{k-1}, u_{k-1}) + [0 .. 0, v_k, 0 .. 0],   v_k ~ N(0, s_v^2 I_3) on (pn, pe, h)
     y_k = x_k + [0 .. 0, w_k, 0 .. 0],                   w_k ~ N(0, s_w^2 I_3) (GPS)
@@ -25,7 +25,7 @@ import numpy as np
 
 from ppc_flight.core.filter import FilterState
 from ppc_flight.core.resampling import multinomial
-from ppc_flight.f16.tf_problem import NAV, TerrainFollowingProblem
+from ppc_flight.terrain_following.problem import NAV, TerrainFollowingProblem
 
 
 def _log_normal3(d: np.ndarray, var: float) -> np.ndarray:

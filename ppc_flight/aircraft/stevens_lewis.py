@@ -2,11 +2,10 @@
 
 Stevens & Lewis, *Aircraft Control and Simulation*, 2nd ed. (2003), section 3.5 and Appendix A
 (the ``F16`` subroutine): flat-earth rigid-body equations with the force equations in wind-axis
-form for VT, alpha, beta, the TP-1538 aerodynamic tables of :mod:`ppc_flight.f16.tables`, a
+form for VT, alpha, beta, the TP-1538 aerodynamic tables of :mod:`ppc_flight.aircraft.tables`, a
 first-order power lag on the engine and the thrust tables over altitude x Mach.  Verified against
-the book's state-derivative check case (Table 3.5-2) and its trims (section 3.6); the trim
-functions of :mod:`ppc_flight.f16.trim` are re-exported here (``trim_level``, ``trim_turn``,
-``trim_pullup``, ``TrimResult``).
+the book's state-derivative check case (Table 3.5-2) and its trims (section 3.6; the trim
+functions live in :mod:`ppc_flight.aircraft.trim`).
 
 State ``x`` (13,) or (B, 13), indices named below::
 
@@ -41,7 +40,7 @@ Engine: throttle gearing ``TGEAR`` (64.94 thr below 0.77, else 217.38 thr - 117.
 Example
 -------
 >>> import numpy as np
->>> from ppc_flight.f16 import stevens_lewis as sl
+>>> from ppc_flight.aircraft import stevens_lewis as sl
 >>> x = np.array([500, 0.5, -0.2, -1, 1, -1, 0.7, -0.8, 0.9, 1000, 900, 10000, 90.0])
 >>> u = np.array([0.9, 20.0, -15.0, -20.0])
 >>> round(float(sl.derivative(x, u, xcg=0.4)[sl.VT]), 4)    # Table 3.5-2: -75.23724
@@ -63,9 +62,9 @@ from functools import lru_cache
 import numpy as np
 from numba import njit
 
-from ppc_flight.config import param, validate
+from ppc_flight.util.validation import param, validate
 from ppc_flight.errors import PPCInputError
-from ppc_flight.f16 import tables as tb
+from ppc_flight.aircraft import tables as tb
 
 # ----------------------------------------------------------------------------- indices, limits
 VT, ALPHA, BETA, PHI, THETA, PSI, P, Q, R, PN, PE, H, POW = range(13)
@@ -494,13 +493,3 @@ def simulate(x0, u, dt: float = 0.02, steps_per_control: int = 16, xcg: float | 
     rollout_into(x0, u, model_vector(params, xcg), float(dt), int(steps_per_control),
                  bool(every_step), U_MIN, U_MAX, out)
     return out[0] if single else out
-
-
-_TRIM_NAMES = ("TrimResult", "trim_level", "trim_turn", "trim_pullup")
-
-
-def __getattr__(name):  # re-export the trim functions lazily (trim.py imports this module)
-    if name in _TRIM_NAMES:
-        from ppc_flight.f16 import trim
-        return getattr(trim, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -25,8 +25,9 @@ inside those limits (below stall speed, beyond the thrust or elevator limits) a
 
 Example
 -------
->>> from ppc_flight.f16 import stevens_lewis as sl
->>> t = sl.trim_level(502.0, 0.0, xcg=0.35)     # book Table 3.6-3: 0.1385, -0.7588 deg
+>>> from ppc_flight.aircraft import stevens_lewis as sl
+>>> from ppc_flight.aircraft.trim import trim_level
+>>> t = trim_level(502.0, 0.0, xcg=0.35)     # book Table 3.6-3: 0.1385, -0.7588 deg
 >>> round(float(t.u[sl.THROTTLE]), 4), round(float(t.u[sl.ELEVATOR]), 4)
 (0.1385, -0.7588)
 """
@@ -40,7 +41,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from ppc_flight.errors import PPCInputError
-from ppc_flight.f16 import stevens_lewis as sl
+from ppc_flight.aircraft import stevens_lewis as sl
 
 _RESIDUAL_IDX = np.array([sl.VT, sl.ALPHA, sl.BETA, sl.P, sl.Q, sl.R])
 _Z_LO = np.array([sl.U_MIN[0], sl.U_MIN[1], math.radians(-10.0), sl.U_MIN[2], sl.U_MIN[3],
