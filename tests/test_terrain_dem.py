@@ -9,12 +9,7 @@ import rasterio
 from ppc_flight.errors import PPCInputError
 from ppc_flight.terrain.dem import Terrain, north_up_transform, utm_crs
 from ppc_flight.terrain.jacksboro import jacksboro_arrays, jacksboro_geotiff, jacksboro_terrain
-
-DEMS = Path(__file__).resolve().parents[1].parent / "shared" / "dems"
-needs_dems = pytest.mark.skipif(not DEMS.is_dir(), reason=f"real DEMs folder {DEMS} is absent")
-
-# documented in ../shared/dems/SOURCES.md
-JB_WEST, JB_EAST, JB_NORTH, JB_SOUTH = -84.41375, -84.07791667, 36.73291667, 36.44625
+from terrain_checks import DEMS, JB_EAST, JB_NORTH, JB_SOUTH, JB_WEST, needs_dems
 
 
 @pytest.fixture

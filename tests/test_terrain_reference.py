@@ -1,7 +1,6 @@
 """Reference trajectories: properties, metamorphic relations, real DEMs, resampling."""
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,9 +11,7 @@ from ppc_flight.terrain.jacksboro import DEFAULT_ROUTE
 from ppc_flight.terrain.reference import ReferenceConfig, make_reference
 from ppc_flight.terrain.route import terrain_for_route
 from ppc_flight.terrain.synthetic import synthetic_terrain
-
-DEMS = Path(__file__).resolve().parents[1].parent / "shared" / "dems"
-needs_dems = pytest.mark.skipif(not DEMS.is_dir(), reason=f"real DEMs folder {DEMS} is absent")
+from terrain_checks import DEMS, check_properties, needs_dems
 
 
 def _ridges(offset=0.0, ny=101):
@@ -29,39 +26,6 @@ def _route(terrain, west_m=2000.0, east_m=14000.0):
     mid = terrain.y0_m + 0.5 * (terrain.shape[0] - 1) * terrain.dy_m
     lon, lat = terrain.local_to_lonlat([terrain.x0_m + west_m, terrain.x0_m + east_m], [mid, mid])
     return (float(lat[0]), float(lon[0])), (float(lat[1]), float(lon[1]))
-
-
-def check_properties(terrain, start, end, config, ref, info):
-    """Every reference: ends at A and B, in the corridor, turn rate, AGL on the DEM, climb, cost."""
-    assert (ref.lat_deg[0], ref.lon_deg[0]) == pytest.approx(start, abs=1e-7)
-    assert (ref.lat_deg[-1], ref.lon_deg[-1]) == pytest.approx(end, abs=1e-7)
-    a = np.array(terrain.lonlat_to_local(start[1], start[0]), dtype=float)
-    b = np.array(terrain.lonlat_to_local(end[1], end[0]), dtype=float)
-    u = (b - a) / np.linalg.norm(b - a)
-    rel = np.column_stack([ref.east_m, ref.north_m]) - a
-    assert np.abs(rel[:, 0] * u[1] - rel[:, 1] * u[0]).max() <= config.corridor_m + 1e-6
-    along = rel @ u
-    assert along.min() >= -1e-6 and along.max() <= np.linalg.norm(b - a) + 1e-6
-    # turn rate, measured on a fine resampling, and the track's curvature radius at the nodes
-    fine = ref.resample(0.02)
-    rate = np.degrees(np.abs(np.diff(fine.heading_rad)) / np.diff(fine.t_s))
-    assert rate.max() <= config.turn_rate_deg_s * (1 + 1e-9)
-    p = np.column_stack([ref.east_m, ref.north_m])
-    x, y, w = p[:-2], p[1:-1], p[2:]
-    cross = np.abs((y - x)[:, 0] * (w - x)[:, 1] - (y - x)[:, 1] * (w - x)[:, 0])
-    sides = np.linalg.norm(y - x, axis=1) * np.linalg.norm(w - y, axis=1) * np.linalg.norm(w - x, axis=1)
-    radius = sides[cross > 1e-9] / (2 * cross[cross > 1e-9])
-    assert radius.min() >= config.turn_radius_m * (1 - 1e-6)
-    # ground clearance against the DEM on a very fine resampling, and the exact bound
-    dense = ref.resample(0.002)
-    agl = dense.alt_m - terrain.elevation_m(dense.east_m, dense.north_m)
-    assert agl.min() >= config.clearance_m - 1e-6
-    assert info.min_agl_m >= config.clearance_m - 1e-9
-    assert info.min_agl_m <= agl.min() + 1e-9
-    climb = np.degrees(np.arctan2(np.diff(ref.alt_m), np.diff(ref.s_m)))
-    assert climb.max() <= config.max_climb_deg + 1e-9 and -climb.min() <= config.max_dive_deg + 1e-9
-    assert info.dp_cost_m <= info.straight_cost_m + 1e-9
-    assert np.all(np.diff(ref.t_s) > 0) and ref.t_s[-1] == pytest.approx(ref.s_m[-1] / config.speed_mps)
 
 
 @pytest.fixture(scope="module")
