@@ -21,10 +21,10 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ppc_flight.configs import shipped
-from ppc_flight.util.validation import load_toml, param, validate
+from ppc_flight.core.config import PlannerConfig
 from ppc_flight.core.same import SameConfig
-from ppc_flight.core.schedules import StepSchedule
 from ppc_flight.errors import ConfigError
+from ppc_flight.util.validation import load_toml, new_default, param, validate
 
 NAMED = {"paper": "carhill_paper.toml", "hard": "carhill_hard.toml"}
 
@@ -84,25 +84,15 @@ class CarRewardConfig:
 
 
 @dataclass(frozen=True)
-class CarPlannerConfig:
-    """Particle filter and SAME settings (Section 5.1.1); ``same`` for the first horizon,
-    ``same_later`` for the warm-started later ones."""
+class CarPlannerConfig(PlannerConfig):
+    """Particle filter and SAME settings (Section 5.1.1; the shared defaults of
+    :class:`~ppc_flight.core.config.PlannerConfig` are the car's: 20 particles, L = 50000 / 4000,
+    rho = 1 for 10000 / 2000 iterations then +1 every 1000 / 500, shift + append zero); ``same``
+    for the first horizon, ``same_later`` (default: the paper's sampler) for the later ones."""
 
-    horizon: int = param(20, lo=1, doc="N control intervals")
-    particles: int = param(20, lo=1, doc="particle-filter size I")
-    resampling: str = param("systematic", choices=("systematic", "multinomial"))
-    iterations_first: int = param(50000, lo=1)
-    iterations_later: int = param(4000, lo=1)
-    first_schedule: StepSchedule = field(default_factory=lambda: StepSchedule(hold=10000, every=1000))
-    later_schedule: StepSchedule = field(default_factory=lambda: StepSchedule(hold=2000, every=500))
-    warm_start: str = param("zero", choices=("zero", "repeat"))
-    same: SameConfig = field(default_factory=SameConfig)
-    same_later: SameConfig = field(default_factory=lambda: SameConfig(sampler="paper"))
-    evaluator: str = param("inprocess", choices=("inprocess", "pool"))
-    pool_workers: int = param(2, lo=1)
-
-    def __post_init__(self):
-        validate(self)
+    same_later: SameConfig | None = new_default(PlannerConfig, "same_later",
+                                                default_factory=lambda: SameConfig(sampler="paper"))
+    horizon: int = param(20, lo=1, hi=10_000, doc="N control intervals")
 
 
 @dataclass(frozen=True)

@@ -12,23 +12,12 @@ from dataclasses import replace
 
 import numpy as np
 
-from ppc_flight.carhill import dynamics
 from ppc_flight.carhill.config import CarHillConfig
+from ppc_flight.carhill.plant import CarPlant
 from ppc_flight.carhill.problem import CarHorizon, CarModel
-from ppc_flight.core import (WARM_STARTS, FilterState, InProcessEvaluator, ParticleFilter,
-                             PoolEvaluator, RecedingHorizonController, SamePlanner)
+from ppc_flight.core import FilterState, RecedingHorizonController, SamePlanner, run_closed_loop
 
 TRACE_STRIDE = 25  # Figure 2 traces are stored every TRACE_STRIDE iterations
-
-
-def make_evaluator(cfg: CarHillConfig, problem: CarHorizon):
-    """The configured replicate evaluator (close it after use)."""
-    pl = cfg.planner
-    if pl.evaluator == "pool":
-        capacity = int(max(pl.first_schedule.rho_sequence(pl.iterations_first).max(),
-                           pl.later_schedule.rho_sequence(pl.iterations_later).max()))
-        return PoolEvaluator(problem, pl.pool_workers, capacity)
-    return InProcessEvaluator(problem)
 
 
 class _PointMass:
@@ -48,10 +37,10 @@ def deterministic_first_horizon(cfg: CarHillConfig, rng: np.random.Generator, ev
     model, problem = CarModel(det), CarHorizon(det)
     x = np.asarray(cfg.model.start, dtype=float)
     own = evaluator is None
-    evaluator = make_evaluator(det, problem) if own else evaluator
+    evaluator = det.planner.make_evaluator(problem) if own else evaluator
     try:
         planner = SamePlanner(problem, model, det.planner.same, evaluator)
-        rho = det.planner.first_schedule.rho_sequence(det.planner.iterations_first)
+        rho = det.planner.rho_first()
         t0 = time.perf_counter()
         state, _ = planner.plan(np.zeros((problem.horizon, 1)), x, _PointMass(x),
                                 FilterState(x[None], np.ones(1), 0.0, 1.0), rho, rng)
@@ -87,48 +76,30 @@ def run_seed(cfg: CarHillConfig, seed: int) -> dict:
                                     for s in np.random.SeedSequence(seed).spawn(3))
     model, problem = CarModel(cfg), CarHorizon(cfg)
     pl = cfg.planner
-    t_episode = time.perf_counter()
-    with make_evaluator(cfg, problem) as evaluator:
+    with pl.make_evaluator(problem) as evaluator:
         det = deterministic_first_horizon(cfg, det_rng, evaluator)
-        planners = (SamePlanner(problem, model, pl.same, evaluator),
-                    SamePlanner(problem, model, pl.same_later, evaluator))
-        controller = RecedingHorizonController(
-            ParticleFilter(model, pl.particles, resampling=pl.resampling), planners,
-            pl.first_schedule.rho_sequence(pl.iterations_first),
-            pl.later_schedule.rho_sequence(pl.iterations_later),
-            WARM_STARTS[pl.warm_start], np.zeros((pl.horizon, 1)))
+        controller = RecedingHorizonController.from_config(pl, model, problem, evaluator,
+                                                           np.zeros((pl.horizon, 1)))
+        plant = CarPlant(model, plant_rng)
         t_episode = time.perf_counter()
-        x = np.asarray(cfg.model.start, dtype=float)
-        states, fine, controls, step_s = [x.copy()], [x.copy()], [], []
-        step = controller.start(model.observe(x, plant_rng), ctrl_rng)
-        first = step
-        plant_params = model.params
-        for k in range(cfg.experiment.steps):
-            controls.append(float(step.u[0]))
-            seg = dynamics.trajectory(x, step.u.astype(float), model.sample_friction(1, plant_rng),
-                                      plant_params)
-            x = seg[-1].copy()
-            states.append(x.copy())
-            fine.extend(seg[1:].tolist())
-            if not np.all(np.isfinite(x)):
-                break
-            if k + 1 < cfg.experiment.steps:
-                step = controller.step(step, model.observe(x, plant_rng), ctrl_rng)
-                step_s.append(step.wall_s)
-    episode_s = time.perf_counter() - t_episode
-    states = np.array(states)
+        loop = run_closed_loop(controller, plant, cfg.experiment.steps, ctrl_rng)
+    episode_s = time.perf_counter() - t_episode - loop.compile_s
+    states = np.array(plant.states)
+    first = loop.decisions[0]
+    step_s = [d.wall_s for d in loop.decisions[1:]]
     d = first.diagnostics
     record = {
         "seed": seed,
         "states": states.tolist(),
-        "fine_states": np.array(fine).tolist(),
-        "controls": controls,
+        "fine_states": np.array(plant.fine_states).tolist(),
+        "controls": plant.controls,
         "first_plan_u": first.plan.u[:, 0].tolist(),
         "first_plan_log_reward_det": problem.deterministic_log_reward(cfg.model.start, first.plan.u),
         "det_first_horizon": det,
         "first_horizon_s": first.wall_s,
         "median_step_ms": float(np.median(step_s) * 1e3) if step_s else None,
         "episode_s": episode_s,
+        "compile_s": loop.compile_s,
         "acceptance_control": d.acceptance_control,
         "acceptance_state": d.acceptance_state,
         "acceptance_control_first_last": [float(np.mean(d.accepted_control[d.rho == d.rho[0]])),

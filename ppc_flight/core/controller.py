@@ -1,35 +1,63 @@
-"""The receding-horizon particle predictive controller (paper Sections 1, 3 and 5).
+"""Controllers of the closed loop, and the receding-horizon particle predictive controller
+(paper Sections 1, 3 and 5).
 
-At every control instant k:  observe ``y_k`` -> particle-filter update -> plan the horizon with
-SAME from a warm start -> apply ``u*[0]`` -> (the plant moves, the next observation arrives).
+A :class:`Controller` turns observations into controls, one control instant at a time, and keeps
+nothing on itself: every call returns a record (:class:`Decision`) that the next call takes back::
 
-    ctrl = RecedingHorizonController(filter, (first_planner, later_planner), first_rho, later_rho,
-                                     warm_start, u_init)
-    step = ctrl.start(y0, rng)            # k = 0: filter initialised from p(x_0)
-    while ...:
-        plant.apply(step.u)
-        step = ctrl.step(step, y, rng)    # k >= 1
+    step = controller.start(y0, rng)            # k = 0
+    step = controller.step(step, y_k, rng)      # k >= 1; apply step.u to the plant
 
-The controller keeps no results on itself: every call returns a :class:`ControlStep` record.
+:class:`RecedingHorizonController` is PPC.  At every control instant k: observe ``y_k`` ->
+particle-filter update (paper Section 2) -> plan the horizon with SAME (Algorithms 1-3) from a
+warm start -> apply ``u*[0]``.  Other controllers (the MPPI / CEM / NMPC baselines) implement the
+same protocol and plug into the same loop (:func:`ppc_flight.core.loop.run_closed_loop`).
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, Protocol, runtime_checkable
 
 import numpy as np
 
-from ppc_flight.core.filter import FilterState, ParticleFilter, PriorMixture
+from ppc_flight.core.config import PlannerConfig
+from ppc_flight.core.filter import FilterState, ParticleFilter, PriorMixture, Proposal
+from ppc_flight.core.model import HorizonProblem, StateSpaceModel
 from ppc_flight.core.same import ChainState, SameDiagnostics, SamePlanner
+from ppc_flight.core.warmstart import WARM_STARTS
+
+
+@runtime_checkable
+class Decision(Protocol):
+    """What a controller returns at control instant ``k``: the control ``u`` ``(nu,)`` to apply,
+    the wall time ``wall_s`` it took, and ``diagnostics`` (controller-specific)."""
+
+    k: int
+    u: np.ndarray
+    wall_s: float
+    diagnostics: Any
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """Observations in, controls out; all state travels in the returned :class:`Decision`."""
+
+    def start(self, y0: np.ndarray, rng: np.random.Generator) -> Decision:
+        """The first control instant (k = 0) from the first observation ``y0``."""
+
+    def step(self, previous: Decision, y: np.ndarray, rng: np.random.Generator) -> Decision:
+        """Control instant ``previous.k + 1``, after ``previous.u`` was applied and ``y`` observed."""
+
+    def warm_up(self, y0: np.ndarray) -> None:
+        """Compile whatever the first call would compile (no effect on any result)."""
 
 
 @dataclass(frozen=True)
 class ControlStep:
-    """One control instant: ``k``, the control to apply ``u`` ``(nu,)``, the planned trajectory
-    ``plan`` (its ``u`` is ``(N, nu)``), the planner's ``diagnostics``, the filter ``posterior`` at k
-    and the wall time of filtering + planning ``wall_s``."""
+    """One control instant of PPC: ``k``, the control to apply ``u`` ``(nu,)``, the planned
+    trajectory ``plan`` (its ``u`` is ``(N, nu)``), the planner's ``diagnostics``, the filter
+    ``posterior`` at k and the wall time of filtering + planning ``wall_s``."""
 
     k: int
     u: np.ndarray
@@ -37,6 +65,10 @@ class ControlStep:
     diagnostics: SameDiagnostics
     posterior: FilterState
     wall_s: float
+
+
+#: iterations of the compile-only planning call of :meth:`RecedingHorizonController.warm_up`
+_WARM_UP_ITERATIONS = 2
 
 
 class RecedingHorizonController:
@@ -49,6 +81,7 @@ class RecedingHorizonController:
     ``first_rho`` / ``later_rho`` are the annealing schedules (as ``(L,)`` rho arrays) of the first
     and the later horizons; ``warm_start`` maps the previous plan ``(N, nu)`` to the next initial
     trajectory (:mod:`ppc_flight.core.warmstart`); ``u_init`` ``(N, nu)`` starts the first horizon.
+    :meth:`from_config` builds it from a :class:`~ppc_flight.core.config.PlannerConfig`.
     """
 
     def __init__(self, particle_filter: ParticleFilter,
@@ -64,6 +97,21 @@ class RecedingHorizonController:
         self.warm_start = warm_start
         self.u_init = np.asarray(u_init, dtype=np.float64)
         self.predictive = predictive or (lambda state, u_prev, y: particle_filter.predictive(state, u_prev))
+
+    @classmethod
+    def from_config(cls, config: PlannerConfig, model: StateSpaceModel, problem: HorizonProblem,
+                    evaluator, u_init: np.ndarray, *, proposal: Proposal | None = None,
+                    predictive: Callable[[FilterState, np.ndarray, np.ndarray], Any] | None = None
+                    ) -> "RecedingHorizonController":
+        """PPC over ``model`` (filter) and ``problem`` (planner) with the settings of ``config``;
+        ``evaluator`` runs the replicate rewards (``config.make_evaluator(problem)``), ``proposal``
+        is the filter's importance density (default: bootstrap)."""
+        pf = ParticleFilter(model, config.particles, resampling=config.resampling,
+                            proposal=proposal)
+        planners = (SamePlanner(problem, model, config.same, evaluator),
+                    SamePlanner(problem, model, config.later_same, evaluator))
+        return cls(pf, planners, config.rho_first(), config.rho_later(),
+                   WARM_STARTS[config.warm_start], u_init, predictive=predictive)
 
     def start(self, y0: np.ndarray, rng: np.random.Generator) -> ControlStep:
         """k = 0: filter from the prior, plan the first horizon (the long one)."""
@@ -82,3 +130,16 @@ class RecedingHorizonController:
         plan, diag = self.later_planner.plan(u_init, y, predictive, posterior, self.later_rho, rng)
         return ControlStep(previous.k + 1, plan.u[0].copy(), plan, diag, posterior,
                            time.perf_counter() - t0)
+
+    def warm_up(self, y0: np.ndarray) -> None:
+        """One filter step and a two-iteration plan of each planner on a private random stream:
+        compiles the kernels (the SAME block runner is compiled once per process) so that the
+        timed first horizon does not include compilation.  Changes no later result: the private
+        stream is discarded, and a problem's evaluation memo only returns exact values."""
+        rng = np.random.default_rng(0)
+        posterior = self.filter.initialise(y0, rng)
+        self.filter.update(posterior, self.u_init[0], y0, rng)
+        for planner, rho in ((self.first_planner, self.first_rho),
+                             (self.later_planner, self.later_rho)):
+            planner.plan(self.u_init, y0, PriorMixture(self.filter.model), posterior,
+                         rho[:_WARM_UP_ITERATIONS], rng)

@@ -30,11 +30,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ppc_flight.configs import shipped
-
-from ppc_flight.util.validation import load_toml, param, validate
+from ppc_flight.core.config import PlannerConfig
 from ppc_flight.core.same import SameConfig
 from ppc_flight.core.schedules import StepSchedule
 from ppc_flight.errors import ConfigError
+from ppc_flight.util.validation import load_toml, new_default, param, validate
 
 DEFAULT_CONFIG = "f16_paper.toml"
 
@@ -118,23 +118,20 @@ def _default_same() -> SameConfig:
 
 
 @dataclass(frozen=True)
-class TFPlannerConfig:
+class TFPlannerConfig(PlannerConfig):
     """Particle filter and SAME (paper Section 5.2.1: 50 particles, L = 8000 / 4000, rho +1 every
     1000 / 500 iterations, warm start shift + repeat last).  The schedules start at rho(1) = 1
-    (Section 3.1) and hold it for one period: rho = 1..8 on both horizons."""
+    (Section 3.1) and hold it for one period: rho = 1..8 on both horizons.  ``same_later`` is
+    ``None``: the later horizons use ``same``."""
 
-    particles: int = param(50, lo=1, doc="particle-filter size I")
-    resampling: str = param("systematic", choices=("systematic", "multinomial"))
-    iterations_first: int = param(8000, lo=1, doc="SAME iterations L on the first horizon")
-    iterations_later: int = param(4000, lo=1, doc="SAME iterations L on later horizons")
-    first_schedule: StepSchedule = field(default_factory=lambda: StepSchedule(hold=1000, every=1000))
-    later_schedule: StepSchedule = field(default_factory=lambda: StepSchedule(hold=500, every=500))
-    same: SameConfig = field(default_factory=_default_same)
-    evaluator: str = param("inprocess", choices=("inprocess", "pool"))
-    pool_workers: int = param(2, lo=1, hi=64)
-
-    def __post_init__(self):
-        validate(self)
+    particles: int = new_default(PlannerConfig, "particles", 50)
+    iterations_first: int = new_default(PlannerConfig, "iterations_first", 8000)
+    first_schedule: StepSchedule = new_default(
+        PlannerConfig, "first_schedule", default_factory=lambda: StepSchedule(hold=1000, every=1000))
+    later_schedule: StepSchedule = new_default(
+        PlannerConfig, "later_schedule", default_factory=lambda: StepSchedule(hold=500, every=500))
+    warm_start: str = new_default(PlannerConfig, "warm_start", "repeat")
+    same: SameConfig = new_default(PlannerConfig, "same", default_factory=_default_same)
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,7 @@
 """Closed-loop F-16 terrain following with PPC over a DEM (paper Section 5.2).
 
-At every control instant k (every 0.32 s), through the core's ``RecedingHorizonController``::
+At every control instant k (every 0.32 s), PPC (the core's ``RecedingHorizonController``) flies
+the JSBSim plant through the core's closed loop (:func:`ppc_flight.core.loop.run_closed_loop`)::
 
     y_k = plant observation (GPS noise on pn, pe, h; the rest exact) + actuator positions + t
     filter: optimal importance density update (ppc_flight.terrain_following.filter)
@@ -24,23 +25,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ppc_flight.core.evaluators import InProcessEvaluator, PoolEvaluator
-from ppc_flight.core.controller import RecedingHorizonController
-from ppc_flight.core.filter import ParticleFilter
-from ppc_flight.core.same import SamePlanner
-from ppc_flight.core.warmstart import shift_repeat_last
 from ppc_flight.aircraft import stevens_lewis as sl
-from ppc_flight.aircraft.trim import trim_level
 from ppc_flight.aircraft.frames import LocalFrame
-from ppc_flight.aircraft.jsbsim_plant import LOG_COLUMNS, F16Plant, InitialCondition, PlantConfig, Status
+from ppc_flight.aircraft.jsbsim_plant import LOG_COLUMNS, F16Plant, InitialCondition, PlantConfig
+from ppc_flight.aircraft.trim import trim_level
+from ppc_flight.core.controller import RecedingHorizonController
+from ppc_flight.core.loop import run_closed_loop
 from ppc_flight.terrain_following.config import TFConfig
 from ppc_flight.terrain_following.filter import ObservedPredictive, OptimalProposal, TFStateSpace
-from ppc_flight.terrain_following.problem import H_ATM, M_PER_FT, NX_TF, TerrainFollowingProblem, pack_params
-from ppc_flight.util.progress import Progress
+from ppc_flight.terrain_following.problem import (H_ATM, M_PER_FT, NAV, NX_TF, T_S,
+                                                  TerrainFollowingProblem, pack_params)
+
+#: the actuator positions (elevator, aileron, rudder) in the planner's state
+SURFACES = slice(sl.NX, T_S)
 
 #: per-control-step record columns (``Flight.steps``)
 STEP_COLUMNS = (("t_s",) + tuple("y_" + n for n in sl.STATE_NAMES)
-                + tuple("est_" + n for n in sl.STATE_NAMES[9:12])
+                + tuple("est_" + sl.STATE_NAMES[i] for i in NAV)
                 + tuple("u_" + n for n in sl.INPUT_NAMES)
                 + ("ref_east_m", "ref_north_m", "ref_alt_m", "horizontal_dev_m", "vertical_dev_m",
                    "filter_ess", "rho", "acceptance_control", "acceptance_state",
@@ -58,13 +59,34 @@ def build_problem(config: TFConfig, terrain, reference, frame: LocalFrame, plant
     return TerrainFollowingProblem(config, params)
 
 
+class TerrainFollowingPlant:
+    """The JSBSim F-16 as the :class:`~ppc_flight.core.loop.Plant` of the closed loop: each
+    control interval is one :meth:`F16Plant.hold` (then the paper's position kick), and the
+    observation is the planner's state layout (:func:`observation`)."""
+
+    def __init__(self, aircraft: F16Plant, control_interval_s: float):
+        self.aircraft = aircraft
+        self.control_interval_s = control_interval_s
+
+    @property
+    def status(self) -> str:
+        return self.aircraft.status.value
+
+    def observe(self) -> np.ndarray:
+        return observation(self.aircraft)
+
+    def apply(self, u: np.ndarray) -> str:
+        self.aircraft.hold(u, self.control_interval_s)
+        return self.status
+
+
 def observation(plant: F16Plant) -> np.ndarray:
     """``y`` (NX_TF,): the plant's observation, its actuator positions, its time, and the observed
     altitude as the structure path's atmosphere altitude."""
     y = np.empty(NX_TF)
-    y[:13] = plant.observe()
-    y[13:16] = plant.u_pos[1:]
-    y[16] = plant.t_s
+    y[:sl.NX] = plant.observe()
+    y[SURFACES] = plant.u_pos[1:]
+    y[T_S] = plant.t_s
     y[H_ATM] = y[sl.H]
     return y
 
@@ -80,7 +102,9 @@ def initial_controls(config: TFConfig, y: np.ndarray) -> np.ndarray:
 class Flight:
     """A finished flight: ``status`` ('ok' or the plant's terminal status), ``steps``
     (n_steps, len(STEP_COLUMNS)), ``plant_log`` (n, len(LOG_COLUMNS)), ``ref_at_log`` (n, 3)
-    reference east/north/alt at the plant log's times, the frame origin and the wall times."""
+    reference east/north/alt at the plant log's times, the frame origin, the planner's compute
+    times (first horizon, all horizons, and ``compile_s`` for compiling its kernels before the
+    flight) and the whole wall time (s)."""
 
     status: str
     status_detail: str
@@ -91,6 +115,7 @@ class Flight:
     origin_north_m: float
     compute_first_s: float
     compute_s: float
+    compile_s: float
     wall_s: float
     control_interval_s: float
 
@@ -120,6 +145,7 @@ class Flight:
             "min_load_factor": float(self.column("nz_g").min()),
             "compute_s": self.compute_s,
             "compute_first_horizon_s": self.compute_first_s,
+            "compile_s": self.compile_s,
             "compute_per_later_horizon_s": float(later.mean()) if later.size else math.nan,
             "realtime_factor": self.compute_s / duration if duration > 0 else math.nan,
             "realtime_factor_later": (float(later.mean()) / self.control_interval_s
@@ -142,57 +168,43 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
     ic = InitialCondition(east_m=e0, north_m=n0, agl_m=fc.start_agl_m,
                           psi_deg=math.degrees(float(reference.heading_rad[0])),
                           vt_fps=fc.speed_kmh / 3.6 / M_PER_FT)
-    plant = F16Plant(plant_config, terrain, ic, plant_rng, frame=frame)
+    aircraft = F16Plant(plant_config, terrain, ic, plant_rng, frame=frame)
+    plant = TerrainFollowingPlant(aircraft, m.control_interval_s)
     problem = build_problem(config, terrain, reference, frame, plant_config)
-    y = observation(plant)
-    model = TFStateSpace(problem, y, m.gps_noise_var_ft2)
-    pf = ParticleFilter(model, pc.particles, resampling=pc.resampling,
-                        proposal=OptimalProposal(model))
-    rho_first = pc.first_schedule.rho_sequence(pc.iterations_first)
-    rho_later = pc.later_schedule.rho_sequence(pc.iterations_later)
-    capacity = int(max(rho_first.max(), rho_later.max()))
-    evaluator = (PoolEvaluator(problem, pc.pool_workers, capacity) if pc.evaluator == "pool"
-                 else InProcessEvaluator(problem))
-    controller = RecedingHorizonController(
-        pf, SamePlanner(problem, model, pc.same, evaluator), rho_first, rho_later,
-        shift_repeat_last, initial_controls(config, y),
-        predictive=lambda post, u_prev, y_k: ObservedPredictive(model, post, u_prev, y_k))
+    y0 = observation(aircraft)
+    model = TFStateSpace(problem, y0, m.gps_noise_var_ft2)
     end_s = min(fc.duration_s, reference.duration_s - m.horizon * m.control_interval_s)
     n_steps = max(int(math.floor(end_s / m.control_interval_s + 1e-9)), 1)
-    bar = Progress(n_steps, "fly", enabled=progress)
     rows = []
-    compute = 0.0
-    try:
-        step = controller.start(y, rng)
-        compute_first = step.wall_s
-        for k in range(n_steps):
-            if k > 0:
-                step = controller.step(step, y, rng)
-            compute += step.wall_s
-            post, diag, u = step.posterior, step.diagnostics, step.u
-            ref = problem.reference_at(y[16])
-            est = post.mean()
-            true = plant.state()
-            dh = math.hypot(true[sl.PE] * M_PER_FT + e0 - ref[0], true[sl.PN] * M_PER_FT + n0 - ref[1])
-            dv = true[sl.H] * M_PER_FT - ref[2]
-            rows.append(np.concatenate([
-                [y[16]], y[:13], est[9:12], u, ref, [dh, dv, post.ess, diag.rho[-1],
-                                                    diag.acceptance_control,
-                                                    diag.acceptance_state,
-                                                    diag.log_reward_chain[-1], step.wall_s]]))
-            status = plant.hold(u, m.control_interval_s)
-            bar.update(1, f"t={plant.t_s:6.2f}s dev h {dh:5.1f} m v {dv:+5.1f} m "
-                          f"rtf {compute / max(plant.t_s, 1e-9):5.2f}")
-            if status is not Status.RUNNING:
-                break
-            y = observation(plant)
-    finally:
-        evaluator.close()
-    log = plant.log().data
+
+    def record(step, y, _plant) -> str:
+        """One row of ``Flight.steps`` before the control is applied; the progress text."""
+        post, diag = step.posterior, step.diagnostics
+        ref = problem.reference_at(y[T_S])
+        true = aircraft.state()
+        dh = math.hypot(true[sl.PE] * M_PER_FT + e0 - ref[0], true[sl.PN] * M_PER_FT + n0 - ref[1])
+        dv = true[sl.H] * M_PER_FT - ref[2]
+        rows.append(np.concatenate([
+            [y[T_S]], y[:sl.NX], post.mean()[NAV], step.u, ref,
+            [dh, dv, post.ess, diag.rho[-1], diag.acceptance_control, diag.acceptance_state,
+             diag.log_reward_chain[-1], step.wall_s]]))
+        computed = sum(r[-1] for r in rows)
+        return (f"t={y[T_S]:6.2f}s dev h {dh:5.1f} m v {dv:+5.1f} m "
+                f"rtf {computed / max(y[T_S] + m.control_interval_s, 1e-9):5.2f}")
+
+    with pc.make_evaluator(problem) as evaluator:
+        controller = RecedingHorizonController.from_config(
+            pc, model, problem, evaluator, initial_controls(config, y0),
+            proposal=OptimalProposal(model),
+            predictive=lambda post, u_prev, y_k: ObservedPredictive(model, post, u_prev, y_k))
+        loop = run_closed_loop(controller, plant, n_steps, rng, y0=y0, on_decision=record,
+                               progress=progress, label="fly")
+    log = aircraft.log().data
     t_log = np.clip(log[:, 0], 0.0, reference.duration_s)
     ref_log = np.stack([np.interp(t_log, reference.t_s, reference.east_m),
                         np.interp(t_log, reference.t_s, reference.north_m),
                         np.interp(t_log, reference.t_s, reference.alt_m)], axis=1)
-    status = "ok" if plant.status is Status.RUNNING else plant.status.value
-    return Flight(status, plant.status_detail, np.array(rows), log, ref_log, e0, n0,
-                  compute_first, compute, time.perf_counter() - t_wall, m.control_interval_s)
+    status = "ok" if loop.status == "running" else loop.status
+    return Flight(status, aircraft.status_detail, np.array(rows), log, ref_log, e0, n0,
+                  loop.first_s, loop.compute_s, loop.compile_s, time.perf_counter() - t_wall,
+                  m.control_interval_s)

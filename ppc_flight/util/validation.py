@@ -54,6 +54,17 @@ def param(default: Any = dataclasses.MISSING, *, lo: float | None = None, hi: fl
     return dataclasses.field(default=default, metadata=meta)
 
 
+def new_default(base: type, name: str, default: Any = dataclasses.MISSING, *,
+                default_factory: Any = dataclasses.MISSING) -> Any:
+    """The field ``name`` of the dataclass ``base`` with another default, keeping its range and
+    doc: how a subclass sets its own defaults (``particles: int = new_default(Base, "particles",
+    50)``)."""
+    f = next(f for f in dataclasses.fields(base) if f.name == name)
+    if default_factory is not dataclasses.MISSING:
+        return dataclasses.field(default_factory=default_factory, metadata=f.metadata)
+    return dataclasses.field(default=default, metadata=f.metadata)
+
+
 def _range_text(m: dict) -> str:
     lo = "-inf" if m["lo"] is None else repr(m["lo"])
     hi = "inf" if m["hi"] is None else repr(m["hi"])

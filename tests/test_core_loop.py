@@ -1,0 +1,87 @@
+"""The closed loop (ppc_flight.core.loop): order of events, early stop, compile time kept apart."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from ppc_flight.core import Controller, Plant, run_closed_loop
+
+
+@dataclass(frozen=True)
+class _Decision:
+    k: int
+    u: np.ndarray
+    wall_s: float
+    diagnostics: object = None
+
+
+class _ScriptedController:
+    """Applies u_k = k + the last observation; logs every call."""
+
+    def __init__(self, events):
+        self.events = events
+
+    def warm_up(self, y0):
+        self.events.append(("warm_up", float(y0[0])))
+
+    def start(self, y0, rng):
+        self.events.append(("start", float(y0[0])))
+        return _Decision(0, np.array([y0[0]]), 0.5)
+
+    def step(self, previous, y, rng):
+        self.events.append(("step", previous.k + 1, float(y[0])))
+        return _Decision(previous.k + 1, np.array([previous.k + 1 + y[0]]), 0.25)
+
+
+class _CountingPlant:
+    """x_{k+1} = x_k + u_k, observed exactly; terminal once x exceeds ``limit``."""
+
+    def __init__(self, events, limit=np.inf):
+        self.events, self.limit, self.x, self.status = events, limit, 0.0, "running"
+
+    def observe(self):
+        self.events.append(("observe", self.x))
+        return np.array([self.x])
+
+    def apply(self, u):
+        self.events.append(("apply", float(u[0])))
+        self.x += float(u[0])
+        if self.x > self.limit:
+            self.status = "too_far"
+        return self.status
+
+
+def test_events_in_order_and_compute_summed():
+    events = []
+    ctrl, plant = _ScriptedController(events), _CountingPlant(events)
+    assert isinstance(ctrl, Controller) and isinstance(plant, Plant)
+    seen = []
+    loop = run_closed_loop(ctrl, plant, 3, np.random.default_rng(0),
+                           on_decision=lambda d, y, p: seen.append((d.k, float(y[0]), p.x)))
+    assert events == [("observe", 0.0), ("warm_up", 0.0), ("start", 0.0), ("apply", 0.0),
+                      ("observe", 0.0), ("step", 1, 0.0), ("apply", 1.0),
+                      ("observe", 1.0), ("step", 2, 1.0), ("apply", 3.0)]
+    assert seen == [(0, 0.0, 0.0), (1, 0.0, 0.0), (2, 1.0, 1.0)]   # before each apply
+    assert [d.k for d in loop.decisions] == [0, 1, 2] and loop.status == "running"
+    assert loop.compute_s == pytest.approx(0.5 + 2 * 0.25) and loop.first_s == 0.5
+    assert loop.compile_s >= 0.0
+
+
+def test_stops_at_a_terminal_status():
+    events = []
+    loop = run_closed_loop(_ScriptedController(events), _CountingPlant(events, limit=2.0), 10,
+                           np.random.default_rng(0))
+    assert loop.status == "too_far" and len(loop.decisions) == 3      # x: 0 -> 0 -> 1 -> 4
+    assert events[-1] == ("apply", 3.0) and events.count(("observe", 4.0)) == 0
+
+
+def test_a_given_first_observation_is_not_taken_again():
+    events = []
+    plant = _CountingPlant(events)
+    run_closed_loop(_ScriptedController(events), plant, 2, np.random.default_rng(0),
+                    y0=np.array([7.0]))
+    assert events[:3] == [("warm_up", 7.0), ("start", 7.0), ("apply", 7.0)]
+    assert events.count(("observe", 0.0)) == 0 and ("observe", 7.0) in events
