@@ -11,19 +11,16 @@ iterations per horizon this takes about 10x the flown time on 2 cores (~35 min).
 
 from __future__ import annotations
 
-import argparse
 import sys
 
-from ppc_flight.commands import fly as fly_cli
+from ppc_flight.cli import main as ppc_flight
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if "--duration-s" not in argv:
         argv += ["--duration-s", "7200"]      # the flight ends with the reference
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    fly_cli.add_arguments(parser)
-    return fly_cli.run(parser.parse_args(argv))
+    return ppc_flight(["fly", *argv])
 
 
 if __name__ == "__main__":
