@@ -263,19 +263,19 @@ def xdot_row(x, u, model, out, h_atm=np.nan):
     writes ``out`` (13,) (which may not alias ``x``).  ``h_atm`` (ft), if given, replaces the
     altitude in the atmosphere and the engine (the only places h enters; NaN: ``x``'s own).
     Callable from other numba kernels."""
-    vt = x[0]
-    alpha = x[1] * 57.29577951308232
-    beta = x[2] * 57.29577951308232
-    phi = x[3]
-    theta = x[4]
-    psi = x[5]
-    p = x[6]
-    q = x[7]
-    r = x[8]
-    alt = x[11] if h_atm != h_atm else h_atm
-    el = u[1]
-    dail = u[2] / 20.0
-    drdr = u[3] / 30.0
+    vt = x[VT]
+    alpha = x[ALPHA] * 57.29577951308232
+    beta = x[BETA] * 57.29577951308232
+    phi = x[PHI]
+    theta = x[THETA]
+    psi = x[PSI]
+    p = x[P]
+    q = x[Q]
+    r = x[R]
+    alt = x[H] if h_atm != h_atm else h_atm
+    el = u[ELEVATOR]
+    dail = u[AILERON] / 20.0
+    drdr = u[RUDDER] / 30.0
     rm = model[_RM]
     xcg = model[_XCG]
     s = model[_S]
@@ -285,8 +285,8 @@ def xdot_row(x, u, model, out, h_atm=np.nan):
     g = model[_G]
 
     mach, qbar = air_data(vt, alt)
-    out[12] = power_rate(x[12], tgear(u[0]))
-    thr = thrust(x[12], alt, mach, model)
+    out[POW] = power_rate(x[POW], tgear(u[THROTTLE]))
+    thr = thrust(x[POW], alt, mach, model)
 
     # aerodynamic coefficients: one alpha cell for every table
     ka, fa = _index(0.2 * alpha + 2.0, 0, 10)
@@ -324,10 +324,10 @@ def xdot_row(x, u, model, out, h_atm=np.nan):
             - cyt * dxcg * cbar / b)
 
     # force equations
-    sa = math.sin(x[1])
-    ca = math.cos(x[1])
-    sb = math.sin(x[2])
-    cb = math.cos(x[2])
+    sa = math.sin(x[ALPHA])
+    ca = math.cos(x[ALPHA])
+    sb = math.sin(x[BETA])
+    cb = math.cos(x[BETA])
     uu = vt * ca * cb
     vv = vt * sb
     ww = vt * sa * cb
@@ -345,16 +345,16 @@ def xdot_row(x, u, model, out, h_atm=np.nan):
     wdot = q * uu - p * vv + gcth * cph + rm * qs * czt
     dum = uu * uu + ww * ww
     vtdot = (uu * udot + vv * vdot + ww * wdot) / vt
-    out[0] = vtdot
-    out[1] = (uu * wdot - ww * udot) / dum
-    out[2] = (vt * vdot - vv * vtdot) * cb / dum
+    out[VT] = vtdot
+    out[ALPHA] = (uu * wdot - ww * udot) / dum
+    out[BETA] = (vt * vdot - vv * vtdot) * cb / dum
 
     # kinematics
     qsph = q * sph
     psidot = (qsph + r * cph) / cth
-    out[3] = p + sth * psidot
-    out[4] = q * cph - r * sph
-    out[5] = psidot
+    out[PHI] = p + sth * psidot
+    out[THETA] = q * cph - r * sph
+    out[PSI] = psidot
 
     # moments
     c1 = model[_C1]
@@ -366,17 +366,17 @@ def xdot_row(x, u, model, out, h_atm=np.nan):
     c7 = model[_C1 + 6]
     c8 = model[_C1 + 7]
     c9 = model[_C1 + 8]
-    out[6] = (c2 * p + c1 * r + c4 * he) * q + qsb * (c3 * clt + c4 * cnt)
-    out[7] = (c5 * p - c7 * he) * r + c6 * (r * r - p * p) + qs * cbar * c7 * cmt
-    out[8] = (c8 * p - c2 * r + c9 * he) * q + qsb * (c4 * clt + c9 * cnt)
+    out[P] = (c2 * p + c1 * r + c4 * he) * q + qsb * (c3 * clt + c4 * cnt)
+    out[Q] = (c5 * p - c7 * he) * r + c6 * (r * r - p * p) + qs * cbar * c7 * cmt
+    out[R] = (c8 * p - c2 * r + c9 * he) * q + qsb * (c4 * clt + c9 * cnt)
 
     # navigation (north, east, altitude up)
     t1 = sph * cps
     t2 = cph * sth
     t3 = sph * sps
-    out[9] = uu * cth * cps + vv * (t1 * sth - cph * sps) + ww * (t2 * cps + t3)
-    out[10] = uu * cth * sps + vv * (t3 * sth + cph * cps) + ww * (t2 * sps - t1)
-    out[11] = uu * sth - vv * sph * cth - ww * cph * cth
+    out[PN] = uu * cth * cps + vv * (t1 * sth - cph * sps) + ww * (t2 * cps + t3)
+    out[PE] = uu * cth * sps + vv * (t3 * sth + cph * cps) + ww * (t2 * sps - t1)
+    out[H] = uu * sth - vv * sph * cth - ww * cph * cth
 
 
 @njit(cache=True)

@@ -33,7 +33,7 @@ def figure5(path, flight, reference, terrain) -> None:
     s_ref = reference.s_m[keep] / 1000.0
     s_log = np.interp(np.clip(t, 0.0, reference.duration_s), reference.t_s, reference.s_m) / 1000.0
     ground = terrain.elevation_m(reference.east_m[keep], reference.north_m[keep])
-    steps = np.searchsorted(t, flight.steps[:, 0])
+    steps = np.searchsorted(t, flight.step_column("t_s"))
     steps = steps[steps < t.size]
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True,
                                  gridspec_kw={"height_ratios": [2, 1]})
@@ -43,7 +43,7 @@ def figure5(path, flight, reference, terrain) -> None:
     a1.set_ylabel("altitude (m)")
     a1.legend(loc="upper right", fontsize=8)
     a1.set_title(f"terrain following: {flight.status}, {t[-1]:.1f} s flown")
-    dv = flight.ref_at_log[:, 2] - alt
+    dv = flight.column("ref_alt_m") - alt
     a2.plot(s_log, dv, color="k", lw=0.8)
     a2.axhline(0.0, color="0.6", lw=0.6)
     a2.set_xlabel("distance along the reference (km)")

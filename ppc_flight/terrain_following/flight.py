@@ -97,6 +97,9 @@ def initial_controls(config: TFConfig, y: np.ndarray) -> np.ndarray:
     u = np.clip(t.u, sl.U_MIN, sl.U_MAX)
     return np.tile(u, (config.model.horizon, 1))
 
+#: columns of ``Flight.ref_at_log``: the reference at the plant log's times (m, terrain CRS)
+REF_COLUMNS = ("ref_east_m", "ref_north_m", "ref_alt_m")
+
 
 @dataclass(frozen=True)
 class Flight:
@@ -120,20 +123,28 @@ class Flight:
     control_interval_s: float
 
     def column(self, name: str) -> np.ndarray:
+        """A column of the plant log by name (``LOG_COLUMNS``), or of ``ref_at_log``
+        (``REF_COLUMNS``), at every plant step."""
+        if name in REF_COLUMNS:
+            return self.ref_at_log[:, REF_COLUMNS.index(name)]
         return self.plant_log[:, LOG_COLUMNS.index(name)]
+
+    def step_column(self, name: str) -> np.ndarray:
+        """A column of the control-step records by name (``STEP_COLUMNS``)."""
+        return self.steps[:, STEP_COLUMNS.index(name)]
 
     def deviations(self) -> tuple[np.ndarray, np.ndarray]:
         """Horizontal and vertical (aircraft - reference) deviation (m) at every plant step."""
         e = self.column("pe_ft") * M_PER_FT + self.origin_east_m
         n = self.column("pn_ft") * M_PER_FT + self.origin_north_m
         alt = self.column("h_ft") * M_PER_FT
-        r = self.ref_at_log
-        return np.hypot(e - r[:, 0], n - r[:, 1]), alt - r[:, 2]
+        return (np.hypot(e - self.column("ref_east_m"), n - self.column("ref_north_m")),
+                alt - self.column("ref_alt_m"))
 
     def summary(self) -> dict:
         dh, dv = self.deviations()
         duration = float(self.column("t_s")[-1])
-        later = self.steps[1:, STEP_COLUMNS.index("compute_s")]
+        later = self.step_column("compute_s")[1:]
         return {
             "status": self.status, "status_detail": self.status_detail, "duration_s": duration,
             "control_steps": int(self.steps.shape[0]),
@@ -181,9 +192,11 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
         """One row of ``Flight.steps`` before the control is applied; the progress text."""
         post, diag = step.posterior, step.diagnostics
         ref = problem.reference_at(y[T_S])
+        ref_east, ref_north, ref_alt = ref
         true = aircraft.state()
-        dh = math.hypot(true[sl.PE] * M_PER_FT + e0 - ref[0], true[sl.PN] * M_PER_FT + n0 - ref[1])
-        dv = true[sl.H] * M_PER_FT - ref[2]
+        dh = math.hypot(true[sl.PE] * M_PER_FT + e0 - ref_east,
+                        true[sl.PN] * M_PER_FT + n0 - ref_north)
+        dv = true[sl.H] * M_PER_FT - ref_alt
         rows.append(np.concatenate([
             [y[T_S]], y[:sl.NX], post.mean()[NAV], step.u, ref,
             [dh, dv, post.ess, diag.rho[-1], diag.acceptance_control, diag.acceptance_state,
@@ -200,7 +213,7 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
         loop = run_closed_loop(controller, plant, n_steps, rng, y0=y0, on_decision=record,
                                progress=progress, label="fly")
     log = aircraft.log().data
-    t_log = np.clip(log[:, 0], 0.0, reference.duration_s)
+    t_log = np.clip(log[:, LOG_COLUMNS.index("t_s")], 0.0, reference.duration_s)
     ref_log = np.stack([np.interp(t_log, reference.t_s, reference.east_m),
                         np.interp(t_log, reference.t_s, reference.north_m),
                         np.interp(t_log, reference.t_s, reference.alt_m)], axis=1)
