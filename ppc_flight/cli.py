@@ -1,17 +1,24 @@
-"""The ``ppc-flight`` command.
+"""The ``ppc-flight`` command: the dispatcher of the subcommands in :mod:`ppc_flight.commands`.
 
-Each sub-command lives in its own module that provides ``HELP`` (one line), ``add_arguments(parser)``
-and ``run(args) -> int``.  :class:`~ppc_flight.errors.PPCInputError` raised anywhere below becomes
-a one-line message on stderr and exit code 2 (argparse's own usage errors also exit with 2).
+Each subcommand module provides ``HELP`` (one line), ``INTERRUPTED`` (what Ctrl-C leaves behind,
+one line), ``add_arguments(parser)`` and ``run(args) -> int``.  Errors are one line on stderr:
+
+* a usage error (unknown option, a value that does not parse) and a
+  :class:`~ppc_flight.errors.PPCInputError` raised anywhere below: ``ppc-flight CMD: error: ...``,
+  exit code 2;
+* Ctrl-C (SIGINT) at any moment: ``ppc-flight CMD: interrupted; ...`` (the command's
+  ``INTERRUPTED``), exit code 130.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 
 from ppc_flight.errors import PPCInputError
+from ppc_flight.util.interrupts import interrupted
 
 #: sub-command name -> module implementing it
 COMMANDS = {
@@ -22,8 +29,22 @@ COMMANDS = {
 }
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line, ``PROG: error: MESSAGE``, exit code 2.
+
+    argparse prefixes a failed conversion with ``argument --opt:``; our converters already name the
+    option (``--steps = '1e9' must be an integer``), so the prefix is dropped then.
+    """
+
+    def error(self, message: str):
+        m = re.match(r"argument ([^:]+): (.*)", message, flags=re.S)
+        if m and any(m.group(2).startswith(opt) for opt in m.group(1).split("/")):
+            message = m.group(2)
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="ppc-flight",
         description="Particle Predictive Control: particle filter + SAME planner experiments.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
@@ -31,21 +52,26 @@ def build_parser() -> argparse.ArgumentParser:
         module = importlib.import_module(module_name)
         p = sub.add_parser(name, help=module.HELP, description=module.HELP)
         module.add_arguments(p)
-        p.set_defaults(_run=module.run)
+        p.set_defaults(_module=module)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
     try:
-        return int(args._run(args) or 0)
-    except PPCInputError as e:
-        print(f"ppc-flight {args.command}: error: {e}", file=sys.stderr)
-        return 2
+        args = build_parser().parse_args(argv)
     except KeyboardInterrupt:
-        print(f"ppc-flight {args.command}: interrupted; finished results are kept and a re-run "
-              "with the same --out resumes", file=sys.stderr)
+        print("ppc-flight: interrupted", file=sys.stderr)
+        return 130
+    module = args._module
+    try:
+        return int(module.run(args) or 0)
+    except PPCInputError as e:
+        print(f"ppc-flight {args.command}: error: {' '.join(str(e).split())}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, SystemError) as e:
+        if not interrupted(e):
+            raise
+        print(f"ppc-flight {args.command}: interrupted; {module.INTERRUPTED}", file=sys.stderr)
         return 130
 
 

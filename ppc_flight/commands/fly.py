@@ -1,8 +1,9 @@
 """``ppc-flight fly``: F-16 terrain following with PPC over a DEM (paper Section 5.2).
 
 With no arguments: matplotlib's embedded Jacksboro DEM, its default route, the stock JSBSim
-``f16`` and the shipped configuration ``experiments/configs/f16_paper.toml`` (L = 8000 / 4000),
-flying ``flight.duration_s`` of the route.  Writes into ``--out``:
+``f16`` and the shipped configuration ``f16_paper.toml`` (L = 8000 / 4000), flying
+``flight.duration_s`` of the route.  Writes into ``--out`` when the flight ends (each file
+atomically):
 
 * ``summary.json``: status, duration_s, max/rms horizontal and vertical deviation, min_agl_m,
   max_load_factor, compute_s, realtime_factor (planning time / flown time), ... and the settings;
@@ -17,15 +18,12 @@ from __future__ import annotations
 import argparse
 import json
 from dataclasses import replace
-from pathlib import Path
 
-import numpy as np
-
-from ppc_flight.util.validation import to_dict
-from ppc_flight.errors import PPCInputError
-from ppc_flight.commands.terrain_ref import add_route_arguments, route_reference
+from ppc_flight.commands.options import add_quiet, integer, number, workers
+from ppc_flight.commands.route_options import add_route_arguments, route_spec
 
 HELP = "F-16 terrain following with PPC over a DEM (JSBSim plant; summary, log, Figures 5-6)"
+INTERRUPTED = "no flight results were written (fly writes them when the flight ends)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -33,24 +31,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plant", choices=("f16", "f16sl"), default="f16",
                         help="JSBSim aircraft: stock 'f16' (model mismatch, default) or 'f16sl'")
     parser.add_argument("--config", default=None,
-                        help="TOML configuration (default experiments/configs/f16_paper.toml)")
-    parser.add_argument("--duration-s", type=float, default=None,
+                        help="TOML configuration (default: the shipped f16_paper.toml)")
+    parser.add_argument("--duration-s", type=number("--duration-s"), default=None,
                         help="flight time (s; default: the configuration's flight.duration_s)")
-    parser.add_argument("--iterations-first", type=int, default=None,
+    parser.add_argument("--iterations-first", type=integer("--iterations-first"), default=None,
                         help="SAME iterations on the first horizon (default: configuration, 8000)")
-    parser.add_argument("--iterations-later", type=int, default=None,
+    parser.add_argument("--iterations-later", type=integer("--iterations-later"), default=None,
                         help="SAME iterations on later horizons (default: configuration, 4000)")
     parser.add_argument("--replicates", choices=("structure", "general"), default=None,
                         help="replicate evaluation (default: configuration, 'structure')")
-    parser.add_argument("--workers", type=int, default=1,
+    parser.add_argument("--workers", type=workers("--workers"), default=1,
                         help="1: in-process evaluation (default); W > 1: a pool of W processes")
-    parser.add_argument("--seed", type=int, default=0,
+    parser.add_argument("--seed", type=integer("--seed", lo=0), default=0,
                         help="seed of plant and controller (and of --dem synthetic; default 0)")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_quiet(parser)
     parser.add_argument("--out", default="out/fly", help="output folder (default out/fly)")
 
 
 def _config(args):
+    """The configuration with the command-line overrides (validated by the config classes)."""
     from ppc_flight.terrain_following.config import load_config
 
     cfg = load_config(args.config)
@@ -59,8 +58,6 @@ def _config(args):
         planner = replace(planner, iterations_first=args.iterations_first)
     if args.iterations_later is not None:
         planner = replace(planner, iterations_later=args.iterations_later)
-    if args.workers < 1:
-        raise PPCInputError(f"--workers = {args.workers} must be >= 1")
     if args.workers > 1:
         planner = replace(planner, evaluator="pool", pool_workers=args.workers)
     if args.replicates is not None:
@@ -71,28 +68,35 @@ def _config(args):
 
 
 def run(args: argparse.Namespace) -> int:
-    from ppc_flight.terrain_following.flight import STEP_COLUMNS, fly
+    import numpy as np
+
     from ppc_flight.aircraft.jsbsim_plant import LOG_COLUMNS, PlantConfig
+    from ppc_flight.terrain.route import route_reference
     from ppc_flight.terrain_following.figures import figure5, figure6
-    from ppc_flight.util.io import write_json_atomic
+    from ppc_flight.terrain_following.flight import STEP_COLUMNS, fly
+    from ppc_flight.util.io import atomic_file, output_folder, write_json_atomic
+    from ppc_flight.util.validation import to_dict
 
     cfg = _config(args)
-    out = Path(args.out)
-    ref_cfg, dem, start, end, terrain, reference, _ = route_reference(args, out, cfg.flight.speed_kmh)
+    spec = route_spec(args)
+    out = output_folder(args.out, "--out")
     plant_cfg = PlantConfig(aircraft=args.plant)
-    flight = fly(cfg, terrain, reference, plant_cfg, args.seed, progress=not args.quiet)
+    route = route_reference(spec, out, cfg.flight.speed_kmh)
+    flight = fly(cfg, route.terrain, route.reference, plant_cfg, args.seed, progress=not args.quiet)
     summary = flight.summary()
-    summary.update(plant=args.plant, dem=str(dem), start_latlon=list(start), end_latlon=list(end),
-                   seed=args.seed, reference_duration_s=reference.duration_s,
-                   config=to_dict(cfg), reference_config=to_dict(ref_cfg))
+    summary.update(plant=args.plant, dem=str(route.dem), start_latlon=list(route.start_latlon),
+                   end_latlon=list(route.end_latlon), seed=args.seed,
+                   reference_duration_s=route.reference.duration_s, config=to_dict(cfg),
+                   reference_config=to_dict(route.config))
     write_json_atomic(out / "summary.json", summary)
-    np.savez_compressed(out / "flight_log.npz", plant_log=flight.plant_log,
-                        plant_columns=np.array(LOG_COLUMNS), steps=flight.steps,
-                        step_columns=np.array(STEP_COLUMNS), ref_at_log=flight.ref_at_log,
-                        origin_m=np.array([flight.origin_east_m, flight.origin_north_m]),
-                        config=json.dumps(to_dict(cfg)))
-    figure5(out / "fig5_profile.png", flight, reference, terrain)
-    figure6(out / "fig6_map.png", flight, reference, terrain, ref_cfg.corridor_m)
+    with atomic_file(out / "flight_log.npz", "wb") as fh:
+        np.savez_compressed(fh, plant_log=flight.plant_log, plant_columns=np.array(LOG_COLUMNS),
+                            steps=flight.steps, step_columns=np.array(STEP_COLUMNS),
+                            ref_at_log=flight.ref_at_log,
+                            origin_m=np.array([flight.origin_east_m, flight.origin_north_m]),
+                            config=json.dumps(to_dict(cfg)))
+    figure5(out / "fig5_profile.png", flight, route.reference, route.terrain)
+    figure6(out / "fig6_map.png", flight, route.reference, route.terrain, route.config.corridor_m)
     print(f"fly: {summary['status']} after {summary['duration_s']:.1f} s; max deviation "
           f"{summary['max_horizontal_dev_m']:.1f} m horizontal, {summary['max_vertical_dev_m']:.1f} m "
           f"vertical; min AGL {summary['min_agl_m']:.1f} m; max nz {summary['max_load_factor']:.2f} g; "

@@ -33,9 +33,18 @@ from numba import njit
 
 from ppc_flight.errors import PPCInputError
 from ppc_flight.terrain.sampling import segment_max_and_mean
+from ppc_flight.util.memory import SHARE, available_bytes
+from ppc_flight.util.spacing import check_spacing
 
 #: tie-breaking cost per metre of path in excess of the along-line distance (m of elevation per m)
 LENGTH_TIE_BREAK = 1e-6
+
+#: memory of the DP per (stage, lateral node, slope): segment costs and totals (float64), the
+#: back-pointers (int32) and the NaN masks
+DP_BYTES_PER_NODE = 8 + 8 + 4 + 2 + 8
+
+#: the largest lateral step and stage spacing (m): ReferenceConfig's ranges
+MAX_LATERAL_STEP_M, MAX_STAGE_M = 10_000.0, 50_000.0
 
 
 @dataclass(frozen=True)
@@ -96,18 +105,35 @@ def make_grid(a_m, b_m, corridor_m: float, lateral_step_m: float, stage_m: float
               turn_radius_m: float, max_heading_offset_deg: float) -> CorridorGrid:
     """Corridor grid; ``stage_m = 0`` picks ``du ~ 2 sqrt(R dv)`` (about 4 slope steps per vertex).
 
-    Raises PPCInputError when the corridor leaves no turn-feasible way off the straight line.
+    Raises PPCInputError when the corridor leaves no turn-feasible way off the straight line, and
+    when the DP over the grid would not fit in memory (naming ``lateral_step_m`` or ``stage_m``
+    and the finest spacing that fits).
     """
     length = math.hypot(b_m[0] - a_m[0], b_m[1] - a_m[1])
     if length < 2.0 * lateral_step_m:
         raise PPCInputError(f"start and end are only {length:.0f} m apart; the route must be at "
                             f"least {2 * lateral_step_m:.0f} m long")
-    target = stage_m if stage_m > 0.0 else 2.0 * math.sqrt(turn_radius_m * lateral_step_m)
-    n_stages = max(1, int(round(length / target)))
-    du = length / n_stages
-    n_half = int(math.floor(corridor_m / lateral_step_m + 1e-9))
-    max_slope = min(2 * n_half, int(math.floor(du * math.tan(math.radians(max_heading_offset_deg))
-                                               / lateral_step_m + 1e-9)))
+
+    def dims(dv: float, stage: float) -> tuple[int, float, int, int]:
+        target = stage if stage > 0.0 else 2.0 * math.sqrt(turn_radius_m * dv)
+        n_stages = max(1, int(round(length / target)))
+        du = length / n_stages
+        n_half = int(math.floor(corridor_m / dv + 1e-9))
+        max_slope = min(2 * n_half, int(math.floor(du * math.tan(math.radians(
+            max_heading_offset_deg)) / dv + 1e-9)))
+        return n_stages, du, n_half, max_slope
+
+    def dp_bytes(dv: float, stage: float) -> float:
+        n_stages, _, n_half, max_slope = dims(dv, stage)
+        return DP_BYTES_PER_NODE * float(n_stages) * (2 * n_half + 1) * (2 * max_slope + 1)
+
+    if stage_m > 0.0 and dp_bytes(lateral_step_m, 0.0) <= SHARE * available_bytes():
+        # the default stage spacing would fit: a too small stage_m is to blame
+        check_spacing("stage_m", stage_m, lambda du: dp_bytes(lateral_step_m, du),
+                      hi=MAX_STAGE_M, what="the corridor DP")
+    check_spacing("lateral_step_m", lateral_step_m, lambda dv: dp_bytes(dv, stage_m),
+                  hi=MAX_LATERAL_STEP_M, what="the corridor DP")
+    n_stages, du, n_half, max_slope = dims(lateral_step_m, stage_m)
     grid = CorridorGrid((float(a_m[0]), float(a_m[1])), (float(b_m[0]), float(b_m[1])),
                         n_stages, n_half, max_slope, du, lateral_step_m, float(corridor_m))
     if max_slope < 1 or n_stages < 2 or not _can_leave_line(grid.allowed_turns(turn_radius_m),

@@ -1,15 +1,36 @@
 """Files written by ``ppc-flight terrain-ref``: reference.csv, reference.geojson, summary.json and
 reference.png (paper Figure 6 top: contour map with corridor, straight line and path; Figure 5
-top: terrain under the path and the reference altitude)."""
+top: terrain under the path and the reference altitude).  Each is written atomically."""
 
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import numpy as np
 
 from ppc_flight.terrain.reference import Reference, ReferenceConfig, ReferenceInfo
+from ppc_flight.util.io import atomic_file, write_json_atomic
+from ppc_flight.util.validation import to_dict
+
+
+def write_outputs(out: Path, route, dt_s: float, t0: float) -> dict:
+    """Write the four files of a :class:`~ppc_flight.terrain.route.RouteReference` into ``out``
+    (``reference.csv`` every ``dt_s`` seconds, or at every node for 0); returns the summary.
+    ``t0`` is the ``time.perf_counter()`` of the start of the work (for ``compute_s``)."""
+    ref, info, terrain, config = route.reference, route.info, route.terrain, route.config
+    compute_s = time.perf_counter() - t0
+    write_csv(out / "reference.csv", ref.resample(dt_s) if dt_s > 0.0 else ref)
+    write_geojson(out / "reference.geojson", ref, info, terrain)
+    summary = summarise(ref, info, config)
+    summary.update(compute_s=compute_s, dem=str(route.dem), local_crs=str(terrain.crs),
+                   start_latlon=list(route.start_latlon), end_latlon=list(route.end_latlon),
+                   config=to_dict(config))
+    plot_reference(out / "reference.png", ref, info, terrain, config)
+    summary["total_s"] = time.perf_counter() - t0
+    write_json_atomic(out / "summary.json", summary)
+    return summary
 
 #: CSV columns: (name, printf format)
 CSV_COLUMNS = (("t_s", "%.4f"), ("s_m", "%.3f"), ("east_m", "%.3f"), ("north_m", "%.3f"),
@@ -53,8 +74,9 @@ def _mean_over_s(ref: Reference, values: np.ndarray) -> float:
 def write_csv(path: Path, ref: Reference) -> None:
     """One row per sample, columns :data:`CSV_COLUMNS`."""
     table = np.column_stack([getattr(ref, name) for name, _ in CSV_COLUMNS])
-    np.savetxt(path, table, fmt=[f for _, f in CSV_COLUMNS], delimiter=",",
-               header=",".join(name for name, _ in CSV_COLUMNS), comments="")
+    with atomic_file(path) as fh:
+        np.savetxt(fh, table, fmt=[f for _, f in CSV_COLUMNS], delimiter=",",
+                   header=",".join(name for name, _ in CSV_COLUMNS), comments="")
 
 
 def write_geojson(path: Path, ref: Reference, info: ReferenceInfo, terrain) -> None:
@@ -82,7 +104,8 @@ def write_geojson(path: Path, ref: Reference, info: ReferenceInfo, terrain) -> N
     doc = {"type": "FeatureCollection", "name": "terrain reference",
            "crs": {"type": "name", "properties": {"name": "urn:ogc:def:crs:OGC:1.3:CRS84"}},
            "features": features}
-    path.write_text(json.dumps(doc))
+    with atomic_file(path) as fh:
+        json.dump(doc, fh)
 
 
 def plot_reference(path: Path, ref: Reference, info: ReferenceInfo, terrain,
@@ -135,5 +158,6 @@ def plot_reference(path: Path, ref: Reference, info: ReferenceInfo, terrain,
     bottom.set_ylabel("altitude (m)")
     bottom.legend(loc="best", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    with atomic_file(path, "wb") as fh:
+        fig.savefig(fh, dpi=110, format="png")
     plt.close(fig)

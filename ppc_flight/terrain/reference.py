@@ -34,9 +34,12 @@ import numpy as np
 import rasterio.warp
 from rasterio.crs import CRS
 
+from ppc_flight.util.interrupts import deferred_interrupts
+from ppc_flight.util.spacing import check_spacing
 from ppc_flight.util.validation import param, validate
 from ppc_flight.errors import PPCInputError
-from ppc_flight.terrain.lateral import CorridorGrid, make_grid, optimise_lateral
+from ppc_flight.terrain.lateral import (MAX_LATERAL_STEP_M, MAX_STAGE_M, CorridorGrid, make_grid,
+                                        optimise_lateral)
 from ppc_flight.terrain.path import fillet_track
 from ppc_flight.terrain.sampling import sample_elevation
 from ppc_flight.terrain.vertical import (chord_max_terrain, chord_min_clearance,
@@ -56,9 +59,9 @@ class ReferenceConfig:
                                  doc="maximum climb angle (deg)")
     max_dive_deg: float = param(15.0, lo=0.0, hi=60.0, lo_open=True,
                                 doc="maximum dive angle (deg)")
-    lateral_step_m: float = param(0.0, lo=0.0, hi=10_000.0,
+    lateral_step_m: float = param(0.0, lo=0.0, hi=MAX_LATERAL_STEP_M,
                                   doc="DP lateral node spacing (m); 0 = the DEM cell size")
-    stage_m: float = param(0.0, lo=0.0, hi=50_000.0,
+    stage_m: float = param(0.0, lo=0.0, hi=MAX_STAGE_M,
                            doc="DP stage spacing along the line (m); 0 = 2 sqrt(turn radius * "
                                "lateral step)")
     max_heading_offset_deg: float = param(60.0, lo=5.0, hi=85.0,
@@ -139,13 +142,40 @@ class Reference:
 
     def resample(self, dt_s: float) -> "Reference":
         """The reference every ``dt_s`` seconds from 0 (the planner's 0.32 s or finer), end included."""
-        if not (dt_s > 0.0):
-            raise PPCInputError(f"dt_s = {dt_s} must be > 0")
+        check_resample_interval("dt_s", dt_s, self.duration_s)
         n = int(math.floor(self.duration_s / dt_s + 1e-9))
         t = np.arange(n + 1) * dt_s
         if t[-1] < self.duration_s - 1e-9:
             t = np.append(t, self.duration_s)
         return self.at_times(np.minimum(t, self.duration_s))
+
+
+#: memory per resampled node: the interpolated columns, their temporaries and the CSV table
+RESAMPLE_BYTES_PER_NODE = 200.0
+
+#: mean Earth radius (m), for the great-circle length of a route
+_EARTH_RADIUS_M = 6_371_008.8
+
+
+def check_resample_interval(name: str, dt_s: float, duration_s: float) -> None:
+    """Raise PPCInputError (naming ``name``) unless ``dt_s`` is a finite interval > 0 whose
+    ``duration_s / dt_s`` samples fit in memory."""
+    if not (math.isfinite(dt_s) and dt_s > 0.0):
+        raise PPCInputError(f"{name} = {dt_s!r} must be a finite number > 0")
+    check_spacing(name, dt_s, lambda dt: RESAMPLE_BYTES_PER_NODE * (duration_s / dt + 2.0),
+                  hi=max(duration_s, dt_s), what=f"a reference of up to {duration_s:.0f} s")
+
+
+def duration_bound_s(start_latlon, end_latlon, config: "ReferenceConfig") -> float:
+    """An upper bound of the duration of the reference between two points (s), known before any
+    work: no DP segment heads more than ``max_heading_offset_deg`` away from the line A-B, so the
+    track is at most the line's length / cos(that) (the fillets only shorten it); the line is the
+    great-circle distance plus 1 % for the map projection."""
+    (lat_a, lon_a), (lat_b, lon_b) = (np.radians(p) for p in (start_latlon, end_latlon))
+    h = (math.sin(0.5 * (lat_b - lat_a)) ** 2
+         + math.cos(lat_a) * math.cos(lat_b) * math.sin(0.5 * (lon_b - lon_a)) ** 2)
+    line_m = 2.0 * _EARTH_RADIUS_M * math.asin(min(1.0, math.sqrt(h))) * 1.01
+    return line_m / math.cos(math.radians(config.max_heading_offset_deg)) / config.speed_mps
 
 
 @dataclass(frozen=True, eq=False)
@@ -186,10 +216,13 @@ def make_reference(terrain, start_latlon, end_latlon, config: ReferenceConfig = 
     dv = config.lateral_step_m or max(terrain.dx_m, terrain.dy_m)
     grid = make_grid(ends[0], ends[1], config.corridor_m, dv, config.stage_m, radius,
                      config.max_heading_offset_deg)
-    j, dp_cost, straight_cost = optimise_lateral(terrain, grid, radius)
-    vertices = np.stack(grid.points(np.arange(grid.n_stages + 1), j), axis=1)
-    ref, min_agl = _profile(terrain, vertices, config)
-    straight, _ = _profile(terrain, np.array(ends), config)
+    with deferred_interrupts() as checkpoint:  # compiled kernels: Ctrl-C waits for a safe point
+        j, dp_cost, straight_cost = optimise_lateral(terrain, grid, radius)
+        checkpoint()
+        vertices = np.stack(grid.points(np.arange(grid.n_stages + 1), j), axis=1)
+        ref, min_agl = _profile(terrain, vertices, config)
+        checkpoint()
+        straight, _ = _profile(terrain, np.array(ends), config)
     _, v = grid.axes
     lateral = (ref.east_m - ends[0][0]) * v[0] + (ref.north_m - ends[0][1]) * v[1]
     info = ReferenceInfo(grid, j, vertices, dp_cost, straight_cost, straight, min_agl,

@@ -1,32 +1,160 @@
-"""The DEM of a route: resolve ``--dem`` (``jacksboro``, ``synthetic`` or a path), the local UTM
-CRS of the route's centre and the corridor's bounding box, and load just that window.
+"""A route over a DEM: its typed, validated description (:class:`RouteSpec`), the DEM window it
+needs, and the terrain-following reference along it (:func:`route_reference`).
+
+``RouteSpec.dem`` is ``"jacksboro"`` (matplotlib's embedded DEM, with a default route),
+``"synthetic"`` (a seeded ridge DEM written into the output folder, with a default route) or a
+raster file GDAL reads.  :func:`terrain_for_route` loads the DEM reprojected to the local UTM zone
+of the route's centre, covering just the corridor's bounding box.
 
 Example
 -------
 >>> t = terrain_for_route("jacksboro", None, (36.709, -84.367), (36.471, -84.208), 2000.0)
 >>> t.crs.to_epsg(), t.dx_m
 (32616, 90.0)
+>>> RouteSpec(resolution_m=0.1)
+Traceback (most recent call last):
+...
+ppc_flight.errors.ConfigError: resolution_m = 0.1 is out of range: allowed [1.0, 5000.0] (grid cell size after reprojection, m; None = 90 for jacksboro, else native)
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable, NamedTuple
 
 import numpy as np
+from rasterio._err import CPLE_BaseError
 from rasterio.crs import CRS
 
-from ppc_flight.errors import PPCInputError
+from ppc_flight.errors import ConfigError, PPCInputError
 from ppc_flight.terrain.dem import (Terrain, dem_footprint, footprint_contains, transform_coords,
                                     utm_crs)
-from ppc_flight.terrain.jacksboro import jacksboro_geotiff
+from ppc_flight.terrain.jacksboro import DEFAULT_ROUTE, jacksboro_geotiff
+from ppc_flight.terrain.reference import Reference, ReferenceConfig, ReferenceInfo, make_reference
+from ppc_flight.util.validation import param, validate
 
 #: grid cells of margin around the corridor's bounding box
 _MARGIN_CELLS = 3
 
+#: synthetic DEM: default route 3 km in from the west and east edges, across the middle
+_SYNTHETIC_INSET_M = 3000.0
 
-def dem_path(dem: str) -> Path:
-    """``jacksboro`` -> the cached embedded GeoTIFF; anything else is taken as a file path."""
-    return jacksboro_geotiff() if dem == "jacksboro" else Path(dem)
+#: allowed cell size after reprojection (m)
+RESOLUTION_RANGE_M = (1.0, 5000.0)
+
+
+@dataclass(frozen=True)
+class RouteSpec:
+    """Where to fly and within which limits.  ``start_latlon``/``end_latlon`` are (lat, lon) in
+    degrees, both given or both None (the DEM's default route); ``max_dive_deg`` None is
+    ``max_climb_deg``.  The limit fields have the ranges of
+    :class:`~ppc_flight.terrain.reference.ReferenceConfig`."""
+
+    dem: str = param("jacksboro", doc="'jacksboro', 'synthetic' or a raster file")
+    crs: str | None = None
+    start_latlon: tuple[float, float] | None = None
+    end_latlon: tuple[float, float] | None = None
+    corridor_m: float = 2000.0
+    turn_rate_deg_s: float = 10.0
+    clearance_m: float = 50.0
+    max_climb_deg: float = 15.0
+    max_dive_deg: float | None = None
+    resolution_m: float | None = None
+    seed: int = param(0, lo=0, doc="seed of the synthetic DEM")
+
+    def __post_init__(self) -> None:
+        validate(self)
+        self.reference_config(ReferenceConfig().speed_kmh)  # validates the limit fields
+        if self.resolution_m is not None and not (
+                RESOLUTION_RANGE_M[0] <= self.resolution_m <= RESOLUTION_RANGE_M[1]):
+            lo, hi = RESOLUTION_RANGE_M
+            raise ConfigError(f"resolution_m = {self.resolution_m!r} is out of range: allowed "
+                              f"[{lo}, {hi}] (grid cell size after reprojection, m; None = 90 "
+                              f"for jacksboro, else native)")
+        if (self.start_latlon is None) != (self.end_latlon is None):
+            raise ConfigError("give both start and end (LAT LON), or neither (the default route)")
+        for name in ("start_latlon", "end_latlon"):
+            point = getattr(self, name)
+            if point is not None and not (len(point) == 2 and all(map(math.isfinite, point))
+                                          and -90.0 <= point[0] <= 90.0
+                                          and -180.0 <= point[1] <= 180.0):
+                raise ConfigError(f"{name} = {tuple(point)!r} is not a valid LAT LON in degrees "
+                                  "(lat in [-90, 90], lon in [-180, 180])")
+
+    def reference_config(self, speed_kmh: float, **fields) -> ReferenceConfig:
+        """The validated ReferenceConfig of this route at ``speed_kmh`` (``fields``: DP spacings)."""
+        return ReferenceConfig(
+            corridor_m=self.corridor_m, speed_kmh=speed_kmh, turn_rate_deg_s=self.turn_rate_deg_s,
+            clearance_m=self.clearance_m, max_climb_deg=self.max_climb_deg,
+            max_dive_deg=self.max_climb_deg if self.max_dive_deg is None else self.max_dive_deg,
+            **fields)
+
+
+class RouteReference(NamedTuple):
+    """What :func:`route_reference` returns."""
+
+    config: ReferenceConfig
+    dem: str | Path                # "jacksboro" or the DEM file (synthetic: written into the folder)
+    start_latlon: tuple[float, float]
+    end_latlon: tuple[float, float]
+    terrain: Terrain
+    reference: Reference
+    info: ReferenceInfo
+
+
+def dem_and_route(spec: RouteSpec, out_dir: str | Path) -> tuple[str | Path, tuple, tuple]:
+    """``(dem, start, end)`` of ``spec`` (``"jacksboro"`` or a file) with the default route filled in; ``--dem synthetic``
+    writes ``synthetic_dem.tif`` into ``out_dir``."""
+    default = None
+    if spec.dem == "jacksboro":
+        dem, default = spec.dem, DEFAULT_ROUTE
+    elif spec.dem == "synthetic":
+        from ppc_flight.terrain.synthetic import synthetic_terrain
+
+        synth = synthetic_terrain(np.random.default_rng(np.random.SeedSequence(spec.seed)))
+        dem = synth.to_geotiff(Path(out_dir) / "synthetic_dem.tif")
+        e_lo, e_hi, n_lo, n_hi = synth.extent_m
+        mid = 0.5 * (n_lo + n_hi)
+        lon, lat = synth.local_to_lonlat([e_lo + _SYNTHETIC_INSET_M, e_hi - _SYNTHETIC_INSET_M],
+                                         [mid, mid])
+        default = ((float(lat[0]), float(lon[0])), (float(lat[1]), float(lon[1])))
+    else:
+        dem = Path(spec.dem)
+        if not dem.is_file():
+            raise PPCInputError(f"DEM file not found: {dem}")
+    if spec.start_latlon is not None:
+        return dem, tuple(spec.start_latlon), tuple(spec.end_latlon)
+    if default is None:
+        raise PPCInputError(f"--dem {spec.dem}: give --start LAT LON and --end LAT LON (a default "
+                            f"route exists only for --dem jacksboro and --dem synthetic)")
+    return dem, default[0], default[1]
+
+
+def route_reference(spec: RouteSpec, out_dir: str | Path, speed_kmh: float, *,
+                    before_work: Callable[[ReferenceConfig, tuple, tuple], None] | None = None,
+                    **config_fields) -> RouteReference:
+    """The DEM window of ``spec`` and the reference along its route at ``speed_kmh``;
+    ``config_fields`` are further ReferenceConfig fields (``lateral_step_m``, ``stage_m``).
+    ``before_work(config, start, end)`` runs once the route is known, before the DEM is read and
+    the DP runs: the place for the caller's own checks (see
+    :func:`~ppc_flight.terrain.reference.duration_bound_s`)."""
+    config = spec.reference_config(speed_kmh, **config_fields)
+    dem, start, end = dem_and_route(spec, out_dir)
+    if before_work is not None:
+        before_work(config, start, end)
+    terrain = terrain_for_route(dem, spec.crs, start, end, config.corridor_m, spec.resolution_m)
+    reference, info = make_reference(terrain, start, end, config)
+    return RouteReference(config, dem, start, end, terrain, reference, info)
+
+
+def _inside(src_crs: CRS, bounds, lat: float, lon: float) -> bool:
+    """Whether (lat, lon) lies in the DEM's footprint; a point its CRS cannot represent does not."""
+    try:
+        return bool(footprint_contains(src_crs, bounds, [lon], [lat])[0])
+    except CPLE_BaseError:  # e.g. "Point outside of projection domain"
+        return False
 
 
 def terrain_for_route(dem: str | Path, crs: object, start_latlon, end_latlon, corridor_m: float,
@@ -41,11 +169,13 @@ def terrain_for_route(dem: str | Path, crs: object, start_latlon, end_latlon, co
     for name, lat, lon in (("start", lat_a, lon_a), ("end", lat_b, lon_b)):
         if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
             raise PPCInputError(f"{name} = ({lat}, {lon}) is not a valid LAT LON in degrees")
-    path = dem_path(str(dem))
+    if str(dem) == "jacksboro":
+        dem = jacksboro_geotiff()
+        resolution_m = 90.0 if resolution_m is None else resolution_m
+    path = Path(dem)
     src_crs, src_bounds, native_m = dem_footprint(path, crs)
-    inside = footprint_contains(src_crs, src_bounds, [lon_a, lon_b], [lat_a, lat_b])
-    for name, lat, lon, ok in (("start", lat_a, lon_a, inside[0]), ("end", lat_b, lon_b, inside[1])):
-        if not ok:
+    for name, lat, lon in (("start", lat_a, lon_a), ("end", lat_b, lon_b)):
+        if not _inside(src_crs, src_bounds, lat, lon):
             raise PPCInputError(f"{name} (lat {lat}, lon {lon}) is outside the DEM {path} "
                                 f"(bounds {tuple(round(b, 5) for b in src_bounds)} in {src_crs})")
     local = utm_crs(0.5 * (lon_a + lon_b), 0.5 * (lat_a + lat_b))
@@ -55,8 +185,6 @@ def terrain_for_route(dem: str | Path, crs: object, start_latlon, end_latlon, co
     v = np.array([-u[1], u[0]]) / length if length > 0.0 else np.zeros(2)
     corners = np.array([[e[i] + s * corridor_m * v[0], n[i] + s * corridor_m * v[1]]
                         for i in (0, 1) for s in (-1.0, 1.0)])
-    if resolution_m is None and str(dem) == "jacksboro":
-        resolution_m = 90.0
     margin = _MARGIN_CELLS * (resolution_m or native_m)
     bounds = (corners[:, 0].min() - margin, corners[:, 1].min() - margin,
               corners[:, 0].max() + margin, corners[:, 1].max() + margin)

@@ -1,34 +1,40 @@
-"""A dependency-free progress bar on stderr (one line, redrawn in place on a terminal; a plain line
-per update otherwise, so logs of CI runs stay readable)."""
+"""Progress bars on stderr, drawn by :mod:`tqdm`.
+
+:class:`Progress` is the project's small interface to it: ``update(n, info)`` advances the bar and
+shows ``info`` after it; ``initial`` counts work finished before (a resumed run), so that the rate
+and ETA only measure this run.  The clock starts when the bar is made: make it after one-off work
+such as kernel compilation.
+
+>>> with Progress(3, "demo", enabled=False) as bar:
+...     bar.update(2, "two done")
+>>> bar.done
+2
+"""
 
 from __future__ import annotations
 
 import sys
-import time
+
+from tqdm import tqdm
 
 
 class Progress:
-    def __init__(self, total: int, label: str, *, stream=None, enabled: bool = True):
-        self.total, self.label, self.done = total, label, 0
-        self.stream = stream or sys.stderr
-        self.enabled = enabled
-        self.t0 = time.perf_counter()
-        self._tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+    def __init__(self, total: int, label: str, *, enabled: bool = True, initial: int = 0):
+        self.total, self.label, self.done = total, label, initial
+        self._bar = tqdm(total=total, desc=label, initial=initial, disable=not enabled,
+                         file=sys.stderr, dynamic_ncols=True, leave=True)
 
     def update(self, n: int = 1, info: str = "") -> None:
         self.done += n
-        if not self.enabled:
-            return
-        elapsed = time.perf_counter() - self.t0
-        frac = self.done / self.total if self.total else 1.0
-        eta = elapsed / frac - elapsed if frac > 0 else float("nan")
-        bar = "#" * int(30 * frac) + "." * (30 - int(30 * frac))
-        line = (f"{self.label} [{bar}] {self.done}/{self.total}  {elapsed:6.1f}s elapsed, "
-                f"ETA {eta:6.1f}s  {info}")
-        if self._tty:
-            self.stream.write("\r" + line[:150].ljust(150))
-            if self.done >= self.total:
-                self.stream.write("\n")
-        else:
-            self.stream.write(line + "\n")
-        self.stream.flush()
+        if info:
+            self._bar.set_postfix_str(info, refresh=False)
+        self._bar.update(n)
+
+    def close(self) -> None:
+        self._bar.close()
+
+    def __enter__(self) -> "Progress":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,103 @@
+"""Performance of the PPC core on car up the hill (``ppc-flight bench`` writes it as JSON).
+
+Measured in one run, so that ratios are meaningful on a noisy shared machine:
+
+* cost per SAME iteration at fixed rho = 1, 10, 40, in-process (numba, one compiled call per
+  block) and with the process-pool evaluator;
+* the horizon log-reward kernel (40 replicates x 20 intervals x 5 Euler steps): numba vs a
+  vectorised-numpy implementation;
+* the first horizon (paper schedule, 50000 iterations) and a later horizon (4000 iterations) in
+  wall time, and the real-time factor = planning time / control interval (0.1 s), for the paper's
+  exact sampler and for the shipped configuration's samplers.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+
+import numpy as np
+
+from ppc_flight.carhill.config import CarHillConfig, with_overrides
+from ppc_flight.carhill.numpy_reference import log_reward_numpy
+from ppc_flight.carhill.problem import CarHorizon, CarModel
+from ppc_flight.core import (FilterState, InProcessEvaluator, PoolEvaluator, PriorMixture,
+                             SamePlanner, log_reward)
+from ppc_flight.errors import PPCInputError
+from ppc_flight.util.procpool import MAX_WORKERS
+
+
+def _best_time(fn, repeat: int) -> float:
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _planner_setup(cfg, evaluator):
+    model, problem = CarModel(cfg), CarHorizon(cfg)
+    rng = np.random.default_rng(0)
+    x = np.asarray(cfg.model.start, dtype=float)
+    y = model.observe(x, rng)
+    posterior = FilterState(model.sample_initial(20, rng), np.full(20, 0.05), 0.0, 20.0)
+    planner = SamePlanner(problem, model, cfg.planner.same, evaluator)
+    u0 = np.zeros((problem.horizon, 1))
+    return planner, (u0, y, PriorMixture(model), posterior), rng
+
+
+def run_benchmark(shipped: CarHillConfig, pool_workers: int = 2, quick: bool = False) -> dict:
+    """Measure the PPC core on ``shipped`` (see the module docstring) with a pool evaluator of
+    ``pool_workers`` processes; ``quick``: fewer repetitions.  Returns the JSON-ready results."""
+    if not 1 <= pool_workers <= MAX_WORKERS:
+        raise PPCInputError(f"pool_workers = {pool_workers} is out of range: allowed "
+                            f"[1, {MAX_WORKERS}]")
+    cfg = with_overrides(shipped, sampler="paper")
+    problem = CarHorizon(cfg)
+    repeat = 2 if quick else 5
+    result = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
+                          "processor": platform.processor()}, "config": cfg.name}
+
+    # 1. log-reward kernel: numba vs numpy
+    rng = np.random.default_rng(1)
+    x0 = CarModel(cfg).sample_initial(40, rng)
+    v = problem.sample_disturbances(40, rng)
+    u = rng.uniform(-1, 1, (problem.horizon, 1)) * cfg.model.u_max
+    log_reward(problem, x0, v, u)
+    n_calls = 200 if quick else 2000
+    t_nb = _best_time(lambda: [log_reward(problem, x0, v, u) for _ in range(n_calls)], repeat) / n_calls
+    t_np = _best_time(lambda: [log_reward_numpy(cfg, x0, v, u) for _ in range(20)], repeat) / 20
+    result["kernel_40_replicates"] = {"numba_us": t_nb * 1e6, "numpy_us": t_np * 1e6,
+                                      "speedup": t_np / t_nb}
+
+    # 2. cost per SAME iteration at fixed rho, in-process and pool
+    per_iter = {}
+    ev_in = InProcessEvaluator(problem)
+    with PoolEvaluator(problem, pool_workers, 40) as ev_pool:
+        for name, ev, n_iter in (("inprocess", ev_in, 4000), ("pool", ev_pool, 300)):
+            planner, inputs, rng = _planner_setup(cfg, ev)
+            for rho in (1, 10, 40):
+                schedule = np.full(n_iter // (4 if quick else 1), rho)
+                planner.plan(*inputs, schedule[:10], rng)
+                t = _best_time(lambda: planner.plan(*inputs, schedule, rng), 2 if quick else 3)
+                per_iter.setdefault(name, {})[f"rho_{rho}_us"] = t / schedule.size * 1e6
+    per_iter["pool_over_inprocess_rho_40"] = per_iter["pool"]["rho_40_us"] / per_iter["inprocess"]["rho_40_us"]
+    result["same_iteration"] = per_iter
+
+    # 3. first and later horizons: the paper's exact sampler and the shipped configuration
+    horizons = {}
+    for variant, c in (("paper_sampler", cfg), ("shipped_config", shipped)):
+        planner, inputs, rng = _planner_setup(c, InProcessEvaluator(CarHorizon(c)))
+        later_planner = SamePlanner(planner.problem, planner.model, c.planner.same_later,
+                                    planner.evaluator)
+        first = c.planner.first_schedule.rho_sequence(c.planner.iterations_first)
+        later = c.planner.later_schedule.rho_sequence(c.planner.iterations_later)
+        t_first = _best_time(lambda: planner.plan(*inputs, first, rng), 1 if quick else 2)
+        t_later = _best_time(lambda: later_planner.plan(*inputs, later, rng), repeat)
+        horizons[variant] = {"first_horizon_s": t_first, "later_horizon_ms": t_later * 1e3,
+                             "realtime_factor_later": t_later / c.model.control_interval_s,
+                             "episode_20_steps_s": t_first + 19 * t_later}
+    result["horizons"] = horizons
+    return result
