@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from ppc_flight.errors import PPCInputError
+from ppc_flight.cli import main
 from ppc_flight.commands import fly as fly_cli
 from ppc_flight.terrain_following.flight import STEP_COLUMNS, fly
 from ppc_flight.aircraft.jsbsim_plant import LOG_COLUMNS, PlantConfig
@@ -94,6 +94,9 @@ def test_fly_command_writes_summary_log_and_figures(tmp_path):
         assert (tmp_path / fig).stat().st_size > 10_000
 
 
-def test_fly_command_rejects_bad_input(tmp_path):
-    with pytest.raises(PPCInputError, match="--workers"):
-        fly_cli.run(_args(tmp_path, "--workers", "0"))
+def test_fly_command_rejects_bad_input(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_:            # a usage error: argparse exits
+        main(["fly", "--workers", "0", "--out", str(tmp_path)])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["ppc-flight fly: error: --workers = 0 is out of range: allowed [1, 64]"]
