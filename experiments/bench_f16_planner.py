@@ -22,6 +22,7 @@ import numpy as np
 
 from ppc_flight.core.evaluators import InProcessEvaluator, PoolEvaluator
 from ppc_flight.core.filter import ParticleFilter, PriorMixture
+from ppc_flight.core.model import log_reward
 from ppc_flight.core.same import SamePlanner
 from ppc_flight.aircraft import stevens_lewis as sl
 from ppc_flight.aircraft.trim import trim_level
@@ -30,7 +31,7 @@ from ppc_flight.aircraft.frames import LocalFrame
 from ppc_flight.aircraft.jsbsim_plant import PlantConfig
 from ppc_flight.terrain_following.config import load_config
 from ppc_flight.terrain_following.filter import OptimalProposal, TFStateSpace
-from ppc_flight.terrain_following.problem import NAV, NX_TF
+from ppc_flight.terrain_following.problem import H_ATM, NAV, NX_SL, NX_TF, SURFACES
 from ppc_flight.terrain.jacksboro import DEFAULT_ROUTE
 from ppc_flight.terrain.reference import ReferenceConfig, make_reference
 from ppc_flight.terrain.route import terrain_for_route
@@ -44,11 +45,11 @@ def _setup(cfg):
                        origin_east_m=e0, origin_north_m=n0)
     trim = trim_level(cfg.flight.speed_kmh / 3.6 / 0.3048, float(ref.alt_m[0]) / 0.3048)
     x = np.zeros(NX_TF)
-    x[:13] = trim.x
+    x[:NX_SL] = trim.x
     x[sl.PN] = x[sl.PE] = 0.0
     x[sl.PSI] = float(ref.heading_rad[0])
-    x[13:16] = trim.u[1:]
-    x[17] = x[sl.H]
+    x[SURFACES] = trim.u[sl.ELEVATOR:]
+    x[H_ATM] = x[sl.H]
     return terrain, ref, frame, x, trim.u
 
 
@@ -64,15 +65,16 @@ def _kernel_times(problem, x0, u_trim, rho, repeats=200):
     x[:, NAV] += rng.normal(0.0, 2.4, (rho, 3))
     v = problem.sample_disturbances(rho, rng)
     u = np.tile(u_trim, (problem.horizon, 1))
-    problem.log_reward(x, v, u)
+    memo = problem.new_memo()
+    log_reward(problem, x, v, u, memo)
     t = time.perf_counter()
     for i in range(repeats):          # a new u every call: memo misses
-        u[0, 1] = u_trim[1] + 1e-9 * (i + 1)
-        problem.log_reward(x, v, u)
+        u[0, sl.ELEVATOR] = u_trim[sl.ELEVATOR] + 1e-9 * (i + 1)
+        log_reward(problem, x, v, u, memo)
     miss = (time.perf_counter() - t) / repeats
     t = time.perf_counter()
     for _ in range(repeats):
-        problem.log_reward(x, v, u)
+        log_reward(problem, x, v, u, memo)
     hit = (time.perf_counter() - t) / repeats
     return miss, hit
 
@@ -129,15 +131,15 @@ def main() -> None:
     xs = np.tile(x0, (400, 1))
     xs[:, NAV] += rng.normal(0.0, 2.4, (400, 3))
     vs = general.sample_disturbances(400, rng)
-    ls = problems["structure"].log_reward(xs, vs, plans["structure"][0].u)
-    lg = general.log_reward(xs, vs, plans["structure"][0].u)
+    ls = log_reward(problems["structure"], xs, vs, plans["structure"][0].u)
+    lg = log_reward(general, xs, vs, plans["structure"][0].u)
     result["approximation"] = {
         "replicate_log_reward_abs_diff_mean": float(np.mean(np.abs(ls - lg))),
         "replicate_log_reward_abs_diff_max": float(np.max(np.abs(ls - lg))),
         "replicate_log_reward_mean_general": float(np.mean(lg)),
         "plan_structure_expected_log_reward_exact": float(np.mean(lg)),
         "plan_general_expected_log_reward_exact": float(np.mean(
-            general.log_reward(xs, vs, plans["general"][0].u))),
+            log_reward(general, xs, vs, plans["general"][0].u))),
         "plan_max_abs_control_diff": np.abs(plans["structure"][0].u - plans["general"][0].u
                                             ).max(axis=0).tolist(),
         "acceptance_control": {k: float(d.acceptance_control) for k, (_, d) in plans.items()},

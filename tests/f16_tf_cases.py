@@ -10,7 +10,8 @@ from ppc_flight.aircraft import stevens_lewis as sl
 from ppc_flight.aircraft.trim import trim_level
 from ppc_flight.aircraft.actuators import ActuatorConfig
 from ppc_flight.terrain_following.config import TFConfig, load_config
-from ppc_flight.terrain_following.problem import NX_TF, TerrainFollowingProblem, pack_params
+from ppc_flight.terrain_following.problem import (H_ATM, NX_SL, NX_TF, SURFACES, T_S,
+                                                    TerrainFollowingProblem, pack_params)
 from ppc_flight.terrain.dem import Terrain
 from ppc_flight.terrain.reference import ReferenceConfig, make_reference
 
@@ -61,9 +62,9 @@ def straight_problem(cfg: TFConfig, terrain: Terrain, alt_m: float = GROUND_M + 
                          cfg.model.control_interval_s, e0, n0, ActuatorConfig(), aircraft)
     trim = trim_level(VT_FPS, alt_m / 0.3048)
     x = np.zeros(NX_TF)
-    x[:13] = trim.x
+    x[:NX_SL] = trim.x
     x[sl.PN] = x[sl.PE] = 0.0
-    x[13:16] = trim.u[1:]
-    x[16] = 0.0
-    x[17] = x[sl.H]
+    x[SURFACES] = trim.u[sl.ELEVATOR:]
+    x[T_S] = 0.0
+    x[H_ATM] = x[sl.H]
     return TerrainFollowingProblem(cfg, params), x, trim.u

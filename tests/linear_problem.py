@@ -13,11 +13,14 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from ppc_flight.core.model import no_memo
+
 A, SV, Q, LAM, M_PRED, S_PRED, S_OBS, N = 1.1, 0.5, 1.0, 0.3, 2.0, 0.6, 0.5, 3
 
 
 @njit(cache=True)
-def linear_kernel(x0, v, u, p, out):
+def linear_kernel(x0, v, u, p, memo, out):
+    """The log-reward kernel: ``p = (A, Q, LAM)`` ``(3,)``, no memo."""
     for b in range(x0.shape[0]):
         x = x0[b, 0]
         total = 0.0
@@ -68,6 +71,9 @@ class LinearHorizon:
 
     def sample_disturbances(self, n, rng):
         return SV * rng.standard_normal((n, self.horizon, 1))
+
+    def new_memo(self):
+        return no_memo()
 
 
 class Gaussian1D:

@@ -1,12 +1,19 @@
-"""Replicate evaluators: in-process and process pool (1 or 2 workers) give bit-identical chains."""
+"""Replicate evaluators: in-process and process pool (1 or 2 workers) give bit-identical chains;
+the pool leaves no shared memory behind, ignores Ctrl-C in its workers and bounds its size."""
 
 from __future__ import annotations
 
+import os
+import signal
+from pathlib import Path
+
 import numpy as np
+import pytest
 
 from ppc_flight.carhill.problem import CarHorizon, CarModel
 from ppc_flight.core import (FilterState, InProcessEvaluator, PoolEvaluator, PriorMixture,
-                             SamePlanner, StepSchedule)
+                             SamePlanner, StepSchedule, log_reward)
+from ppc_flight.errors import ConfigError
 
 
 def _plan(cfg, evaluator, seed=5):
@@ -42,3 +49,31 @@ def test_same_seed_same_plan_and_other_seed_other_plan(tiny_car):
     c, _ = _plan(tiny_car, InProcessEvaluator(problem), seed=2)
     assert np.array_equal(a.u, b.u)
     assert not np.array_equal(a.u, c.u)
+
+
+def test_pool_unlinks_its_shared_memory_ignores_ctrl_c_and_closes_twice(tiny_car):
+    problem = CarHorizon(tiny_car)
+    rng = np.random.default_rng(0)
+    x0 = CarModel(tiny_car).sample_initial(8, rng)
+    v = problem.sample_disturbances(8, rng)
+    u = np.zeros((problem.horizon, 1))
+    pool = PoolEvaluator(problem, 2, capacity=8)
+    try:
+        names = [shm.name.lstrip("/") for shm in pool._shm.values()]
+        assert names and not any((Path("/dev/shm") / n).exists() for n in names)
+        for proc in pool._procs:
+            os.kill(proc.pid, signal.SIGINT)
+        out = np.empty(8)
+        pool.evaluate(x0, v, u, out)
+        assert all(proc.is_alive() for proc in pool._procs)
+        np.testing.assert_array_equal(out, log_reward(problem, x0, v, u))
+    finally:
+        pool.close()
+    pool.close()
+    assert not any(proc.is_alive() for proc in pool._procs)
+
+
+@pytest.mark.parametrize("workers", [0, 65, 2.0])
+def test_pool_size_is_bounded_with_a_named_message(tiny_car, workers):
+    with pytest.raises(ConfigError, match=rf"workers = {workers!r} is out of range: allowed \[1, 64\]"):
+        PoolEvaluator(CarHorizon(tiny_car), workers, capacity=8)

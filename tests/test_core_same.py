@@ -12,7 +12,8 @@ from scipy import stats
 from linear_problem import (LAM, M_PRED, S_PRED, SV, A, Gaussian1D, LinearHorizon, LinearModel,
                             Q, linear_kernel, marginal_map, posterior_of_x)
 from ppc_flight.core import FilterState, InProcessEvaluator, SameConfig, SamePlanner, StepSchedule
-from ppc_flight.core.same_kernels import run_block
+from ppc_flight.core.model import no_memo
+from ppc_flight.core.same_kernels import Chain, ControlWalk, Draws, Scratch, Trace, run_block
 
 Y = np.array([1.2])
 
@@ -44,32 +45,30 @@ def test_same_recovers_the_closed_form_marginal_map(sampler, proposal, scaling, 
 
 
 def _single_chain(horizon, rho, u0, x0, v0, p):
-    """Chain arrays for one chain (K = 1) with ``rho`` replicates in place."""
+    """A :class:`Chain` of one chain (K = 1) with ``rho`` replicates in place."""
     lr = np.empty((1, rho))
-    linear_kernel(x0, v0, u0, p, lr[0])
+    linear_kernel(x0, v0, u0, p, no_memo(), lr[0])
     ll = LinearModel().log_likelihood(Y, x0)[None].copy()
-    return (u0[None].copy(), x0[None].copy(), v0[None].copy(), lr, ll,
-            np.array([rho], dtype=np.int64))
+    return Chain(u0[None].copy(), x0[None].copy(), v0[None].copy(), lr, ll,
+                 np.array([rho], dtype=np.int64), np.ones(1), np.zeros_like(u0))
 
 
 def _iterate(chain, rng, n_iter, proposal_x, proposal_ll, u_low, u_high, step, p, reflect=False):
     """Drive the compiled ``run_block`` one iteration per call; yields the chain state."""
-    u, x0, v, lr, ll, rho_cur = chain
-    rho, n = int(rho_cur[0]), u.shape[1]
-    ones = np.ones(1)
-    out = [np.zeros(1) for _ in range(3)]
-    flags = [np.zeros(1, dtype=np.bool_) for _ in range(2)]
+    rho, n = int(chain.rho_cur[0]), chain.u.shape[1]
+    walk = ControlWalk(step, u_low, u_high, reflect)
+    trace = Trace.zeros(1)
+    scratch = Scratch(np.empty(rho), np.empty((n, 1)))
     for _ in range(n_iter):
         px = proposal_x(rng, rho)[None]
         pv = SV * rng.standard_normal((1, rho, n, 1))
         pll = proposal_ll(px[0])[None]
-        run_block(linear_kernel, p, ones, np.array([rho]), np.zeros(1, dtype=np.int64),
-                  u, x0, v, lr, ll, rho_cur, x0, v, ll, px, pv, pll,
-                  np.log(rng.random((1, rho))), rng.standard_normal((1, 1, n, 1)), step,
-                  u_low, u_high, reflect, np.log(rng.random((1, 1))), np.zeros(1, dtype=np.int64),
-                  np.zeros(1), out[0], out[1], flags[0], out[2], flags[1],
-                  np.zeros(1, dtype=np.bool_), np.zeros((n, 1)), np.empty(rho), np.empty((n, 1)))
-        yield u[0].copy(), x0[0].copy(), v[0].copy()
+        draws = Draws(np.array([rho]), np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.bool_),
+                      chain.x0, chain.v, chain.ll, px, pv, pll, np.log(rng.random((1, rho))),
+                      rng.standard_normal((1, 1, n, 1)), np.log(rng.random((1, 1))),
+                      np.zeros(1, dtype=np.int64), np.zeros(1))
+        run_block(linear_kernel, p, no_memo(), walk, chain, draws, trace, scratch)
+        yield chain.u[0].copy(), chain.x0[0].copy(), chain.v[0].copy()
 
 
 def test_algorithm2_state_sampler_leaves_its_target_invariant():

@@ -9,7 +9,7 @@ import numpy as np
 from ppc_flight.core.filter import ParticleFilter
 from ppc_flight.aircraft import stevens_lewis as sl
 from ppc_flight.terrain_following.filter import ObservedPredictive, OptimalProposal, TFStateSpace
-from ppc_flight.terrain_following.problem import NAV
+from ppc_flight.terrain_following.problem import NAV, NX_SL
 from f16_tf_cases import flat_terrain, small_config, straight_problem
 
 
@@ -47,7 +47,7 @@ def test_particle_filter_matches_kalman_filter_on_positions():
         m_pred, p_pred = m + delta, p + q
         np.testing.assert_allclose(pred[:, NAV].mean(axis=0), m_pred, atol=0.25)
         np.testing.assert_allclose(pred[:, NAV].var(axis=0), p_pred, rtol=0.1)
-        np.testing.assert_array_equal(pred[:, 13:], np.tile(y[13:], (20000, 1)))
+        np.testing.assert_array_equal(pred[:, NX_SL:], np.tile(y[NX_SL:], (20000, 1)))
         post = pf.update(post, u, y, rng_pf)
         loglik += np.sum(-0.5 * (y[NAV] - m_pred) ** 2 / (p_pred + r)
                          - 0.5 * np.log(2 * np.pi * (p_pred + r)))

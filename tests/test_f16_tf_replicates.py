@@ -1,11 +1,13 @@
 """Structure-exploiting vs general replicate evaluation, the rollout memo, in-process vs pool."""
 
+import copy
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from ppc_flight.core.evaluators import InProcessEvaluator, PoolEvaluator
+from ppc_flight.core.model import log_reward
 from ppc_flight.core.filter import ParticleFilter, PriorMixture
 from ppc_flight.core.same import SamePlanner
 from ppc_flight.aircraft import stevens_lewis as sl
@@ -41,7 +43,7 @@ def test_structure_equals_general_with_frozen_atmosphere():
     ps, x0, u_trim = probs["structure"]
     pg = probs["general"][0]
     x, v, u = _batch(x0, u_trim, 12, np.random.default_rng(1), ps.horizon)
-    ls, lg = ps.log_reward(x, v, u), pg.log_reward(x, v, u)
+    ls, lg = log_reward(ps, x, v, u), log_reward(pg, x, v, u)
     assert np.all(np.isfinite(ls)) and np.ptp(ls) > 1.0      # the rows really differ
     np.testing.assert_allclose(ls, lg, rtol=1e-9, atol=1e-9)
     # the one-interval transition too
@@ -53,29 +55,35 @@ def test_structure_with_live_atmosphere_is_close_but_not_equal():
     ps, x0, u_trim = probs["structure"]
     pg = probs["general"][0]
     x, v, u = _batch(x0, u_trim, 12, np.random.default_rng(1), ps.horizon)
-    ls, lg = ps.log_reward(x, v, u), pg.log_reward(x, v, u)
+    ls, lg = log_reward(ps, x, v, u), log_reward(pg, x, v, u)
     assert not np.allclose(ls, lg, rtol=1e-9, atol=0.0)       # atmosphere along the nominal
     np.testing.assert_allclose(ls, lg, rtol=2e-2, atol=0.05)
 
 
-def test_memo_hit_equals_fresh_computation():
+def _leaves(tree):
+    """The arrays and scalars of nested named tuples, flattened."""
+    return [a for t in tree for a in (_leaves(t) if isinstance(t, tuple) else [t])]
+
+
+def test_memo_hit_equals_fresh_computation_and_params_stay_unwritten():
     ps, x0, u_trim = _problems()["structure"]
     rng = np.random.default_rng(2)
     x, v, u = _batch(x0, u_trim, 6, rng, ps.horizon)
     u2 = u.copy()
     u2[3, sl.RUDDER] += 0.5
-    fresh = ps.params.copy()
-    first = ps.log_reward(x, v, u)
-    ps.log_reward(x, v, u2)                      # fills the second memo slot
-    again = ps.log_reward(x, v, u)               # a hit
+    before = copy.deepcopy(ps.params)
+    memo = ps.new_memo()
+    first = log_reward(ps, x, v, u, memo)
+    log_reward(ps, x, v, u2, memo)               # fills the second memo slot
+    again = log_reward(ps, x, v, u, memo)        # a hit
     np.testing.assert_array_equal(first, again)
-    other = replace_params(ps, fresh)
-    np.testing.assert_array_equal(other.log_reward(x, v, u2), ps.log_reward(x, v, u2))
-
-
-def replace_params(problem, params):
-    from ppc_flight.terrain_following.problem import TerrainFollowingProblem
-    return TerrainFollowingProblem(problem.config, params)
+    np.testing.assert_array_equal(log_reward(ps, x, v, u2), log_reward(ps, x, v, u2, memo))
+    for a, b in zip(_leaves(before), _leaves(ps.params), strict=True):
+        np.testing.assert_array_equal(a, b)
+    # the hit really reads the memo: a marked slot shows in the result
+    slot = int(np.flatnonzero((memo.u == u).all(axis=(1, 2)))[0])
+    memo.shared[slot] += 1.0
+    np.testing.assert_allclose(log_reward(ps, x, v, u, memo), first - 1.0, rtol=1e-12)
 
 
 def _plan(problem, x0, u_trim, evaluator, seed):

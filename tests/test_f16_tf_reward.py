@@ -7,7 +7,8 @@ import pytest
 
 from ppc_flight.aircraft import stevens_lewis as sl
 from ppc_flight.aircraft.trim import trim_level, trim_turn
-from ppc_flight.terrain_following.problem import load_factor, position_penalty, state_penalty, terrain_view
+from ppc_flight.core.model import log_reward
+from ppc_flight.terrain_following.problem import load_factor, position_penalty, state_penalty
 from f16_tf_cases import GROUND_M, VT_FPS, flat_terrain, small_config, straight_problem
 
 FT = 0.3048
@@ -21,7 +22,7 @@ def case():
 
 
 def _pos(problem, pn_ft, pe_ft, h_ft, t_s):
-    return position_penalty(pn_ft, pe_ft, h_ft, t_s, problem.params, terrain_view(problem.params))
+    return position_penalty(pn_ft, pe_ft, h_ft, t_s, problem.params)
 
 
 def test_position_terms_zero_on_reference_and_quadratic_off_it(case):
@@ -64,8 +65,8 @@ def test_ground_clearance_and_off_dem(case):
 def test_state_hinges(case):
     cfg, problem, x0, _ = case
     r = cfg.reward
-    s = x0[:13].copy()
-    p = problem.params
+    s = x0[:sl.NX].copy()
+    p = problem.params.reward
     assert state_penalty(s, 1.0, p) == 0.0
     sc = math.radians(r.attitude_scale_deg)
     for idx, value_deg, limit_deg in ((sl.PHI, r.max_bank_deg + 5.0, r.max_bank_deg),
@@ -114,11 +115,11 @@ def test_trimmed_hold_has_small_log_reward_and_a_dive_is_penalised(case):
     n = cfg.model.horizon
     v = np.zeros((1, n, 3))
     u = np.tile(u_trim, (n, 1))
-    hold = problem.log_reward(x0[None], v, u)[0]
+    hold = log_reward(problem, x0[None], v, u)[0]
     assert -0.5 < hold <= 0.0     # on the reference, trimmed: nearly no deviation
     dive = u.copy()
     dive[:, sl.ELEVATOR] += 3.0   # nose down: below the reference, towards the ground
-    assert problem.log_reward(x0[None], v, dive)[0] < hold - 10.0
+    assert log_reward(problem, x0[None], v, dive)[0] < hold - 10.0
 
 
 def test_shipped_config_is_the_default_and_bad_values_are_named(tmp_path):

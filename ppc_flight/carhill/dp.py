@@ -28,7 +28,7 @@ from numba import njit
 
 from ppc_flight.carhill import dynamics
 from ppc_flight.carhill.config import CarHillConfig
-from ppc_flight.carhill.dynamics import P_GOAL_Z, P_GOAL_ZD, P_QZ, P_QZD
+from ppc_flight.carhill.dynamics import Z, ZDOT
 
 LATTICE_Z = (-1.6, 1.6)
 LATTICE_ZDOT = (-4.0, 4.0)
@@ -37,7 +37,8 @@ LATTICE_ZDOT = (-4.0, 4.0)
 @njit(cache=True)
 def _stage(states, acc, controls, fric, p, z0, zd0, dz, dzd, nz, nzd, cell_best, keep_first):
     """Propagate ``states`` ``(n, 2)`` with accumulated log-rewards ``acc`` ``(n,)`` under every
-    control; keep one state per lattice cell.  Returns (states, acc, parent, control index)."""
+    control (``p`` a :class:`~ppc_flight.carhill.dynamics.CarParams`); keep one state per lattice
+    cell.  Returns (states, acc, parent, control index)."""
     n, m = states.shape[0], controls.shape[0]
     cand_x = np.empty((n * m, 2))
     cand_acc = np.empty(n * m)
@@ -48,15 +49,15 @@ def _stage(states, acc, controls, fric, p, z0, zd0, dz, dzd, nz, nzd, cell_best,
     k = 0
     for i in range(n):
         for c in range(m):
-            z, zd, cost = dynamics.interval(states[i, 0], states[i, 1], controls[c], fric, p)
+            z, zd, cost = dynamics.interval(states[i, Z], states[i, ZDOT], controls[c], fric, p)
             if cost == np.inf:
                 continue
             iz = int(np.floor((z - z0) / dz))
             izd = int(np.floor((zd - zd0) / dzd))
             if iz < 0 or iz >= nz or izd < 0 or izd >= nzd:
                 continue
-            ez, ezd = z - p[P_GOAL_Z], zd - p[P_GOAL_ZD]
-            value = acc[i] - (p[P_QZ] * ez * ez + p[P_QZD] * ezd * ezd + cost)
+            ez, ezd = z - p.goal_z, zd - p.goal_zdot
+            value = acc[i] - (p.q_z * ez * ez + p.q_zdot * ezd * ezd + cost)
             cell = iz * nzd + izd
             j = cell_best[cell]
             if j < 0:
@@ -67,12 +68,12 @@ def _stage(states, acc, controls, fric, p, z0, zd0, dz, dzd, nz, nzd, cell_best,
                 continue
             else:
                 k_old = j
-                cand_x[k_old, 0], cand_x[k_old, 1] = z, zd
+                cand_x[k_old, Z], cand_x[k_old, ZDOT] = z, zd
                 cand_acc[k_old] = value
                 cand_parent[k_old] = i
                 cand_ctrl[k_old] = c
                 continue
-            cand_x[k, 0], cand_x[k, 1] = z, zd
+            cand_x[k, Z], cand_x[k, ZDOT] = z, zd
             cand_acc[k] = value
             cand_parent[k] = i
             cand_ctrl[k] = c
@@ -84,7 +85,7 @@ def _stage(states, acc, controls, fric, p, z0, zd0, dz, dzd, nz, nzd, cell_best,
 
 @njit(cache=True)
 def _in_goal(states, gz, gzd, tz, tzd):
-    return (np.abs(states[:, 0] - gz) <= tz) & (np.abs(states[:, 1] - gzd) <= tzd)
+    return (np.abs(states[:, Z] - gz) <= tz) & (np.abs(states[:, ZDOT] - gzd) <= tzd)
 
 
 @dataclass(frozen=True)
@@ -128,7 +129,8 @@ def _rollout_states(cfg, x0, u, bound_mode):
     p = dynamics.pack_params(cfg.model, cfg.reward, bound_mode)
     xs = [np.asarray(x0, dtype=float)]
     for t in range(u.shape[0]):
-        z, zd, _ = dynamics.interval(xs[-1][0], xs[-1][1], float(u[t, 0]), cfg.model.friction_mean, p)
+        z, zd, _ = dynamics.interval(xs[-1][Z], xs[-1][ZDOT], float(u[t, 0]),
+                                      cfg.model.friction_mean, p)
         xs.append(np.array([z, zd]))
     return np.array(xs)
 

@@ -10,36 +10,62 @@ Euler scheme as written: ``x_k = F x_{k-1} + G a`` with ``F = [[1, D], [0, 1]]``
 and ``a`` evaluated at ``x_{k-1}``; ``D = dt``.  Over one control interval the thrust u and the
 friction v are held (v is drawn once per interval: Section 5.1, "a function of time").
 
-All kernels read their settings from a float64 parameter vector built by :func:`pack_params`
-(indices ``P_*``), so every configuration shares one compiled kernel.  Bound handling (per Euler
-step): 0 none, 1 reject (returns an infinite cost), 2 penalty (adds ``w * excursion^2``),
-3 clamp (the box is a wall; the velocity into the wall is zeroed).
+All kernels read their settings from a :class:`CarParams` built by :func:`pack_params`, so every
+configuration shares one compiled kernel.  Bound handling (per Euler step, ``bound_mode``):
+``BOUND_NONE``, ``BOUND_REJECT`` (returns an infinite cost), ``BOUND_PENALTY`` (adds
+``w * excursion^2``), ``BOUND_CLAMP`` (the box is a wall; the velocity into the wall is zeroed).
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
-P_DT, P_SUB, P_MASS, P_G, P_FRIC_MODE, P_ZLO, P_ZHI, P_ZDLO, P_ZDHI, P_BOUND, P_PEN_W, \
-    P_GOAL_Z, P_GOAL_ZD, P_QZ, P_QZD = range(15)
-N_PARAMS = 15
-BOUND_MODES = {"none": 0, "reject": 1, "penalty": 2, "clamp": 3}
-FRICTION_MODES = {"position": 0, "coulomb": 1}
+Z, ZDOT = range(2)    # state x = (z m, zdot m/s)
+BOUND_NONE, BOUND_REJECT, BOUND_PENALTY, BOUND_CLAMP = range(4)
+BOUND_MODES = {"none": BOUND_NONE, "reject": BOUND_REJECT, "penalty": BOUND_PENALTY,
+               "clamp": BOUND_CLAMP}
 
 
-def pack_params(model, reward, bound_mode: str) -> np.ndarray:
-    """The ``(15,)`` parameter vector of the kernels from the model/reward configs."""
-    p = np.zeros(N_PARAMS)
-    p[P_DT], p[P_SUB], p[P_MASS], p[P_G] = model.dt_s, model.substeps, model.mass_kg, model.g_mps2
-    p[P_FRIC_MODE] = FRICTION_MODES[model.friction]
-    p[P_ZLO], p[P_ZHI] = model.z_bounds
-    p[P_ZDLO], p[P_ZDHI] = model.zdot_bounds
-    p[P_BOUND] = BOUND_MODES[bound_mode]
-    p[P_PEN_W] = reward.penalty_weight
-    p[P_GOAL_Z], p[P_GOAL_ZD] = reward.goal
-    p[P_QZ], p[P_QZD] = reward.q
-    return p
+class CarParams(NamedTuple):
+    """Everything the car kernels read (all scalars).
+
+    Euler scheme: ``dt_s`` [s], ``substeps`` per control interval, ``mass_kg``, ``g_mps2``,
+    ``coulomb`` (friction sign(zdot); False: the printed sign(z)).  State box and its treatment:
+    ``z_lo``, ``z_hi`` [m], ``zdot_lo``, ``zdot_hi`` [m/s], ``bound_mode`` (``BOUND_*``),
+    ``penalty_weight``.  Reward (21): ``goal_z``, ``goal_zdot``, ``q_z``, ``q_zdot`` (diagonal Q).
+    """
+
+    dt_s: float
+    substeps: int
+    mass_kg: float
+    g_mps2: float
+    coulomb: bool
+    z_lo: float
+    z_hi: float
+    zdot_lo: float
+    zdot_hi: float
+    bound_mode: int
+    penalty_weight: float
+    goal_z: float
+    goal_zdot: float
+    q_z: float
+    q_zdot: float
+
+
+def pack_params(model, reward, bound_mode: str) -> CarParams:
+    """The kernels' :class:`CarParams` from the model/reward configs and a bound treatment
+    (a key of ``BOUND_MODES``)."""
+    return CarParams(
+        dt_s=float(model.dt_s), substeps=int(model.substeps), mass_kg=float(model.mass_kg),
+        g_mps2=float(model.g_mps2), coulomb=model.friction == "coulomb",
+        z_lo=float(model.z_bounds[0]), z_hi=float(model.z_bounds[1]),
+        zdot_lo=float(model.zdot_bounds[0]), zdot_hi=float(model.zdot_bounds[1]),
+        bound_mode=BOUND_MODES[bound_mode], penalty_weight=float(reward.penalty_weight),
+        goal_z=float(reward.goal[0]), goal_zdot=float(reward.goal[1]), q_z=float(reward.q[0]),
+        q_zdot=float(reward.q[1]))
 
 
 @njit(cache=True)
@@ -60,34 +86,37 @@ def slope(z):
 
 
 @njit(cache=True)
-def acceleration(z, zd, u, fric, mass, g, coulomb):
-    """zddot of (20) [m/s^2] for thrust ``u`` [N] and friction coefficient ``fric``; ``coulomb``
+def acceleration(z, zd, u, fric, p):
+    """zddot of (20) [m/s^2] for thrust ``u`` [N] and friction coefficient ``fric``; ``p.coulomb``
     selects sign(zdot) instead of the printed sign(z)."""
     hp = slope(z)
     d = 1.0 + hp * hp
-    s = np.sign(zd) if coulomb else np.sign(z)
-    return u / (mass * np.sqrt(d)) - g * (hp + fric * s) / d
+    s = np.sign(zd) if p.coulomb else np.sign(z)
+    return u / (p.mass_kg * np.sqrt(d)) - p.g_mps2 * (hp + fric * s) / d
 
 
 @njit(cache=True)
-def euler_step(z, zd, u, fric, dt, mass, g, coulomb):
-    """One Euler step ``x_k = F x_{k-1} + G a`` of length ``dt``; returns ``(z, zd)``."""
-    a = acceleration(z, zd, u, fric, mass, g, coulomb)
+def euler_step(z, zd, u, fric, p):
+    """One Euler step ``x_k = F x_{k-1} + G a`` of length ``p.dt_s``; returns ``(z, zd)``."""
+    dt = p.dt_s
+    a = acceleration(z, zd, u, fric, p)
     return z + dt * zd + 0.5 * dt * dt * a, zd + dt * a
 
 
 @njit(cache=True)
-def bound(z, zd, mode, zlo, zhi, zdlo, zdhi, weight):
-    """The state box after a step (``mode`` = ``P_BOUND``): returns ``(z, zd, cost)``, cost ``inf``
-    if rejected, the penalty, or 0; clamping moves the state back into the box."""
-    if mode == 0.0 or (zlo <= z <= zhi and zdlo <= zd <= zdhi):
+def bound(z, zd, mode, p):
+    """The state box of ``p`` after a step, treated per ``mode`` (``BOUND_*``): returns
+    ``(z, zd, cost)``, cost ``inf`` if rejected, the penalty, or 0; clamping moves the state back
+    into the box."""
+    zlo, zhi, zdlo, zdhi = p.z_lo, p.z_hi, p.zdot_lo, p.zdot_hi
+    if mode == BOUND_NONE or (zlo <= z <= zhi and zdlo <= zd <= zdhi):
         return z, zd, 0.0
     ez = max(z - zhi, zlo - z, 0.0)
     ezd = max(zd - zdhi, zdlo - zd, 0.0)
-    if mode == 1.0:
+    if mode == BOUND_REJECT:
         return z, zd, np.inf
-    if mode == 2.0:
-        return z, zd, weight * (ez * ez + ezd * ezd)
+    if mode == BOUND_PENALTY:
+        return z, zd, p.penalty_weight * (ez * ez + ezd * ezd)
     if ez > 0.0:
         z = min(max(z, zlo), zhi)
         zd = 0.0
@@ -95,47 +124,35 @@ def bound(z, zd, mode, zlo, zhi, zdlo, zdhi, weight):
 
 
 @njit(cache=True)
-def unpack(p):
-    """The scalars of the Euler step and of the bound treatment from the parameter vector.
-
-    Kernels read these into locals before their loops: a load from ``p`` inside a loop that
-    stores into other float64 arrays cannot be hoisted (possible aliasing) and stops LLVM from
-    vectorising the loop."""
-    return ((p[P_DT], p[P_MASS], p[P_G], p[P_FRIC_MODE] == 1.0),
-            (p[P_BOUND], p[P_ZLO], p[P_ZHI], p[P_ZDLO], p[P_ZDHI], p[P_PEN_W]))
-
-
-@njit(cache=True)
 def interval(z, zd, u, fric, p):
-    """One control interval (``P_SUB`` Euler steps) from ``(z, zd)``; returns ``(z, zd, cost)``
-    where ``cost`` is the accumulated bound cost (``inf`` if rejected)."""
-    (dt, mass, g, coulomb), (mode, zlo, zhi, zdlo, zdhi, w) = unpack(p)
+    """One control interval (``p.substeps`` Euler steps) from ``(z, zd)``; returns
+    ``(z, zd, cost)`` where ``cost`` is the accumulated bound cost (``inf`` if rejected)."""
     cost = 0.0
-    for _ in range(int(p[P_SUB])):
-        z, zd = euler_step(z, zd, u, fric, dt, mass, g, coulomb)
-        z, zd, c = bound(z, zd, mode, zlo, zhi, zdlo, zdhi, w)
+    for _ in range(p.substeps):
+        z, zd = euler_step(z, zd, u, fric, p)
+        z, zd, c = bound(z, zd, p.bound_mode, p)
         cost += c
     return z, zd, cost
 
 
 @njit(cache=True)
-def log_reward_kernel(x0, v, u, p, out):
+def log_reward_kernel(x0, v, u, p, memo, out):
     """Horizon log-reward (21): ``out[b] = -sum_t (e_t' Q e_t + bound cost_t)``, ``e_t`` the state
     after interval t minus the goal.  ``x0`` ``(B, 2)``, ``v`` ``(B, N, 1)`` friction coefficients,
-    ``u`` ``(N, 1)`` thrust, ``out`` ``(B,)``.  Satisfies the core's kernel contract.  The loop over
-    replicates is innermost (structure of arrays), which LLVM vectorises."""
-    (dt, mass, g, coulomb), (mode, zlo, zhi, zdlo, zdhi, w) = unpack(p)
-    gz, gzd, qz, qzd, n_sub = p[P_GOAL_Z], p[P_GOAL_ZD], p[P_QZ], p[P_QZD], int(p[P_SUB])
+    ``u`` ``(N, 1)`` thrust, ``p`` a :class:`CarParams`, ``memo`` unused (``no_memo()``), ``out``
+    ``(B,)``.  Satisfies the core's kernel contract.  The loop over replicates is innermost
+    (structure of arrays), which LLVM vectorises."""
+    gz, gzd, qz, qzd = p.goal_z, p.goal_zdot, p.q_z, p.q_zdot
     n_b = x0.shape[0]
-    z, zd = x0[:, 0].copy(), x0[:, 1].copy()
+    z, zd = x0[:, Z].copy(), x0[:, ZDOT].copy()
     fric = v[:, :, 0].T.copy()
     total = np.zeros(n_b)
     for t in range(u.shape[0]):
         ut = u[t, 0]
-        for _ in range(n_sub):
+        for _ in range(p.substeps):
             for b in range(n_b):
-                zn, zdn = euler_step(z[b], zd[b], ut, fric[t, b], dt, mass, g, coulomb)
-                z[b], zd[b], c = bound(zn, zdn, mode, zlo, zhi, zdlo, zdhi, w)
+                zn, zdn = euler_step(z[b], zd[b], ut, fric[t, b], p)
+                z[b], zd[b], c = bound(zn, zdn, p.bound_mode, p)
                 total[b] -= c
         for b in range(n_b):
             ez, ezd = z[b] - gz, zd[b] - gzd
@@ -149,24 +166,23 @@ def step_batch(x, u, fric, p, out):
     states into ``out`` ``(B, 2)`` and returns the ``(B,)`` bound costs."""
     cost = np.empty(x.shape[0])
     for b in range(x.shape[0]):
-        out[b, 0], out[b, 1], cost[b] = interval(x[b, 0], x[b, 1], u[b], fric[b], p)
+        out[b, Z], out[b, ZDOT], cost[b] = interval(x[b, Z], x[b, ZDOT], u[b], fric[b], p)
     return cost
 
 
 @njit(cache=True)
 def trajectory(x0, u, fric, p):
     """States at every Euler step of a single rollout: ``x0`` ``(2,)``, ``u``/``fric`` ``(N,)``;
-    returns ``(N * P_SUB + 1, 2)`` (bounds handled per ``P_BOUND``; rejection is not applied)."""
-    sub = int(p[P_SUB])
+    returns ``(N * p.substeps + 1, 2)`` (bounds handled per ``p.bound_mode``; rejection is not
+    applied)."""
+    sub = p.substeps
+    mode = BOUND_NONE if p.bound_mode == BOUND_REJECT else p.bound_mode
     out = np.empty((u.shape[0] * sub + 1, 2))
     out[0] = x0
-    z, zd = x0[0], x0[1]
-    q = p.copy()
-    q[P_SUB] = 1.0
-    if q[P_BOUND] == 1.0:
-        q[P_BOUND] = 0.0
+    z, zd = x0[Z], x0[ZDOT]
     for t in range(u.shape[0]):
         for s in range(sub):
-            z, zd, _ = interval(z, zd, u[t], fric[t], q)
-            out[t * sub + s + 1, 0], out[t * sub + s + 1, 1] = z, zd
+            z, zd = euler_step(z, zd, u[t], fric[t], p)
+            z, zd, _ = bound(z, zd, mode, p)
+            out[t * sub + s + 1, Z], out[t * sub + s + 1, ZDOT] = z, zd
     return out

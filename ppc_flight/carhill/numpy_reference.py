@@ -6,11 +6,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from ppc_flight.carhill.dynamics import Z, ZDOT
+
 
 def log_reward_numpy(cfg, x0: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
     """``x0`` ``(B, 2)``, ``v`` ``(B, N, 1)`` friction, ``u`` ``(N, 1)``; returns ``(B,)``."""
     m, r = cfg.model, cfg.reward
-    z, zd = x0[:, 0].copy(), x0[:, 1].copy()
+    z, zd = x0[:, Z].copy(), x0[:, ZDOT].copy()
     total = np.zeros(x0.shape[0])
     alive = np.ones(x0.shape[0], dtype=bool)
     dt = m.dt_s

@@ -16,6 +16,7 @@ import numpy as np
 
 from ppc_flight.carhill import dynamics
 from ppc_flight.carhill.config import CarHillConfig
+from ppc_flight.core.model import log_reward, no_memo
 
 
 @dataclass(frozen=True)
@@ -27,7 +28,8 @@ class CarModel:
     nu: int = 1
 
     @property
-    def params(self) -> np.ndarray:
+    def params(self) -> dynamics.CarParams:
+        """The kernels' parameters with the plant's bound treatment (``model.plant_bounds``)."""
         return dynamics.pack_params(self.config.model, self.config.reward,
                                     self.config.model.plant_bounds)
 
@@ -82,9 +84,14 @@ class CarHorizon:
         return dynamics.log_reward_kernel
 
     @property
-    def params(self) -> np.ndarray:
+    def params(self) -> dynamics.CarParams:
+        """The kernel's parameters with the planner's bound treatment (``reward.constraint``)."""
         return dynamics.pack_params(self.config.model, self.config.reward,
                                     self.config.reward.constraint)
+
+    def new_memo(self) -> np.ndarray:
+        """The kernel keeps no memo."""
+        return no_memo()
 
     def sample_disturbances(self, n, rng):
         m = self.config.model
@@ -94,7 +101,4 @@ class CarHorizon:
         """``log r`` of ``u`` ``(N, 1)`` from ``x0`` ``(2,)`` with the nominal friction (the problem
         the DP reference solves)."""
         v = np.full((1, self.horizon, 1), self.config.model.friction_mean)
-        out = np.empty(1)
-        self.kernel(np.asarray(x0, dtype=np.float64)[None], v, np.ascontiguousarray(u, dtype=np.float64),
-                    self.params, out)
-        return float(out[0])
+        return float(log_reward(self, np.asarray(x0, dtype=np.float64)[None], v, u)[0])

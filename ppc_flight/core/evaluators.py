@@ -7,6 +7,9 @@
   each worker computes a contiguous slice of rows, and the results come back through shared
   memory.  Only slice bounds travel through the pipes.
 
+Each evaluator owns the kernel's ``memo`` (``problem.new_memo()``, :mod:`ppc_flight.core.model`):
+the in-process evaluator one, every pool worker its own, so the problem itself is never written.
+
 Both execute the same :func:`~ppc_flight.core.same_kernels.run_block` source on the same pre-drawn
 random numbers, and each replicate row is computed by the same compiled kernel, so both give
 bit-identical chains for the same seed (tested).  The benchmark (``ppc-flight bench``) measures
@@ -17,12 +20,17 @@ rollout amortises.
 from __future__ import annotations
 
 import multiprocessing as mp
+import signal
 from multiprocessing import shared_memory
 
 import numpy as np
 
 from ppc_flight.core.model import HorizonProblem
-from ppc_flight.core.same_kernels import run_block
+from ppc_flight.core.same_kernels import Chain, ControlWalk, Draws, Scratch, Trace, run_block
+from ppc_flight.errors import ConfigError
+
+#: Largest pool (worker processes).
+MAX_WORKERS = 64
 
 
 class InProcessEvaluator:
@@ -30,13 +38,17 @@ class InProcessEvaluator:
 
     def __init__(self, problem: HorizonProblem):
         self.problem = problem
+        self._params = problem.params
+        self._memo = problem.new_memo()
 
-    def evaluate(self, x0, v, u, params, out) -> None:
+    def evaluate(self, x0, v, u, out) -> None:
         """``out[b] = log r((x0[b], v[b]), u)``."""
-        self.problem.kernel(x0, v, u, params, out)
+        self.problem.kernel(x0, v, u, self._params, self._memo, out)
 
-    def run_block(self, *arrays) -> None:
-        run_block(self.problem.kernel, *arrays)
+    def run_block(self, walk: ControlWalk, chain: Chain, draws: Draws, trace: Trace,
+                  scratch: Scratch) -> None:
+        """One block of iterations (:func:`~ppc_flight.core.same_kernels.run_block`), compiled."""
+        run_block(self.problem.kernel, self._params, self._memo, walk, chain, draws, trace, scratch)
 
     def close(self) -> None:
         """Nothing to release; present for symmetry with :class:`PoolEvaluator`."""
@@ -55,20 +67,27 @@ def _shared(shape: tuple, name: str | None = None):
 
 
 def _worker(conn, problem: HorizonProblem, names: dict, shapes: dict) -> None:
-    """Worker loop: wait for ``(start, stop)``, evaluate those rows, answer; ``None`` stops it."""
+    """Worker loop: attach the shared blocks and report ready (``None``); then wait for
+    ``(start, stop)``, evaluate those rows with the worker's own memo and answer; ``None`` (or the
+    parent's end of the pipe closing) stops it.  Ctrl-C is the parent's to handle."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     handles = {k: _shared(shapes[k], names[k]) for k in names}
     shms = {k: h[0] for k, h in handles.items()}
     arr = {k: h[1] for k, h in handles.items()}
     del handles
-    kernel, params = problem.kernel, problem.params
+    kernel, params, memo = problem.kernel, problem.params, problem.new_memo()
     try:
+        conn.send(None)
         while True:
-            msg = conn.recv()
+            try:
+                msg = conn.recv()
+            except EOFError:
+                break
             if msg is None:
                 break
             start, stop = msg
             try:
-                kernel(arr["x0"][start:stop], arr["v"][start:stop], arr["u"], params,
+                kernel(arr["x0"][start:stop], arr["v"][start:stop], arr["u"], params, memo,
                        arr["out"][start:stop])
                 conn.send(None)
             except Exception as e:  # reported to the parent, which raises it
@@ -80,37 +99,60 @@ def _worker(conn, problem: HorizonProblem, names: dict, shapes: dict) -> None:
 
 
 class PoolEvaluator:
-    """A persistent pool of ``workers`` processes evaluating replicate log-rewards.
+    """A persistent pool of ``workers`` processes (1 to :data:`MAX_WORKERS`) evaluating replicate
+    log-rewards.
 
-    ``capacity`` is the largest number of replicates evaluated at once (rho_max).  Use as a context
-    manager or call :meth:`close`.
+    ``capacity`` is the largest number of replicates evaluated at once (rho_max).  The shared
+    blocks are unlinked as soon as every worker has attached them (the mappings stay valid), so a
+    killed parent leaves nothing in ``/dev/shm``.  Use as a context manager or call :meth:`close`
+    (idempotent).
     """
 
     def __init__(self, problem: HorizonProblem, workers: int, capacity: int):
-        if workers < 1:
-            raise ValueError(f"workers = {workers} must be >= 1")
+        if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or \
+                not 1 <= workers <= MAX_WORKERS:
+            raise ConfigError(f"workers = {workers!r} is out of range: allowed [1, {MAX_WORKERS}] "
+                              "(pool worker processes)")
         self.problem = problem
-        self.workers = workers
+        self.workers = int(workers)
         self.capacity = capacity
+        self._conns, self._procs, self._shm, self._arr = [], [], {}, {}
+        self._linked = True    # the shared blocks' names exist until _unlink
         shapes = {"x0": (capacity, problem.nx), "v": (capacity, problem.horizon, problem.nv),
                   "u": (problem.horizon, problem.nu), "out": (capacity,)}
-        handles = {k: _shared(s) for k, s in shapes.items()}
-        self._shm = {k: h[0] for k, h in handles.items()}
-        self._arr = {k: h[1] for k, h in handles.items()}
-        del handles
-        names = {k: shm.name for k, shm in self._shm.items()}
-        ctx = mp.get_context("spawn")
-        self._conns, self._procs = [], []
-        for _ in range(workers):
-            parent, child = ctx.Pipe()
-            proc = ctx.Process(target=_worker, args=(child, problem, names, shapes), daemon=True)
-            proc.start()
-            child.close()
-            self._conns.append(parent)
-            self._procs.append(proc)
+        try:
+            for k, shape in shapes.items():
+                self._shm[k], self._arr[k] = _shared(shape)
+            names = {k: shm.name for k, shm in self._shm.items()}
+            ctx = mp.get_context("spawn")
+            for _ in range(self.workers):
+                parent, child = ctx.Pipe()
+                proc = ctx.Process(target=_worker, args=(child, problem, names, shapes), daemon=True)
+                proc.start()
+                child.close()
+                self._conns.append(parent)
+                self._procs.append(proc)
+            for conn, proc in zip(self._conns, self._procs):
+                try:
+                    conn.recv()
+                except (EOFError, OSError):
+                    proc.join(timeout=5)
+                    raise RuntimeError(f"a pool worker failed to start (exit code {proc.exitcode})"
+                                       ) from None
+            self._unlink()
+        except BaseException:
+            self.close()
+            raise
 
-    def evaluate(self, x0, v, u, params, out) -> None:
-        """``out[b] = log r((x0[b], v[b]), u)`` for ``B <= capacity`` rows, split over the workers."""
+    def _unlink(self) -> None:
+        if self._linked:
+            for shm in self._shm.values():
+                shm.unlink()
+            self._linked = False
+
+    def evaluate(self, x0, v, u, out) -> None:
+        """``out[b] = log r((x0[b], v[b]), u)`` for ``B <= capacity`` rows, split over the workers
+        (each with its own copy of the problem's params and its own memo)."""
         n = x0.shape[0]
         if n > self.capacity:
             raise ValueError(f"{n} replicates exceed the pool capacity {self.capacity}")
@@ -128,10 +170,18 @@ class PoolEvaluator:
             raise RuntimeError(f"replicate evaluation failed in a worker: {errors[0]}")
         out[:] = a["out"][:n]
 
-    def run_block(self, *arrays) -> None:
-        run_block.py_func(self.evaluate, *arrays)
+    def _as_kernel(self, x0, v, u, params, memo, out) -> None:
+        """:meth:`evaluate` with the kernel's signature, for ``run_block.py_func`` (``params`` and
+        ``memo`` are the workers' own)."""
+        self.evaluate(x0, v, u, out)
+
+    def run_block(self, walk: ControlWalk, chain: Chain, draws: Draws, trace: Trace,
+                  scratch: Scratch) -> None:
+        """One block of iterations, interpreted, every evaluation split over the workers."""
+        run_block.py_func(self._as_kernel, None, None, walk, chain, draws, trace, scratch)
 
     def close(self) -> None:
+        """Stop the workers and release the shared memory; a second call does nothing."""
         for conn in self._conns:
             try:
                 conn.send(None)
@@ -141,10 +191,13 @@ class PoolEvaluator:
             proc.join(timeout=5)
             if proc.is_alive():
                 proc.terminate()
+                proc.join()
+        for conn in self._conns:
+            conn.close()
         self._arr = {}
         for shm in self._shm.values():
             shm.close()
-            shm.unlink()
+        self._unlink()
         self._conns, self._procs, self._shm = [], [], {}
 
     def __enter__(self):

@@ -12,11 +12,16 @@ A problem plugs into the core by providing two small objects, never one particle
 The log-reward is supplied as a numba ``@njit`` kernel with the fixed signature ::
 
     kernel(x0 (B, nx) float64, v (B, N, nv) float64, u (N, nu) float64,
-           params (P,) float64, out (B,) float64) -> None
+           params, memo, out (B,) float64) -> None
 
-that writes ``log r(c_b, u)`` into ``out[b]``.  ``params`` carries every number the kernel needs, so
-that problems with different settings share one compiled kernel, and so that a worker process can
-rebuild the problem from a pickle.  A state constraint handled by rejection writes ``-inf``.
+that writes ``log r(c_b, u)`` into ``out[b]``.  ``params`` is any numba-compatible, picklable
+structure the kernel understands (a module-level ``typing.NamedTuple`` of scalars and arrays):
+it carries every number the kernel needs, so that problems with different settings share one
+compiled kernel and a worker process can rebuild the problem from a pickle.  The kernel never
+writes into ``params``.  ``memo`` is scratch space the kernel may keep results in between calls
+(``problem.new_memo()``; :func:`no_memo` for a problem that keeps none); it belongs to whoever
+calls the kernel (each evaluator, each pool worker has its own), and a kernel must return exactly
+what it would return with a fresh memo.  A state constraint handled by rejection writes ``-inf``.
 """
 
 from __future__ import annotations
@@ -53,7 +58,7 @@ class HorizonProblem(Protocol):
 
     Attributes: ``horizon`` (N), ``nx``, ``nu``, ``nv`` (disturbances per interval), ``u_low`` and
     ``u_high`` (``(nu,)`` control box, enforced by rejection, paper Section 4), ``kernel`` (the njit
-    log-reward kernel above) and ``params`` (its ``(P,)`` float64 parameter vector).
+    log-reward kernel above) and ``params`` (its parameter structure).
     """
 
     horizon: int
@@ -63,18 +68,28 @@ class HorizonProblem(Protocol):
     u_low: np.ndarray
     u_high: np.ndarray
     kernel: Any
-    params: np.ndarray
+    params: Any
 
     def sample_disturbances(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """``n`` draws of ``v = v_{k+1:k+N} ~ p(v)`` (11), shape ``(n, N, nv)``."""
 
+    def new_memo(self) -> Any:
+        """A fresh, empty ``memo`` for the kernel (:func:`no_memo` if it keeps none)."""
 
-def log_reward(problem: HorizonProblem, x0: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
+
+def no_memo() -> np.ndarray:
+    """The ``memo`` of a kernel that keeps nothing between calls: an empty float64 array."""
+    return np.empty(0)
+
+
+def log_reward(problem: HorizonProblem, x0: np.ndarray, v: np.ndarray, u: np.ndarray,
+               memo: Any = None) -> np.ndarray:
     """``log r(c_b, u)`` for replicates ``c_b = (x0[b], v[b])``: ``x0`` ``(B, nx)``, ``v`` ``(B, N, nv)``,
-    ``u`` ``(N, nu)``; returns ``(B,)``.  A convenience around ``problem.kernel``."""
+    ``u`` ``(N, nu)``; returns ``(B,)``.  A convenience around ``problem.kernel``; ``memo`` is the
+    caller's (``problem.new_memo()``), a fresh one by default."""
     x0 = np.ascontiguousarray(x0, dtype=np.float64)
     v = np.ascontiguousarray(v, dtype=np.float64)
     u = np.ascontiguousarray(u, dtype=np.float64)
     out = np.empty(x0.shape[0])
-    problem.kernel(x0, v, u, problem.params, out)
+    problem.kernel(x0, v, u, problem.params, problem.new_memo() if memo is None else memo, out)
     return out

@@ -41,7 +41,7 @@ The planner is stateless: :meth:`SamePlanner.plan` takes everything it needs and
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 
@@ -49,6 +49,7 @@ from ppc_flight.util.validation import param, validate
 from ppc_flight.core.filter import FilterState
 from ppc_flight.core.model import HorizonProblem, StateSpaceModel
 from ppc_flight.core.resampling import multinomial
+from ppc_flight.core.same_kernels import Chain, ControlWalk, Draws, Scratch, Trace
 from ppc_flight.errors import ConfigError
 
 
@@ -151,12 +152,14 @@ class Sampler(Protocol):
 
 
 class Evaluator(Protocol):
-    """Runs blocks of SAME iterations; see :mod:`ppc_flight.core.evaluators`."""
+    """Runs blocks of SAME iterations of its problem (with its own memo); see
+    :mod:`ppc_flight.core.evaluators` and :func:`~ppc_flight.core.same_kernels.run_block`."""
 
-    def run_block(self, *arrays: Any) -> None: ...
+    def run_block(self, walk: ControlWalk, chain: Chain, draws: Draws, trace: Trace,
+                  scratch: Scratch) -> None: ...
 
-    def evaluate(self, x0: np.ndarray, v: np.ndarray, u: np.ndarray, params: np.ndarray,
-                 out: np.ndarray) -> None: ...
+    def evaluate(self, x0: np.ndarray, v: np.ndarray, u: np.ndarray, out: np.ndarray) -> None:
+        """``out[b] = log r((x0[b], v[b]), u)``."""
 
 
 class SamePlanner:
@@ -172,9 +175,10 @@ class SamePlanner:
         self.model = model
         self.config = config
         self.evaluator = evaluator
-        self._step = config.step_for(problem.nu)
-        self._u_low = np.asarray(problem.u_low, dtype=np.float64)
-        self._u_high = np.asarray(problem.u_high, dtype=np.float64)
+        self._walk = ControlWalk(config.step_for(problem.nu),
+                                 np.asarray(problem.u_low, dtype=np.float64),
+                                 np.asarray(problem.u_high, dtype=np.float64),
+                                 config.control_box == "reflect")
 
     def plan(self, u_init: np.ndarray, y: np.ndarray, predictive: Sampler, posterior: FilterState,
              rho: np.ndarray, rng: np.random.Generator) -> tuple[ChainState, SameDiagnostics]:
@@ -188,7 +192,8 @@ class SamePlanner:
         u_init = np.asarray(u_init, dtype=np.float64)
         if u_init.shape != (p.horizon, p.nu):
             raise ValueError(f"u_init has shape {u_init.shape}, expected {(p.horizon, p.nu)}")
-        if np.any(u_init < self._u_low) or np.any(u_init > self._u_high):
+        walk = self._walk
+        if np.any(u_init < walk.u_low) or np.any(u_init > walk.u_high):
             raise ValueError("u_init lies outside the control box")
         rho = np.asarray(rho, dtype=np.int64)
         n_iter = rho.size
@@ -201,30 +206,26 @@ class SamePlanner:
 
         u = np.repeat(u_init[None], n_chains, axis=0)
         if cfg.chain_init == "faces":
-            u[1::2], u[2::2] = self._u_high, self._u_low
-        x0 = np.zeros((n_chains, capacity, p.nx))
-        v = np.zeros((n_chains, capacity, p.horizon, p.nv))
-        lr = np.zeros((n_chains, capacity))
-        ll = np.zeros((n_chains, capacity))
-        rho_cur = np.zeros(n_chains, dtype=np.int64)
+            u[1::2], u[2::2] = walk.u_high, walk.u_low
+        chain = Chain(u=u, x0=np.zeros((n_chains, capacity, p.nx)),
+                      v=np.zeros((n_chains, capacity, p.horizon, p.nv)),
+                      lr=np.zeros((n_chains, capacity)), ll=np.zeros((n_chains, capacity)),
+                      rho_cur=np.zeros(n_chains, dtype=np.int64), betas=betas,
+                      u_sum=np.zeros((p.horizon, p.nu)))
         init_x = posterior.particles[multinomial(posterior.weights, rng, n_chains * capacity)]
         init_x = np.ascontiguousarray(init_x.reshape(n_chains, capacity, p.nx))
-        init_v = p.sample_disturbances(n_chains * capacity, rng).reshape(v.shape)
-        init_ll = self.model.log_likelihood(y, init_x.reshape(-1, p.nx)).reshape(lr.shape)
-        out = {k: np.zeros(n_iter) for k in ("proposed", "chain", "state")}
-        acc_u = np.zeros(n_iter, dtype=np.bool_)
-        acc_swap = np.zeros(n_iter, dtype=np.bool_)
-        scratch_lr = np.empty(capacity)
-        scratch_u = np.empty((p.horizon, p.nu))
+        init_v = p.sample_disturbances(n_chains * capacity, rng).reshape(chain.v.shape)
+        init_ll = self.model.log_likelihood(y, init_x.reshape(-1, p.nx)).reshape(chain.lr.shape)
+        trace = Trace.zeros(n_iter)
+        scratch = Scratch(lr=np.empty(capacity), u=np.empty((p.horizon, p.nu)))
         average = (rho == rho[-1]) if cfg.estimate == "final_mean" else np.zeros(n_iter, np.bool_)
-        u_sum = np.zeros((p.horizon, p.nu))
 
         start = 0
         for stop in self._block_ends(rho, hold if tempered else n_iter, n_chains):
             if tempered and start == hold:  # leave the tempering phase: the cold chain goes on
-                u, x0, v, lr, ll, rho_cur = (a[:1].copy() for a in (u, x0, v, lr, ll, rho_cur))
+                chain = chain.cold()
                 init_x, init_v, init_ll = init_x[:1].copy(), init_v[:1].copy(), init_ll[:1].copy()
-                betas, n_chains = np.ones(1), 1
+                n_chains = 1
             r = rho[start:stop]
             offsets = np.concatenate([[0], np.cumsum(r)[:-1]]).astype(np.int64)
             s = int(r.sum())
@@ -232,27 +233,25 @@ class SamePlanner:
             prop_v = p.sample_disturbances(n_chains * s, rng).reshape(n_chains, s, p.horizon, p.nv)
             prop_ll = self.model.log_likelihood(y, prop_x.reshape(-1, p.nx)).reshape(n_chains, s)
             log_u_state = np.log(rng.random((n_chains, s)))
-            eps = self._control_steps(rng, betas, r)
+            eps = self._control_steps(rng, chain.betas, r)
             log_u_control = np.log(rng.random((n_chains, stop - start)))
             swap_pair = rng.integers(0, max(n_chains - 1, 1), stop - start)
             log_u_swap = np.log(rng.random(stop - start))
             sl = slice(start, stop)
-            self.evaluator.run_block(
-                p.params, betas, r, offsets, u, x0, v, lr, ll, rho_cur, init_x, init_v, init_ll,
-                prop_x, prop_v, prop_ll, log_u_state, eps, self._step, self._u_low, self._u_high,
-                cfg.control_box == "reflect", log_u_control, swap_pair, log_u_swap,
-                out["proposed"][sl], out["chain"][sl], acc_u[sl], out["state"][sl], acc_swap[sl],
-                average[sl], u_sum, scratch_lr, scratch_u)
+            draws = Draws(r, offsets, average[sl], init_x, init_v, init_ll, prop_x, prop_v,
+                          prop_ll, log_u_state, eps, log_u_control, swap_pair, log_u_swap)
+            self.evaluator.run_block(walk, chain, draws, Trace(*(a[sl] for a in trace)), scratch)
             start = stop
 
-        n = int(rho_cur[0])
-        u_star, lr_star = u[0].copy(), lr[0, :n].copy()
+        n = int(chain.rho_cur[0])
+        u_star, lr_star = chain.u[0].copy(), chain.lr[0, :n].copy()
+        x0_star, v_star = chain.x0[0, :n].copy(), chain.v[0, :n].copy()
         if average.any():
-            u_star = u_sum / average.sum()
-            self.evaluator.evaluate(x0[0, :n], v[0, :n], u_star, p.params, lr_star)
-        state = ChainState(u_star, x0[0, :n].copy(), v[0, :n].copy(), lr_star, ll[0, :n].copy())
-        diag = SameDiagnostics(rho, out["proposed"], out["chain"], acc_u, out["state"], acc_swap,
-                               hold if tempered else 0)
+            u_star = chain.u_sum / average.sum()
+            self.evaluator.evaluate(x0_star, v_star, u_star, lr_star)
+        state = ChainState(u_star, x0_star, v_star, lr_star, chain.ll[0, :n].copy())
+        diag = SameDiagnostics(rho, trace.proposed, trace.chain, trace.accepted_control,
+                               trace.accepted_state, trace.accepted_swap, hold if tempered else 0)
         return state, diag
 
     def _control_steps(self, rng: np.random.Generator, betas: np.ndarray, rho: np.ndarray) -> np.ndarray:

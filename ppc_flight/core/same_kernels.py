@@ -1,19 +1,26 @@
 """Compiled inner steps of the SAME planner (paper Algorithms 1-3), all in the log domain.
 
 The planner (:mod:`ppc_flight.core.same`) draws every random number of a block of iterations in
-advance and hands the block to :func:`run_block`.  ``run_block`` is one source with two executions:
+advance and hands the block to :func:`run_block` as four typed structures (numba-compatible
+``NamedTuple`` classes of arrays, blackjax's state/info split): the :class:`Chain` carried from
+block to block, the block's :class:`Draws`, its per-iteration :class:`Trace` and
+:class:`Scratch` space; the proposal settings are a :class:`ControlWalk`, fixed at the
+planner's construction.
+``run_block`` is one source with two executions:
 
 * compiled with numba, taking the problem's njit log-reward kernel as a first-class function
   (the in-process evaluator: one compiled call per block);
 * interpreted (``run_block.py_func``), taking any Python callable with the kernel's signature (the
-  process-pool evaluator), while the per-replicate loops stay in the compiled helpers below.
+  process-pool evaluator) and the same structures, while the per-replicate loops stay in the
+  compiled helpers below.
 
 Both consume the same pre-drawn numbers and sum replicate log-rewards in the same order, so they
 give bit-identical chains.  ``run_block`` itself is compiled without numba's disk cache: a
 first-class function argument makes its cache key depend on the kernel's address in the process,
 so a cached entry could never be reused and concurrent processes would race on the cache index;
-it is compiled once per process (a few seconds) while every helper and kernel it calls is cached.  Chains are batched over a leading axis K (K > 1: parallel tempering,
-chain 0 is the cold chain whose diagnostics are recorded).
+it is compiled once per process (a few seconds) while every helper and kernel it calls is cached.
+Chains are batched over a leading axis K (K > 1: parallel tempering, chain 0 is the cold chain
+whose diagnostics are recorded).
 
 Acceptance ratios (``beta`` is the chain's inverse temperature; 1 for the paper's sampler):
 
@@ -28,8 +35,103 @@ impossible region.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
+
+
+class ControlWalk(NamedTuple):
+    """The random-walk proposal of Algorithm 3 (:func:`propose_control`): ``step``, ``u_low``,
+    ``u_high`` ``(nu,)``; ``reflect`` folds proposals back into the box instead of rejecting them."""
+
+    step: np.ndarray
+    u_low: np.ndarray
+    u_high: np.ndarray
+    reflect: bool
+
+
+class Chain(NamedTuple):
+    """The state of K chains, carried from block to block (mutated in place by :func:`run_block`).
+
+    ``u`` ``(K, N, nu)``; replicates ``x0`` ``(K, R, nx)``, ``v`` ``(K, R, N, nv)`` (R: capacity,
+    rho_max); ``lr`` / ``ll`` ``(K, R)`` their log-rewards under the chain's ``u`` / their
+    log-likelihoods; ``rho_cur`` ``(K,)`` int64 replicates in use; ``betas`` ``(K,)`` inverse
+    temperatures (1 for the cold chain); ``u_sum`` ``(N, nu)`` the sum of the cold chain's ``u``
+    over the iterations flagged in :attr:`Draws.average` so far.
+    """
+
+    u: np.ndarray
+    x0: np.ndarray
+    v: np.ndarray
+    lr: np.ndarray
+    ll: np.ndarray
+    rho_cur: np.ndarray
+    betas: np.ndarray
+    u_sum: np.ndarray
+
+    def cold(self) -> Chain:
+        """A copy of the cold chain alone (K = 1, beta = 1), sharing ``u_sum``."""
+        return Chain(*(a[:1].copy() for a in (self.u, self.x0, self.v, self.lr, self.ll,
+                                               self.rho_cur)), betas=np.ones(1), u_sum=self.u_sum)
+
+
+class Draws(NamedTuple):
+    """The schedule of a block of L iterations and every random number it consumes.
+
+    Schedule: ``rho`` ``(L,)`` int64 replicates of each iteration; ``offsets`` ``(L,)`` int64
+    where iteration ``l``'s proposals start (``cumsum`` of ``rho``); ``average`` ``(L,)`` bool,
+    iterations whose cold-chain ``u`` is added to :attr:`Chain.u_sum`.
+    New replicates (Algorithm 2 line 1), indexed by slot: ``init_x`` ``(K, R, nx)``, ``init_v``
+    ``(K, R, N, nv)``, ``init_ll`` ``(K, R)``.  Independent state proposals, iteration ``l`` at
+    ``offsets[l]:offsets[l] + rho[l]`` (S = sum of ``rho``): ``prop_x`` ``(K, S, nx)``, ``prop_v``
+    ``(K, S, N, nv)``, ``prop_ll`` ``(K, S)``, ``log_u_state`` ``(K, S)``.  Control proposals:
+    ``eps`` ``(K, L, N, nu)`` increments, ``log_u_control`` ``(K, L)``.  Exchanges:
+    ``swap_pair`` ``(L,)`` int64 the lower chain of the pair, ``log_u_swap`` ``(L,)``.
+    ``log_u_*`` are logs of uniforms.
+    """
+
+    rho: np.ndarray
+    offsets: np.ndarray
+    average: np.ndarray
+    init_x: np.ndarray
+    init_v: np.ndarray
+    init_ll: np.ndarray
+    prop_x: np.ndarray
+    prop_v: np.ndarray
+    prop_ll: np.ndarray
+    log_u_state: np.ndarray
+    eps: np.ndarray
+    log_u_control: np.ndarray
+    swap_pair: np.ndarray
+    log_u_swap: np.ndarray
+
+
+class Trace(NamedTuple):
+    """Per-iteration outputs of the cold chain, each ``(L,)`` (see ``SameDiagnostics``): the
+    Figure-2 statistic ``mean_j log r(c~(j), u^[l-1])`` of the proposals (``proposed``), the
+    chain's ``mean_j log r(c^[l](j), u^[l])`` (``chain``), control acceptance (bool), fraction of
+    replicates accepted, swap acceptance (bool)."""
+
+    proposed: np.ndarray
+    chain: np.ndarray
+    accepted_control: np.ndarray
+    accepted_state: np.ndarray
+    accepted_swap: np.ndarray
+
+    @classmethod
+    def zeros(cls, n_iter: int) -> Trace:
+        """A trace of ``n_iter`` iterations, all zero / False."""
+        return cls(np.zeros(n_iter), np.zeros(n_iter), np.zeros(n_iter, dtype=np.bool_),
+                   np.zeros(n_iter), np.zeros(n_iter, dtype=np.bool_))
+
+
+class Scratch(NamedTuple):
+    """Work space of :func:`run_block`: ``lr`` ``(R,)`` log-rewards of proposals, ``u``
+    ``(N, nu)`` the proposed control trajectory."""
+
+    lr: np.ndarray
+    u: np.ndarray
 
 
 @njit(cache=True)
@@ -64,13 +166,15 @@ def state_step(beta, lp, px, pv, pll, log_u, x0, v, lr, ll):
 
 
 @njit(cache=True)
-def propose_control(u, eps, step, u_low, u_high, reflect, out):
-    """Random-walk proposal ``out = u + step * eps`` (``u, eps, out`` ``(N, nu)``, ``step, u_low,
-    u_high`` ``(nu,)``).  ``reflect`` False: returns False if it leaves the control box (rejected,
-    paper Section 4).  ``reflect`` True: every component is folded back into ``[u_low, u_high]``
-    at the faces (mirror images, period ``2 (u_high - u_low)``) and True is returned; with
-    independent, per-component symmetric increments the folded kernel is still symmetric,
-    q(u'|u) = q(u|u'), so (18) is unchanged."""
+def propose_control(u, eps, walk, out):
+    """Random-walk proposal ``out = u + step * eps`` (``u, eps, out`` ``(N, nu)``; ``step``,
+    ``u_low``, ``u_high`` ``(nu,)`` and ``reflect`` from the :class:`ControlWalk` ``walk``).
+    ``reflect`` False: returns False if it leaves the control box (rejected, paper Section 4).
+    ``reflect`` True: every component is folded back into ``[u_low, u_high]`` at the faces (mirror
+    images, period ``2 (u_high - u_low)``) and True is returned; with independent, per-component
+    symmetric increments the folded kernel is still symmetric, q(u'|u) = q(u|u'), so (18) is
+    unchanged."""
+    step, u_low, u_high, reflect = walk.step, walk.u_low, walk.u_high, walk.reflect
     inside = True
     for t in range(u.shape[0]):
         for i in range(u.shape[1]):
@@ -92,17 +196,17 @@ def control_log_ratio(beta, lq, lr):
 
 
 @njit(cache=True)
-def swap_step(i, log_u, betas, u, x0, v, lr, ll, rho):
+def swap_step(chain, i, log_u, rho):
     """Parallel-tempering exchange of the whole states of chains ``i`` and ``i + 1``."""
-    s_i = _ordered_sum(lr[i, :rho])
-    s_j = _ordered_sum(lr[i + 1, :rho])
-    if not _accept(log_u, (betas[i] - betas[i + 1]) * (s_j - s_i)):
+    s_i = _ordered_sum(chain.lr[i, :rho])
+    s_j = _ordered_sum(chain.lr[i + 1, :rho])
+    if not _accept(log_u, (chain.betas[i] - chain.betas[i + 1]) * (s_j - s_i)):
         return False
-    _swap_rows(u, i)
-    _swap_rows(x0, i)
-    _swap_rows(v, i)
-    _swap_rows(lr, i)
-    _swap_rows(ll, i)
+    _swap_rows(chain.u, i)
+    _swap_rows(chain.x0, i)
+    _swap_rows(chain.v, i)
+    _swap_rows(chain.lr, i)
+    _swap_rows(chain.ll, i)
     return True
 
 
@@ -114,61 +218,50 @@ def _swap_rows(a, i):
 
 
 @njit(cache=False)
-def run_block(evaluate, params, betas, rho, offsets,
-              u, x0, v, lr, ll, rho_cur,
-              init_x, init_v, init_ll,
-              prop_x, prop_v, prop_ll, log_u_state,
-              eps, step, u_low, u_high, reflect, log_u_control,
-              swap_pair, log_u_swap,
-              out_proposed, out_chain, out_acc_control, out_acc_state, out_swap,
-              average, u_sum, scratch_lr, scratch_u):
+def run_block(evaluate, params, memo, walk, chain, draws, trace, scratch):
     """Run SAME iterations ``l = 0..L-1`` of one block (Algorithm 1, lines 3-6) in place.
 
-    Chain state (mutated): ``u`` ``(K, N, nu)``, ``x0`` ``(K, R, nx)``, ``v`` ``(K, R, N, nv)``,
-    ``lr``/``ll`` ``(K, R)`` log-reward under the chain's ``u`` / log-likelihood, ``rho_cur`` ``(K,)``
-    replicates in use (R is the capacity).  Pre-drawn randomness: ``init_*`` (new replicates,
-    indexed by slot, Algorithm 2 line 1), ``prop_*``/``log_u_state`` ``(K, S, ...)`` the independent
-    proposals of iteration ``l`` at ``offsets[l]:offsets[l]+rho[l]``, ``eps`` ``(K, L, N, nu)``,
-    ``log_u_control`` ``(K, L)``, ``reflect`` (bool, control-box handling of
-    :func:`propose_control`), ``swap_pair``/``log_u_swap`` ``(L,)``.  Outputs per iteration
-    (cold chain): the Figure-2 statistic ``mean_j log r(c~(j), u^[l-1])`` of the proposals, the
-    chain's ``mean_j log r(c^[l](j), u^[l])``, control acceptance, fraction of replicates accepted,
-    swap acceptance.  Where ``average[l]`` is set, the cold chain's ``u`` after the iteration is
-    added to ``u_sum`` ``(N, nu)`` (for the mean-of-final-phase estimate).  ``evaluate(x0, v, u,
-    params, out)`` is the log-reward kernel.
+    ``chain`` (:class:`Chain`) is mutated; ``draws`` (:class:`Draws`) are the block's schedule and
+    randomness; the cold chain's diagnostics go to ``trace`` (:class:`Trace`, length L);
+    ``walk`` is the :class:`ControlWalk`; ``scratch`` a :class:`Scratch`.  ``evaluate(x0, v, u,
+    params, memo, out)`` is the log-reward kernel (:mod:`ppc_flight.core.model`).
     """
+    u, x0, v, lr, ll, rho_cur = chain.u, chain.x0, chain.v, chain.lr, chain.ll, chain.rho_cur
+    u_sum = chain.u_sum
     n_chains = u.shape[0]
-    for l in range(rho.shape[0]):
-        r = rho[l]
-        o = offsets[l]
+    for l in range(draws.rho.shape[0]):
+        r = draws.rho[l]
+        o = draws.offsets[l]
         for c in range(n_chains):
             n0 = rho_cur[c]
             if r > n0:
-                x0[c, n0:r] = init_x[c, n0:r]
-                v[c, n0:r] = init_v[c, n0:r]
-                ll[c, n0:r] = init_ll[c, n0:r]
-                evaluate(x0[c, n0:r], v[c, n0:r], u[c], params, lr[c, n0:r])
+                x0[c, n0:r] = draws.init_x[c, n0:r]
+                v[c, n0:r] = draws.init_v[c, n0:r]
+                ll[c, n0:r] = draws.init_ll[c, n0:r]
+                evaluate(x0[c, n0:r], v[c, n0:r], u[c], params, memo, lr[c, n0:r])
                 rho_cur[c] = r
-            lp = scratch_lr[:r]
-            evaluate(prop_x[c, o:o + r], prop_v[c, o:o + r], u[c], params, lp)
+            lp = scratch.lr[:r]
+            evaluate(draws.prop_x[c, o:o + r], draws.prop_v[c, o:o + r], u[c], params, memo, lp)
             if c == 0:
-                out_proposed[l] = _ordered_sum(lp) / r
-            n_acc = state_step(betas[c], lp, prop_x[c, o:o + r], prop_v[c, o:o + r],
-                               prop_ll[c, o:o + r], log_u_state[c, o:o + r],
+                trace.proposed[l] = _ordered_sum(lp) / r
+            n_acc = state_step(chain.betas[c], lp, draws.prop_x[c, o:o + r],
+                               draws.prop_v[c, o:o + r], draws.prop_ll[c, o:o + r],
+                               draws.log_u_state[c, o:o + r],
                                x0[c, :r], v[c, :r], lr[c, :r], ll[c, :r])
             accepted = False
-            if propose_control(u[c], eps[c, l], step, u_low, u_high, reflect, scratch_u):
-                lq = scratch_lr[:r]
-                evaluate(x0[c, :r], v[c, :r], scratch_u, params, lq)
-                if _accept(log_u_control[c, l], control_log_ratio(betas[c], lq, lr[c, :r])):
-                    u[c] = scratch_u
+            if propose_control(u[c], draws.eps[c, l], walk, scratch.u):
+                lq = scratch.lr[:r]
+                evaluate(x0[c, :r], v[c, :r], scratch.u, params, memo, lq)
+                if _accept(draws.log_u_control[c, l],
+                           control_log_ratio(chain.betas[c], lq, lr[c, :r])):
+                    u[c] = scratch.u
                     lr[c, :r] = lq
                     accepted = True
             if c == 0:
-                out_acc_state[l] = n_acc / r
-                out_acc_control[l] = accepted
-                out_chain[l] = _ordered_sum(lr[0, :r]) / r
+                trace.accepted_state[l] = n_acc / r
+                trace.accepted_control[l] = accepted
+                trace.chain[l] = _ordered_sum(lr[0, :r]) / r
         if n_chains > 1:
-            out_swap[l] = swap_step(swap_pair[l], log_u_swap[l], betas, u, x0, v, lr, ll, r)
-        if average[l]:
+            trace.accepted_swap[l] = swap_step(chain, draws.swap_pair[l], draws.log_u_swap[l], r)
+        if draws.average[l]:
             u_sum += u[0]

@@ -25,7 +25,7 @@ import numpy as np
 
 from ppc_flight.core.filter import FilterState
 from ppc_flight.core.resampling import multinomial
-from ppc_flight.terrain_following.problem import NAV, TerrainFollowingProblem
+from ppc_flight.terrain_following.problem import NAV, NX_TF, TerrainFollowingProblem
 
 
 def _log_normal3(d: np.ndarray, var: float) -> np.ndarray:
@@ -37,7 +37,7 @@ def _log_normal3(d: np.ndarray, var: float) -> np.ndarray:
 class TFStateSpace:
     """The :class:`~ppc_flight.core.model.StateSpaceModel` of the filter.
 
-    ``x_start`` (18,) is the first observation; the prior ``p(x_0)`` puts ``N(0, prior_var_ft2)``
+    ``x_start`` (NX_TF,) is the first observation; the prior ``p(x_0)`` puts ``N(0, prior_var_ft2)``
     on its navigation states (the GPS variance by default) and takes the rest as observed.
     """
 
@@ -45,7 +45,7 @@ class TFStateSpace:
     x_start: np.ndarray
     prior_var_ft2: float
 
-    nx: int = 18
+    nx: int = NX_TF
     nu: int = 4
 
     @property
@@ -92,7 +92,7 @@ class OptimalProposal:
 @dataclass(frozen=True)
 class ObservedPredictive:
     """The predicted filter (12) for the SAME state sampler, with the exactly observed states of
-    ``y`` (18,): ancestors from ``previous``, navigation states propagated with noise."""
+    ``y`` (NX_TF,): ancestors from ``previous``, navigation states propagated with noise."""
 
     model: TFStateSpace
     previous: FilterState

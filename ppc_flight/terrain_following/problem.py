@@ -1,16 +1,17 @@
 """F-16 terrain following as a PPC horizon problem (paper Section 5.2.1).
 
-**State** of the planner and the filter, ``x`` ``(NX_TF,) = (18,)``::
+**State** of the planner and the filter, ``x`` ``(NX_TF,) = (18,)``, indices named::
 
-    x[0:13]   Stevens-Lewis state [VT, alpha, beta, phi, theta, psi, P, Q, R, pn, pe, h, pow]
-              (ft, rad, rad/s; pn/pe/h in the frame of ppc_flight.aircraft.frames, h up)
-    x[13:16]  elevator, aileron, rudder actuator positions, deg (ppc_flight.aircraft.actuators)
-    x[16]     time since the reference start, s
-    x[17]     altitude of the atmosphere of the structure path, ft (the observed h at t_k)
+    x[:NX_SL]     Stevens-Lewis state (sl.VT .. sl.POW: ft, rad, rad/s; sl.PN, sl.PE, sl.H in the
+                  frame of ppc_flight.aircraft.frames, h up)
+    x[SURFACES]   elevator, aileron, rudder actuator positions, deg (ACT_ELEVATOR, ACT_AILERON,
+                  ACT_RUDDER; ppc_flight.aircraft.actuators)
+    x[T_S]        time since the reference start, s
+    x[H_ATM]      altitude of the atmosphere of the structure path, ft (the observed h at t_k)
 
-Only ``pn, pe, h`` are uncertain (paper: every other state is observed exactly and deterministic),
-so every row of a batch shares ``x[:9], x[12:18]`` (the filter builds them so) and differs only in
-the navigation states.  **Disturbances** ``v`` ``(N, 3)``: position perturbations (north, east, up,
+Only the navigation states ``x[NAV] = (pn, pe, h)`` are uncertain (paper: every other state is
+observed exactly and deterministic), so every row of a batch shares the others (the filter builds
+them so).  **Disturbances** ``v`` ``(N, 3)``: position perturbations (north, east, up,
 ft) ~ N(0, position_noise_var_ft2) added at the control instants ``t_k + 0.32 i``, ``i = 1..N``.
 **Controls** ``u`` ``(N, 4)`` = [throttle 0-1, elevator, aileron, rudder deg] (sample-and-hold,
 Stevens-Lewis limits), commands to the same first-order rate-limited actuators the plant uses.
@@ -26,7 +27,7 @@ multiplied by the calibration factors (control power of the stock f16; 1 for f16
   the atmosphere (density, Mach, thrust tables) is evaluated at the replicate's own altitude.
 * ``structure``: with only positions perturbed and a flat earth, the derivative depends on
   position only through the altitude of the atmosphere.  One *nominal* rollout from the shared
-  states (starting at altitude ``x[17]``, no noise) serves every replicate of the call; replicate
+  states (starting at altitude ``x[H_ATM]``, no noise) serves every replicate of the call; replicate
   ``b`` is at ``pos_b(i) = pos_b(0) + (pos_nom(i) - pos_nom(0)) + sum_{j<=i} v_b(j)``.  The
   approximation: the atmosphere is the nominal altitude's, not the replicate's.  Replicates differ
   by a few ft in altitude (filter spread ~2 ft, noise ~4 ft after 16 instants), where the density
@@ -35,26 +36,29 @@ multiplied by the calibration factors (control power of the stock f16; 1 for f16
 **Memo** (structure path): within one SAME iteration the state sampler evaluates its proposals
 under the current ``u`` and the control sampler the current replicates under a proposed ``u'``; the
 current ``u`` is always one of the last two controls evaluated.  The kernel therefore keeps the
-nominal rollouts of the last two (shared states, ``u``) pairs in a scratch tail of ``params`` and
-reuses one when both are bitwise equal, so an iteration costs one rollout, not two.  A hit returns
+nominal rollouts of the last ``MEMO_SLOTS`` = 2 (shared states, ``u``) pairs in its
+:class:`RolloutMemo` (owned by the evaluator: ``problem.new_memo()``; ``params`` is never written)
+and reuses one when both are equal, so an iteration costs one rollout, not two.  A hit returns
 exactly the numbers a recomputation would (tested), so the memo never changes a result; a pool
 worker keeps its own.
 
-With ``model.atmosphere = "frozen"`` both use the atmosphere at ``x[17]`` for the whole horizon,
+With ``model.atmosphere = "frozen"`` both use the atmosphere at ``x[H_ATM]`` for the whole horizon,
 and then they agree to round-off (tested).
 
 **Reward**: :mod:`ppc_flight.terrain_following.config` (per control instant: reference deviation at the same
 time, below-reference, load factor, bank/pitch/alpha/sideslip, ground clearance against the DEM).
 The reference is held at its last point beyond its end.
 
-All numbers the kernel needs are packed into one float64 ``params`` vector (header, reward,
-terrain grid, actuators, Stevens-Lewis tables, reference), so a pool worker rebuilds the problem
-from a pickle once.
+All numbers the kernels need are in one :class:`TFParams` (numba-compatible named tuples of
+scalars and arrays: rollout settings with the actuators and the Stevens-Lewis model vector,
+reward scales, the DEM grid, the reference), built by :func:`pack_params`; a pool worker rebuilds
+the problem from a pickle once.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -64,62 +68,158 @@ from ppc_flight.aircraft.actuators import ActuatorConfig, actuator_step
 from ppc_flight.terrain_following.config import TFConfig
 from ppc_flight.terrain.sampling import bilinear_elevation
 
-NX_TF = 18
+NX_SL = sl.NX
+ACT_ELEVATOR, ACT_AILERON, ACT_RUDDER = NX_SL, NX_SL + 1, NX_SL + 2
+N_SURFACES = 3
+SURFACES = np.array([ACT_ELEVATOR, ACT_AILERON, ACT_RUDDER])
 T_S = 16
 H_ATM = 17
+NX_TF = 18
 NAV = np.array([sl.PN, sl.PE, sl.H])
 M_PER_FT = 0.3048
-
-# ----------------------------------------------------------------------------- params layout
-(_DT, _STEPS, _STRUCT, _FROZEN, _AIL, _RUD, _E0, _N0, _G, _REF_DT, _NREF,
- _HS, _VS, _BL, _BS, _NZMAX, _NZMIN, _NZS, _BANK, _PITCH, _AMIN, _AMAX, _BETA, _ATTS,
- _CLR, _CLRS, _OFFDEM, _NR, _NC, _TX0, _TY0, _TDX, _TDY,
- _OFF_Z, _OFF_ACT, _OFF_MODEL, _OFF_REF, _OFF_CACHE, _CACHE_N, _CLOCK) = range(40)
-_HEADER = 40
-_CACHE_SLOTS = 2
+MEMO_SLOTS = 2
 
 
-@njit(cache=True)
-def _slot_size(n):
-    """Memo slot: [last use, shared penalty, u (n*4), shared states key (NX_TF), states (n*13)]."""
-    return 2 + 4 * n + NX_TF + 13 * n
+# ----------------------------------------------------------------------------- parameters
+class Actuators(NamedTuple):
+    """The first-order rate-limited actuators (:class:`ActuatorConfig`), each ``(4,)`` in the order
+    of ``u``: time constants ``tau_s`` s, ``rate`` limits per s, position limits ``lo``, ``hi``."""
+
+    tau_s: np.ndarray
+    rate: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+
+
+class RolloutParams(NamedTuple):
+    """The planner's model: RK4 step ``dt_s`` s, ``steps`` per control interval, ``structure``
+    (replicates = 'structure'), ``frozen_atmosphere``, the aileron / rudder control-power factors,
+    ``g_fps2``, the Stevens-Lewis ``model`` vector ``(sl.MODEL_SIZE,)`` and the ``actuators``."""
+
+    dt_s: float
+    steps: int
+    structure: bool
+    frozen_atmosphere: bool
+    aileron_scale: float
+    rudder_scale: float
+    g_fps2: float
+    model: np.ndarray
+    actuators: Actuators
+
+
+class RewardParams(NamedTuple):
+    """The penalty scales and limits of :class:`~ppc_flight.terrain_following.config` ``reward``
+    (angles converted to rad): deviation scales m, below-reference allowance and scale m, load
+    factor limits and scale g, attitude limits and scale rad, ground clearance and scale m, the
+    off-DEM penalty."""
+
+    horizontal_scale_m: float
+    vertical_scale_m: float
+    below_ref_limit_m: float
+    below_ref_scale_m: float
+    nz_max: float
+    nz_min: float
+    nz_scale: float
+    max_bank_rad: float
+    max_pitch_rad: float
+    alpha_min_rad: float
+    alpha_max_rad: float
+    max_sideslip_rad: float
+    attitude_scale_rad: float
+    min_clearance_m: float
+    clearance_scale_m: float
+    off_dem_penalty: float
+
+
+class DemGrid(NamedTuple):
+    """The DEM as :func:`~ppc_flight.terrain.sampling.bilinear_elevation` reads it: ``z_m``
+    ``(rows, cols)`` elevation m (NaN nodata), grid origin ``x0_m``, ``y0_m`` and cell sizes
+    ``dx_m``, ``dy_m`` in the terrain CRS."""
+
+    z_m: np.ndarray
+    x0_m: float
+    y0_m: float
+    dx_m: float
+    dy_m: float
+
+
+class Reference(NamedTuple):
+    """The reference every ``dt_s`` seconds from its start: ``east_m``, ``north_m``, ``alt_m``
+    ``(n,)`` in the terrain CRS (held at the last point beyond the end)."""
+
+    dt_s: float
+    east_m: np.ndarray
+    north_m: np.ndarray
+    alt_m: np.ndarray
+
+
+class TFParams(NamedTuple):
+    """Everything the terrain-following kernels read (:func:`pack_params`); ``origin_*_m`` is the
+    frame origin in the terrain CRS (``pn = (north - origin_north_m) / M_PER_FT``)."""
+
+    rollout: RolloutParams
+    reward: RewardParams
+    terrain: DemGrid
+    reference: Reference
+    origin_east_m: float
+    origin_north_m: float
 
 
 def pack_params(config: TFConfig, terrain, ref_east_m: np.ndarray, ref_north_m: np.ndarray,
                 ref_alt_m: np.ndarray, ref_dt_s: float, origin_east_m: float,
-                origin_north_m: float, actuators: ActuatorConfig, aircraft: str) -> np.ndarray:
-    """The kernel's ``(P,)`` parameter vector.  ``ref_*`` ``(n,)`` are the reference every
-    ``ref_dt_s`` seconds from its start (metres in the terrain CRS); ``origin_*`` the frame origin
-    (``pn = (north - origin_north) / 0.3048``)."""
+                origin_north_m: float, actuators: ActuatorConfig, aircraft: str) -> TFParams:
+    """The kernels' :class:`TFParams`.  ``ref_*`` ``(n,)`` are the reference every ``ref_dt_s``
+    seconds from its start (metres in the terrain CRS); ``origin_*`` the frame origin."""
     m, r = config.model, config.reward
     z, x0, y0, dx, dy = terrain.grid_args()
     scale = aircraft == "f16" and m.calibrate
-    act = np.concatenate([actuators.tau_s_array(), actuators.rate_array(), actuators.lo_array(),
-                          actuators.hi_array()])
-    model = sl.model_vector(xcg=m.xcg)
+    ref = Reference(float(ref_dt_s), *(np.array(a, dtype=np.float64)
+                                       for a in (ref_east_m, ref_north_m, ref_alt_m)))
+    if not ref.east_m.ndim == 1 or not ref.east_m.shape == ref.north_m.shape == ref.alt_m.shape \
+            or ref.east_m.size < 2:
+        raise ValueError("ref_east_m, ref_north_m, ref_alt_m must be (n,) arrays of one size n >= 2")
     rad = math.radians
-    head = np.zeros(_HEADER)
-    head[[_DT, _STEPS, _STRUCT, _FROZEN, _AIL, _RUD, _E0, _N0, _G, _REF_DT, _NREF]] = [
-        m.dt_s, m.steps_per_control, m.replicates == "structure", m.atmosphere == "frozen",
-        m.f16_aileron_scale if scale else 1.0, m.f16_rudder_scale if scale else 1.0,
-        origin_east_m, origin_north_m, sl.G_FPS2, ref_dt_s, ref_east_m.size]
-    head[_HS:_OFFDEM + 1] = [
-        r.horizontal_scale_m, r.vertical_scale_m, r.below_ref_limit_m, r.below_ref_scale_m,
-        r.nz_max, r.nz_min, r.nz_scale, rad(r.max_bank_deg), rad(r.max_pitch_deg),
-        rad(r.alpha_min_deg), rad(r.alpha_max_deg), rad(r.max_sideslip_deg),
-        rad(r.attitude_scale_deg), r.min_clearance_m, r.clearance_scale_m, r.off_dem_penalty]
-    head[[_NR, _NC, _TX0, _TY0, _TDX, _TDY]] = [z.shape[0], z.shape[1], x0, y0, dx, dy]
-    head[_OFF_Z] = _HEADER
-    head[_OFF_ACT] = head[_OFF_Z] + z.size
-    head[_OFF_MODEL] = head[_OFF_ACT] + act.size
-    head[_OFF_REF] = head[_OFF_MODEL] + model.size
-    head[_OFF_CACHE] = head[_OFF_REF] + 3 * ref_east_m.size
-    head[_CACHE_N] = m.horizon
-    cache = np.zeros(_CACHE_SLOTS * _slot_size(m.horizon))
-    cache[::_slot_size(m.horizon)] = -1.0    # empty slots
-    return np.ascontiguousarray(np.concatenate([
-        head, np.asarray(z, dtype=np.float64).ravel(), act, model, ref_east_m, ref_north_m,
-        ref_alt_m, cache]))
+    return TFParams(
+        rollout=RolloutParams(
+            dt_s=float(m.dt_s), steps=int(m.steps_per_control),
+            structure=m.replicates == "structure", frozen_atmosphere=m.atmosphere == "frozen",
+            aileron_scale=float(m.f16_aileron_scale) if scale else 1.0,
+            rudder_scale=float(m.f16_rudder_scale) if scale else 1.0, g_fps2=float(sl.G_FPS2),
+            model=np.array(sl.model_vector(xcg=m.xcg)),
+            actuators=Actuators(actuators.tau_s_array(), actuators.rate_array(),
+                                actuators.lo_array(), actuators.hi_array())),
+        reward=RewardParams(*(float(value) for value in (
+            r.horizontal_scale_m, r.vertical_scale_m, r.below_ref_limit_m, r.below_ref_scale_m,
+            r.nz_max, r.nz_min, r.nz_scale, rad(r.max_bank_deg), rad(r.max_pitch_deg),
+            rad(r.alpha_min_deg), rad(r.alpha_max_deg), rad(r.max_sideslip_deg),
+            rad(r.attitude_scale_deg), r.min_clearance_m, r.clearance_scale_m,
+            r.off_dem_penalty))),
+        terrain=DemGrid(np.ascontiguousarray(z, dtype=np.float64), float(x0), float(y0),
+                        float(dx), float(dy)),
+        reference=ref, origin_east_m=float(origin_east_m), origin_north_m=float(origin_north_m))
+
+
+class RolloutMemo(NamedTuple):
+    """The structure path's memo (module docstring): ``MEMO_SLOTS`` nominal rollouts for a horizon
+    of N intervals.  ``clock`` ``(1,)`` int64 the last time stamp handed out; per slot ``s``:
+    ``last_use[s]`` (int64, -1 while empty), the shared states ``key[s]`` ``(NX_TF,)`` and control
+    ``u[s]`` ``(N, 4)`` it was computed for, its ``states[s]`` ``(N, NX_SL)`` at the control
+    instants and their summed state penalty ``shared[s]``."""
+
+    clock: np.ndarray
+    last_use: np.ndarray
+    key: np.ndarray
+    u: np.ndarray
+    states: np.ndarray
+    shared: np.ndarray
+
+
+def new_memo(horizon: int) -> RolloutMemo:
+    """An empty :class:`RolloutMemo` for ``horizon`` control intervals."""
+    return RolloutMemo(clock=np.zeros(1, dtype=np.int64),
+                       last_use=np.full(MEMO_SLOTS, -1, dtype=np.int64),
+                       key=np.zeros((MEMO_SLOTS, NX_TF)), u=np.zeros((MEMO_SLOTS, horizon, sl.NU)),
+                       states=np.zeros((MEMO_SLOTS, horizon, NX_SL)), shared=np.zeros(MEMO_SLOTS))
 
 
 # ----------------------------------------------------------------------------- dynamics
@@ -127,60 +227,68 @@ def pack_params(config: TFConfig, terrain, ref_east_m: np.ndarray, ref_north_m: 
 def load_factor(x, xdot, g):
     """Normal load factor ``nz`` (g, +1 in level flight) of state ``x`` (13,) with derivative
     ``xdot`` (13,): ``-(body-z specific force) / g``, with ``wdot`` from ``VTdot, alphadot, betadot``."""
-    vt = x[0]
-    sa, ca = math.sin(x[1]), math.cos(x[1])
-    sb, cb = math.sin(x[2]), math.cos(x[2])
+    vt = x[sl.VT]
+    sa, ca = math.sin(x[sl.ALPHA]), math.cos(x[sl.ALPHA])
+    sb, cb = math.sin(x[sl.BETA]), math.cos(x[sl.BETA])
     uu = vt * ca * cb
     vv = vt * sb
-    wdot = xdot[0] * sa * cb + vt * (ca * cb * xdot[1] - sa * sb * xdot[2])
-    fz = wdot - x[7] * uu + x[6] * vv - g * math.cos(x[4]) * math.cos(x[3])
+    wdot = xdot[sl.VT] * sa * cb + vt * (ca * cb * xdot[sl.ALPHA] - sa * sb * xdot[sl.BETA])
+    fz = wdot - x[sl.Q] * uu + x[sl.P] * vv - g * math.cos(x[sl.THETA]) * math.cos(x[sl.PHI])
     return -fz / g
 
 
 @njit(cache=True)
-def rollout(x_init, v_row, add_noise, u, params, states, nz, surfaces):
-    """Sample-and-hold rollout of one row ``x_init`` (NX_TF,) under ``u`` (N, 4).
+def rollout(x_init, v_row, add_noise, u, ro, states, nz, surfaces):
+    """Sample-and-hold rollout of one row ``x_init`` (NX_TF,) under ``u`` (N, 4) with the
+    :class:`RolloutParams` ``ro``.
 
-    Writes the Stevens-Lewis state at the control instants ``i = 1..N`` into ``states`` (N, 13)
+    Writes the Stevens-Lewis state at the control instants ``i = 1..N`` into ``states`` (N, NX_SL)
     (with ``v_row`` (N, 3) added to pn, pe, h at each instant when ``add_noise``), the load factor
-    there into ``nz`` (N,) and the final actuator positions into ``surfaces`` (3,).
+    there into ``nz`` (N,) and the final actuator positions into ``surfaces`` (N_SURFACES,).
     """
-    model = params[int(params[_OFF_MODEL]):int(params[_OFF_REF])]
-    a = int(params[_OFF_ACT])
-    tau, rate, lo, hi = params[a:a + 4], params[a + 4:a + 8], params[a + 8:a + 12], params[a + 12:a + 16]
-    dt = params[_DT]
-    steps = int(params[_STEPS])
-    ail, rud, g = params[_AIL], params[_RUD], params[_G]
-    h_atm = x_init[H_ATM] if params[_FROZEN] > 0.5 else np.nan
-    x = x_init[:13].copy()
-    pos = np.empty((1, 4))
-    pos[0, 0] = u[0, 0]
-    for j in range(3):
-        pos[0, j + 1] = x_init[13 + j]
-    cmd = np.empty((1, 4))
-    ue = np.empty(4)
-    work = np.empty((5, 13))
-    xd = np.empty(13)
+    model, act = ro.model, ro.actuators
+    dt, steps, ail, rud = ro.dt_s, ro.steps, ro.aileron_scale, ro.rudder_scale
+    h_atm = x_init[H_ATM] if ro.frozen_atmosphere else np.nan
+    x = x_init[:NX_SL].copy()
+    pos = np.empty((1, sl.NU))
+    pos[0, sl.THROTTLE] = u[0, sl.THROTTLE]
+    for j in range(N_SURFACES):
+        pos[0, sl.ELEVATOR + j] = x_init[ACT_ELEVATOR + j]
+    cmd = np.empty((1, sl.NU))
+    ue = np.empty(sl.NU)
+    work = np.empty((5, NX_SL))
+    xd = np.empty(NX_SL)
     for i in range(u.shape[0]):
-        for j in range(4):
+        for j in range(sl.NU):
             cmd[0, j] = u[i, j]
         for _ in range(steps):
-            pos = actuator_step(pos, cmd, dt, tau, rate, lo, hi)
-            ue[0] = pos[0, 0]
-            ue[1] = pos[0, 1]
-            ue[2] = pos[0, 2] * ail
-            ue[3] = pos[0, 3] * rud
+            pos = actuator_step(pos, cmd, dt, act.tau_s, act.rate, act.lo, act.hi)
+            ue[sl.THROTTLE] = pos[0, sl.THROTTLE]
+            ue[sl.ELEVATOR] = pos[0, sl.ELEVATOR]
+            ue[sl.AILERON] = pos[0, sl.AILERON] * ail
+            ue[sl.RUDDER] = pos[0, sl.RUDDER] * rud
             sl.rk4_step(x, ue, model, dt, x, work, h_atm)
         if add_noise:
-            x[9] += v_row[i, 0]
-            x[10] += v_row[i, 1]
-            x[11] += v_row[i, 2]
-        for j in range(13):
+            x[sl.PN] += v_row[i, 0]
+            x[sl.PE] += v_row[i, 1]
+            x[sl.H] += v_row[i, 2]
+        for j in range(NX_SL):
             states[i, j] = x[j]
         sl.xdot_row(x, ue, model, xd, h_atm)
-        nz[i] = load_factor(x, xd, g)
-    for j in range(3):
-        surfaces[j] = pos[0, j + 1]
+        nz[i] = load_factor(x, xd, ro.g_fps2)
+    for j in range(N_SURFACES):
+        surfaces[j] = pos[0, sl.ELEVATOR + j]
+
+
+@njit(cache=True)
+def _shared_states(x):
+    """The states a structure-path batch shares (row ``x`` (NX_TF,)): pn = pe = 0 and h at the
+    atmosphere altitude ``x[H_ATM]``."""
+    xn = x.copy()
+    xn[sl.PN] = 0.0
+    xn[sl.PE] = 0.0
+    xn[sl.H] = x[H_ATM]
+    return xn
 
 
 # ----------------------------------------------------------------------------- reward
@@ -190,33 +298,33 @@ def _hinge(excess, scale):
 
 
 @njit(cache=True)
-def state_penalty(s, nz, params):
-    """Load-factor and attitude hinges of one instant: ``s`` (13,) state, ``nz`` (g)."""
-    c = _hinge(nz - params[_NZMAX], params[_NZS]) + _hinge(params[_NZMIN] - nz, params[_NZS])
-    sc = params[_ATTS]
-    c += _hinge(abs(s[3]) - params[_BANK], sc) + _hinge(abs(s[4]) - params[_PITCH], sc)
-    c += _hinge(s[1] - params[_AMAX], sc) + _hinge(params[_AMIN] - s[1], sc)
-    c += _hinge(abs(s[2]) - params[_BETA], sc)
+def state_penalty(s, nz, rw):
+    """Load-factor and attitude hinges of one instant: ``s`` (NX_SL,) state, ``nz`` (g),
+    ``rw`` the :class:`RewardParams`."""
+    c = _hinge(nz - rw.nz_max, rw.nz_scale) + _hinge(rw.nz_min - nz, rw.nz_scale)
+    sc = rw.attitude_scale_rad
+    c += _hinge(abs(s[sl.PHI]) - rw.max_bank_rad, sc) + _hinge(abs(s[sl.THETA]) - rw.max_pitch_rad, sc)
+    c += _hinge(s[sl.ALPHA] - rw.alpha_max_rad, sc) + _hinge(rw.alpha_min_rad - s[sl.ALPHA], sc)
+    c += _hinge(abs(s[sl.BETA]) - rw.max_sideslip_rad, sc)
     return c
 
 
 @njit(cache=True)
-def terrain_view(params):
-    """The DEM grid packed into ``params``, as a ``(rows, cols)`` view."""
-    oz, nr, nc = int(params[_OFF_Z]), int(params[_NR]), int(params[_NC])
-    return params[oz:oz + nr * nc].reshape((nr, nc))
+def _lerp(a, k, w):
+    return a[k] + w * (a[k + 1] - a[k])
 
 
 @njit(cache=True)
-def position_penalty(pn, pe, h, t, params, z):
+def position_penalty(pn, pe, h, t, params):
     """Reference deviation, below-reference and ground-clearance terms of one point
-    (``pn, pe, h`` ft in the frame, ``t`` s since the reference start); ``z`` is
-    :func:`terrain_view` of ``params`` (built once per kernel call, not per point)."""
-    e = pe * M_PER_FT + params[_E0]
-    n = pn * M_PER_FT + params[_N0]
+    (``pn, pe, h`` ft in the frame, ``t`` s since the reference start; ``params`` a
+    :class:`TFParams`)."""
+    rw, ref, dem = params.reward, params.reference, params.terrain
+    e = pe * M_PER_FT + params.origin_east_m
+    n = pn * M_PER_FT + params.origin_north_m
     alt = h * M_PER_FT
-    nref = int(params[_NREF])
-    f = t / params[_REF_DT]
+    nref = ref.east_m.shape[0]
+    f = t / ref.dt_s
     k = int(math.floor(f))
     if k >= nref - 1:
         k, w = nref - 2, 1.0
@@ -224,121 +332,104 @@ def position_penalty(pn, pe, h, t, params, z):
         k, w = 0, 0.0
     else:
         w = f - k
-    o = int(params[_OFF_REF])
-    re = params[o + k] + w * (params[o + k + 1] - params[o + k])
-    o += nref
-    rn = params[o + k] + w * (params[o + k + 1] - params[o + k])
-    o += nref
-    ra = params[o + k] + w * (params[o + k + 1] - params[o + k])
+    re = _lerp(ref.east_m, k, w)
+    rn = _lerp(ref.north_m, k, w)
+    ra = _lerp(ref.alt_m, k, w)
     dv = alt - ra
-    c = ((e - re) ** 2 + (n - rn) ** 2) / params[_HS] ** 2 + (dv / params[_VS]) ** 2
-    c += _hinge(-dv - params[_BL], params[_BS])
-    ground = bilinear_elevation(z, params[_TX0], params[_TY0], params[_TDX], params[_TDY], e, n)
+    c = ((e - re) ** 2 + (n - rn) ** 2) / rw.horizontal_scale_m ** 2 + (dv / rw.vertical_scale_m) ** 2
+    c += _hinge(-dv - rw.below_ref_limit_m, rw.below_ref_scale_m)
+    ground = bilinear_elevation(dem.z_m, dem.x0_m, dem.y0_m, dem.dx_m, dem.dy_m, e, n)
     if ground != ground:
-        return c + params[_OFFDEM]
-    return c + _hinge(params[_CLR] - (alt - ground), params[_CLRS])
+        return c + rw.off_dem_penalty
+    return c + _hinge(rw.min_clearance_m - (alt - ground), rw.clearance_scale_m)
 
 
 @njit(cache=True)
-def _memo_slot(xn, u, params):
-    """Offset of the memo slot holding the nominal rollout of shared states ``xn`` under ``u``
-    (bitwise equal), or -1."""
+def _memo_slot(xn, u, memo):
+    """The memo slot holding the nominal rollout of shared states ``xn`` under ``u`` (all entries
+    equal), or -1."""
     n = u.shape[0]
-    if n != int(params[_CACHE_N]):
+    if n != memo.u.shape[1]:
         return -1
-    size = _slot_size(n)
-    for s in range(_CACHE_SLOTS):
-        o = int(params[_OFF_CACHE]) + s * size
-        if params[o] < 0.0:
+    for s in range(MEMO_SLOTS):
+        if memo.last_use[s] < 0:
             continue
         same = True
         for i in range(n):
-            for j in range(4):
-                if params[o + 2 + 4 * i + j] != u[i, j]:
+            for j in range(sl.NU):
+                if memo.u[s, i, j] != u[i, j]:
                     same = False
         for j in range(NX_TF):
-            if params[o + 2 + 4 * n + j] != xn[j]:
+            if memo.key[s, j] != xn[j]:
                 same = False
         if same:
-            params[_CLOCK] += 1.0
-            params[o] = params[_CLOCK]
-            return o
+            memo.clock[0] += 1
+            memo.last_use[s] = memo.clock[0]
+            return s
     return -1
 
 
 @njit(cache=True)
-def _memo_store(xn, u, states, shared, params):
+def _memo_store(xn, u, states, shared, memo):
     """Store a nominal rollout in the least recently used memo slot."""
     n = u.shape[0]
-    if n != int(params[_CACHE_N]):
+    if n != memo.u.shape[1]:
         return
-    size = _slot_size(n)
-    o = int(params[_OFF_CACHE])
-    for s in range(1, _CACHE_SLOTS):
-        os_ = int(params[_OFF_CACHE]) + s * size
-        if params[os_] < params[o]:
-            o = os_
-    params[_CLOCK] += 1.0
-    params[o] = params[_CLOCK]
-    params[o + 1] = shared
-    for i in range(n):
-        for j in range(4):
-            params[o + 2 + 4 * i + j] = u[i, j]
-    for j in range(NX_TF):
-        params[o + 2 + 4 * n + j] = xn[j]
-    for i in range(n):
-        for j in range(13):
-            params[o + 2 + 4 * n + NX_TF + 13 * i + j] = states[i, j]
+    o = 0
+    for s in range(1, MEMO_SLOTS):
+        if memo.last_use[s] < memo.last_use[o]:
+            o = s
+    memo.clock[0] += 1
+    memo.last_use[o] = memo.clock[0]
+    memo.shared[o] = shared
+    memo.u[o] = u
+    memo.key[o] = xn
+    memo.states[o] = states
 
 
 @njit(cache=True)
-def tf_log_reward(x0, v, u, params, out):
-    """``out[b] = log r((x0[b], v[b]), u)``: ``x0`` (B, NX_TF), ``v`` (B, N, 3), ``u`` (N, 4)."""
+def tf_log_reward(x0, v, u, params, memo, out):
+    """``out[b] = log r((x0[b], v[b]), u)``: ``x0`` (B, NX_TF), ``v`` (B, N, 3), ``u`` (N, 4),
+    ``params`` a :class:`TFParams`, ``memo`` a :class:`RolloutMemo` (structure path)."""
     nb = x0.shape[0]
     if nb == 0:
         return
     n = u.shape[0]
-    dtc = params[_DT] * params[_STEPS]
-    states = np.empty((n, 13))
+    ro, rw = params.rollout, params.reward
+    dtc = ro.dt_s * ro.steps
+    states = np.empty((n, NX_SL))
     nz = np.empty(n)
-    surf = np.empty(3)
-    z = terrain_view(params)
-    if params[_STRUCT] > 0.5:
-        xn = x0[0].copy()
-        xn[9] = 0.0
-        xn[10] = 0.0
-        xn[11] = x0[0, H_ATM]
-        o = _memo_slot(xn, u, params)
-        if o >= 0:
-            base = o + 2 + 4 * n + NX_TF
-            for i in range(n):
-                for j in range(13):
-                    states[i, j] = params[base + 13 * i + j]
-            shared = params[o + 1]
+    surf = np.empty(N_SURFACES)
+    if ro.structure:
+        xn = _shared_states(x0[0])
+        s = _memo_slot(xn, u, memo)
+        if s >= 0:
+            states[:] = memo.states[s]
+            shared = memo.shared[s]
         else:
-            rollout(xn, v[0], False, u, params, states, nz, surf)
+            rollout(xn, v[0], False, u, ro, states, nz, surf)
             shared = 0.0
             for i in range(n):
-                shared += state_penalty(states[i], nz[i], params)
-            _memo_store(xn, u, states, shared, params)
+                shared += state_penalty(states[i], nz[i], rw)
+            _memo_store(xn, u, states, shared, memo)
         for b in range(nb):
             c = shared
-            dn, de, dh = x0[b, 9], x0[b, 10], x0[b, 11] - xn[11]
+            dn, de, dh = x0[b, sl.PN], x0[b, sl.PE], x0[b, sl.H] - xn[sl.H]
             for i in range(n):
                 dn += v[b, i, 0]
                 de += v[b, i, 1]
                 dh += v[b, i, 2]
-                c += position_penalty(states[i, 9] + dn, states[i, 10] + de, states[i, 11] + dh,
-                                      x0[b, T_S] + dtc * (i + 1), params, z)
+                c += position_penalty(states[i, sl.PN] + dn, states[i, sl.PE] + de,
+                                      states[i, sl.H] + dh, x0[b, T_S] + dtc * (i + 1), params)
             out[b] = -c
     else:
         for b in range(nb):
-            rollout(x0[b], v[b], True, u, params, states, nz, surf)
+            rollout(x0[b], v[b], True, u, ro, states, nz, surf)
             c = 0.0
             for i in range(n):
-                c += state_penalty(states[i], nz[i], params)
-                c += position_penalty(states[i, 9], states[i, 10], states[i, 11],
-                                      x0[b, T_S] + dtc * (i + 1), params, z)
+                c += state_penalty(states[i], nz[i], rw)
+                c += position_penalty(states[i, sl.PN], states[i, sl.PE], states[i, sl.H],
+                                      x0[b, T_S] + dtc * (i + 1), params)
             out[b] = -c
 
 
@@ -350,40 +441,38 @@ def predict_batch(x, u, params, out):
     nb = x.shape[0]
     if nb == 0:
         return
-    u1 = np.empty((1, 4))
-    for j in range(4):
+    ro = params.rollout
+    u1 = np.empty((1, sl.NU))
+    for j in range(sl.NU):
         u1[0, j] = u[j]
-    states = np.empty((1, 13))
+    states = np.empty((1, NX_SL))
     nz = np.empty(1)
-    surf = np.empty(3)
-    dtc = params[_DT] * params[_STEPS]
+    surf = np.empty(N_SURFACES)
+    dtc = ro.dt_s * ro.steps
     v0 = np.zeros((1, 3))
-    if params[_STRUCT] > 0.5:
-        xn = x[0].copy()
-        xn[9] = 0.0
-        xn[10] = 0.0
-        xn[11] = x[0, H_ATM]
-        rollout(xn, v0, False, u1, params, states, nz, surf)
+    if ro.structure:
+        xn = _shared_states(x[0])
+        rollout(xn, v0, False, u1, ro, states, nz, surf)
         for b in range(nb):
             for j in range(NX_TF):
                 out[b, j] = x[b, j]
-            for j in range(13):
+            for j in range(NX_SL):
                 out[b, j] = states[0, j]
-            out[b, 9] = x[b, 9] + states[0, 9]
-            out[b, 10] = x[b, 10] + states[0, 10]
-            out[b, 11] = x[b, 11] + states[0, 11] - xn[11]
-            for j in range(3):
-                out[b, 13 + j] = surf[j]
+            out[b, sl.PN] = x[b, sl.PN] + states[0, sl.PN]
+            out[b, sl.PE] = x[b, sl.PE] + states[0, sl.PE]
+            out[b, sl.H] = x[b, sl.H] + states[0, sl.H] - xn[sl.H]
+            for j in range(N_SURFACES):
+                out[b, ACT_ELEVATOR + j] = surf[j]
             out[b, T_S] = x[b, T_S] + dtc
     else:
         for b in range(nb):
-            rollout(x[b], v0, False, u1, params, states, nz, surf)
+            rollout(x[b], v0, False, u1, ro, states, nz, surf)
             for j in range(NX_TF):
                 out[b, j] = x[b, j]
-            for j in range(13):
+            for j in range(NX_SL):
                 out[b, j] = states[0, j]
-            for j in range(3):
-                out[b, 13 + j] = surf[j]
+            for j in range(N_SURFACES):
+                out[b, ACT_ELEVATOR + j] = surf[j]
             out[b, T_S] = x[b, T_S] + dtc
 
 
@@ -395,17 +484,21 @@ class TerrainFollowingProblem:
     """
 
     nx = NX_TF
-    nu = 4
+    nu = sl.NU
     nv = 3
     kernel = staticmethod(tf_log_reward)
 
-    def __init__(self, config: TFConfig, params: np.ndarray):
+    def __init__(self, config: TFConfig, params: TFParams):
         self.config = config
         self.params = params
         self.horizon = config.model.horizon
         self.u_low = sl.U_MIN.copy()
         self.u_high = sl.U_MAX.copy()
         self._sd_ft = math.sqrt(config.model.position_noise_var_ft2)
+
+    def new_memo(self) -> RolloutMemo:
+        """An empty memo for the kernel (each evaluator and pool worker owns one)."""
+        return new_memo(self.horizon)
 
     def sample_disturbances(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """``(n, N, 3)`` position perturbations (north, east, up, ft)."""
@@ -420,15 +513,6 @@ class TerrainFollowingProblem:
 
     def reference_at(self, t_s: float) -> np.ndarray:
         """The reference (east, north, alt m) at time ``t_s`` as the kernel sees it, (3,)."""
-        p = self.params
-        nref, o = int(p[_NREF]), int(p[_OFF_REF])
-        grid = np.arange(nref) * p[_REF_DT]
-        return np.array([np.interp(t_s, grid, p[o + i * nref:o + (i + 1) * nref]) for i in range(3)])
-
-    def log_reward(self, x0: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """``(B,)`` log-rewards (a convenience around the kernel)."""
-        out = np.empty(x0.shape[0])
-        self.kernel(np.ascontiguousarray(x0, dtype=np.float64),
-                    np.ascontiguousarray(v, dtype=np.float64),
-                    np.ascontiguousarray(u, dtype=np.float64), self.params, out)
-        return out
+        ref = self.params.reference
+        grid = np.arange(ref.east_m.size) * ref.dt_s
+        return np.array([np.interp(t_s, grid, a) for a in (ref.east_m, ref.north_m, ref.alt_m)])
