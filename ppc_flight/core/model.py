@@ -58,7 +58,8 @@ class HorizonProblem(Protocol):
 
     Attributes: ``horizon`` (N), ``nx``, ``nu``, ``nv`` (disturbances per interval), ``u_low`` and
     ``u_high`` (``(nu,)`` control box, enforced by rejection, paper Section 4), ``kernel`` (the njit
-    log-reward kernel above) and ``params`` (its parameter structure).
+    log-reward kernel above), ``params`` (its parameter structure) and :meth:`new_memo` (its memo
+    factory).
     """
 
     horizon: int
