@@ -314,11 +314,12 @@ def _lerp(a, k, w):
     return a[k] + w * (a[k + 1] - a[k])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def position_penalty(pn, pe, h, t, params):
     """Reference deviation, below-reference and ground-clearance terms of one point
     (``pn, pe, h`` ft in the frame, ``t`` s since the reference start; ``params`` a
-    :class:`TFParams`)."""
+    :class:`TFParams`).  Inlined into the kernels (numba IR): a call per point that passes the
+    whole ``params`` by value cost ~8 % of a SAME iteration."""
     rw, ref, dem = params.reward, params.reference, params.terrain
     e = pe * M_PER_FT + params.origin_east_m
     n = pn * M_PER_FT + params.origin_north_m
