@@ -33,11 +33,8 @@ from ppc_flight.core.controller import RecedingHorizonController
 from ppc_flight.core.loop import run_closed_loop
 from ppc_flight.terrain_following.config import TFConfig
 from ppc_flight.terrain_following.filter import ObservedPredictive, OptimalProposal, TFStateSpace
-from ppc_flight.terrain_following.problem import (H_ATM, M_PER_FT, NAV, NX_TF, T_S,
-                                                  TerrainFollowingProblem, pack_params)
-
-#: the actuator positions (elevator, aileron, rudder) in the planner's state
-SURFACES = slice(sl.NX, T_S)
+from ppc_flight.terrain_following.problem import (H_ATM, M_PER_FT, NAV, NX_SL, NX_TF, SURFACES,
+                                                  T_S, TerrainFollowingProblem, pack_params)
 
 #: per-control-step record columns (``Flight.steps``)
 STEP_COLUMNS = (("t_s",) + tuple("y_" + n for n in sl.STATE_NAMES)
@@ -84,8 +81,8 @@ def observation(plant: F16Plant) -> np.ndarray:
     """``y`` (NX_TF,): the plant's observation, its actuator positions, its time, and the observed
     altitude as the structure path's atmosphere altitude."""
     y = np.empty(NX_TF)
-    y[:sl.NX] = plant.observe()
-    y[SURFACES] = plant.u_pos[1:]
+    y[:NX_SL] = plant.observe()
+    y[SURFACES] = plant.u_pos[sl.ELEVATOR:]
     y[T_S] = plant.t_s
     y[H_ATM] = y[sl.H]
     return y
@@ -198,7 +195,7 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
                         true[sl.PN] * M_PER_FT + n0 - ref_north)
         dv = true[sl.H] * M_PER_FT - ref_alt
         rows.append(np.concatenate([
-            [y[T_S]], y[:sl.NX], post.mean()[NAV], step.u, ref,
+            [y[T_S]], y[:NX_SL], post.mean()[NAV], step.u, ref,
             [dh, dv, post.ess, diag.rho[-1], diag.acceptance_control, diag.acceptance_state,
              diag.log_reward_chain[-1], step.wall_s]]))
         computed = sum(r[-1] for r in rows)
