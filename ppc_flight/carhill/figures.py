@@ -11,7 +11,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
 from matplotlib.patches import Rectangle  # noqa: E402
+
+from ppc_flight.util.io import write_figure_atomic  # noqa: E402
 
 
 def _finite(values) -> np.ndarray:
@@ -41,7 +44,7 @@ def figure2(record: dict, ref: dict, path: Path) -> None:
     ax.legend(loc="lower right", fontsize=8)
     ax.set_title(f"First planning horizon, seed {record['seed']}")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    write_figure_atomic(fig, path, dpi=120)
     plt.close(fig)
 
 
@@ -69,5 +72,5 @@ def figure3(cfg, records: list[dict], path: Path) -> None:
                  f"{cfg.experiment.steps} control steps")
     ax.legend(loc="upper left", fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    write_figure_atomic(fig, path, dpi=120)
     plt.close(fig)

@@ -35,10 +35,12 @@ import rasterio.warp
 import rasterio.windows
 from rasterio.crs import CRS
 from rasterio.enums import Resampling
+from rasterio.io import MemoryFile
 from rasterio.transform import Affine
 
 from ppc_flight.errors import PPCInputError
 from ppc_flight.terrain.sampling import sample_elevation, sample_gradient
+from ppc_flight.util.io import atomic_file
 
 #: largest reprojected grid (cells) that from_file will allocate (8 bytes each: 400 MB)
 MAX_CELLS = 50_000_000
@@ -247,15 +249,19 @@ class Terrain:
 
     # ------------------------------------------------------------------ output
     def to_geotiff(self, path: str | Path) -> Path:
-        """Write the grid as a north-up float32 GeoTIFF (nodata NaN) in ``crs``; returns the path."""
+        """Write the grid as a north-up float32 GeoTIFF (nodata NaN) in ``crs``, atomically (the
+        folder is created if needed); returns the path."""
         path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
         ny, nx = self.shape
         transform = north_up_transform(self.x0_m - 0.5 * self.dx_m, self.y0_m + (ny - 0.5) * self.dy_m,
-                                self.dx_m, self.dy_m)
-        with rasterio.open(path, "w", driver="GTiff", width=nx, height=ny, count=1,
-                           dtype="float32", crs=self.crs, transform=transform,
-                           nodata=np.nan) as dst:
-            dst.write(self.elevation[::-1].astype(np.float32), 1)
+                                       self.dx_m, self.dy_m)
+        with MemoryFile() as mem:
+            with mem.open(driver="GTiff", width=nx, height=ny, count=1, dtype="float32",
+                          crs=self.crs, transform=transform, nodata=np.nan) as dst:
+                dst.write(self.elevation[::-1].astype(np.float32), 1)
+            with atomic_file(path, "wb") as fh:
+                fh.write(mem.read())
         return path
 
 

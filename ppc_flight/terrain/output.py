@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ppc_flight.terrain.reference import Reference, ReferenceConfig, ReferenceInfo
-from ppc_flight.util.io import atomic_file, write_json_atomic
+from ppc_flight.util.io import atomic_file, write_figure_atomic, write_json_atomic
 from ppc_flight.util.validation import to_dict
 
 
@@ -158,6 +158,5 @@ def plot_reference(path: Path, ref: Reference, info: ReferenceInfo, terrain,
     bottom.set_ylabel("altitude (m)")
     bottom.legend(loc="best", fontsize=8)
     fig.tight_layout()
-    with atomic_file(path, "wb") as fh:
-        fig.savefig(fh, dpi=110, format="png")
+    write_figure_atomic(fig, path, dpi=110)
     plt.close(fig)

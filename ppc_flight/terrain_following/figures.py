@@ -17,6 +17,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ppc_flight.terrain_following.problem import M_PER_FT  # noqa: E402
+from ppc_flight.util.io import write_figure_atomic  # noqa: E402
 
 
 def _flown(flight):
@@ -49,7 +50,7 @@ def figure5(path, flight, reference, terrain) -> None:
     a2.set_xlabel("distance along the reference (km)")
     a2.set_ylabel("ref - actual height (m)")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    write_figure_atomic(fig, path, dpi=120)
     plt.close(fig)
 
 
@@ -79,5 +80,5 @@ def figure6(path, flight, reference, terrain, corridor_m: float) -> None:
     a2.set_xlabel("time (s)")
     a2.set_ylabel("horizontal distance to reference (m)")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    write_figure_atomic(fig, path, dpi=120)
     plt.close(fig)

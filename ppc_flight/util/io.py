@@ -61,6 +61,12 @@ def write_json_atomic(path: str | Path, obj: Any) -> None:
         fh.write("\n")
 
 
+def write_figure_atomic(fig: Any, path: str | Path, *, dpi: int) -> None:
+    """Save the matplotlib figure ``fig`` to ``path`` (format from the suffix), atomically."""
+    with atomic_file(path, "wb") as fh:
+        fig.savefig(fh, dpi=dpi, format=Path(path).suffix.lstrip("."))
+
+
 def read_json(path: str | Path) -> Any:
     """The JSON document in the result file ``path``; a file that is not valid JSON (torn by a
     crash, edited) is a one-line PPCInputError."""
