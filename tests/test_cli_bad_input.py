@@ -105,6 +105,18 @@ def test_fly_iterations_bounded_by_memory(tmp):
     assert "iterations-first" in err or "iterations_first" in err
 
 
+@pytest.mark.parametrize("value, needles", [
+    ("1000000000000", ["planner.iterations_first = 1000000000000", "out of range", "allowed [1, "]),
+    ("1e12", ["planner.iterations_first = 1000000000000.0 must be an integer"]),
+])
+def test_config_iterations_bounded_by_memory(tmp, value, needles):
+    """``iterations_first = 1e12`` in a TOML configuration: refused before any work."""
+    config = tmp / f"iterations_{value}.toml"
+    config.write_text(f"[planner]\niterations_first = {value}\n")
+    proc = run_cli("carhill", "--config", str(config), "--out", str(tmp / f"c_{value}"))
+    assert_one_line_error(proc, *needles)
+
+
 def _resumable_out(tmp, name):
     """A carhill --out holding the config.json of the tiny configuration."""
     from ppc_flight.carhill.config import load_config
