@@ -151,3 +151,30 @@ def test_log_domain_rewards_far_below_exp_minus_700_still_move_the_chain(tiny_ca
     assert 0 < diag.acceptance_control < 1
     assert np.all(np.isfinite(diag.log_reward_chain))
     assert diag.log_reward_chain[-1] > diag.log_reward_chain[0]  # it climbs towards the goal
+
+
+def test_figure2_statistic_is_taken_under_the_control_after_the_move():
+    """The paper's Figure-2 statistic: rho^-1 sum_j log r(c~(j), u^[l]) over the iteration's
+    Algorithm-2 proposals, under the control *after* its Algorithm-3 move (accepted or not)."""
+    rng = np.random.default_rng(5)
+    p = np.array([A, Q, LAM])
+    rho, n = 4, 3
+    chain = _single_chain(n, rho, np.zeros((n, 1)), rng.standard_normal((rho, 1)),
+                          SV * rng.standard_normal((rho, n, 1)), p)
+    walk = ControlWalk(np.full(1, 0.4), np.full(1, -50.0), np.full(1, 50.0), False)
+    trace, scratch = Trace.zeros(1), Scratch(np.empty(rho), np.empty((n, 1)))
+    moved = 0
+    for _ in range(200):
+        u_before = chain.u[0].copy()
+        px = (M_PRED + S_PRED * rng.standard_normal((rho, 1)))[None]
+        pv = SV * rng.standard_normal((1, rho, n, 1))
+        draws = Draws(np.array([rho]), np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.bool_),
+                      chain.x0, chain.v, chain.ll, px, pv, LinearModel().log_likelihood(Y, px[0])[None],
+                      np.log(rng.random((1, rho))), rng.standard_normal((1, 1, n, 1)),
+                      np.log(rng.random((1, 1))), np.zeros(1, dtype=np.int64), np.zeros(1))
+        run_block(linear_kernel, p, no_memo(), walk, chain, draws, trace, scratch)
+        expected = np.empty(rho)
+        linear_kernel(px[0], pv[0], chain.u[0], p, no_memo(), expected)
+        assert trace.proposed[0] == sum(expected.tolist()) / rho
+        moved += bool(trace.accepted_control[0]) and not np.array_equal(u_before, chain.u[0])
+    assert 20 < moved < 180       # both cases, moved and not, were exercised

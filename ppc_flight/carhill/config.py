@@ -78,6 +78,10 @@ class CarRewardConfig:
     constraint: str = param("reject", choices=("reject", "penalty", "clamp", "none"),
                             doc="planner's treatment of the state box")
     penalty_weight: float = param(100.0, lo=0.0, doc="'penalty': weight of squared excursion")
+    box: str = param("full", choices=("full", "open_top"),
+                     doc="the planner's state box: 'full' (-1 <= z <= 1, -2 <= zdot <= 2, as "
+                         "printed) or 'open_top' (no position bound beyond the hill top: z >= -1 "
+                         "and the velocity box only)")
 
     def __post_init__(self):
         validate(self)
@@ -93,18 +97,29 @@ class CarPlannerConfig(PlannerConfig):
     same_later: SameConfig | None = new_default(PlannerConfig, "same_later",
                                                 default_factory=lambda: SameConfig(sampler="paper"))
     horizon: int = param(20, lo=1, hi=10_000, doc="N control intervals")
+    u0: str = param("zeros", choices=("zeros", "constant", "push", "restarts"),
+                    doc="first-horizon start u^[0]: all zero; all u0_value; all +u_max (the "
+                        "saturated push); or the best of u0_restarts SAME runs at rho = 1 from "
+                        "uniform random starts (scored on the nominal problem; no DP)")
+    u0_value: float = param(0.0, doc="'constant': the thrust of every control (clipped to the box)")
+    u0_restarts: int = param(8, lo=1, hi=1000, doc="'restarts': number of random starts")
+    u0_restart_iterations: int = param(500, lo=1, hi=1_000_000,
+                                       doc="'restarts': SAME iterations at rho = 1 per start")
 
 
 @dataclass(frozen=True)
 class CarExperimentConfig:
     """Closed-loop episode and the success definitions."""
 
-    steps: int = param(40, lo=1, doc="control steps per episode (0.1 s each)")
+    steps: int = param(60, lo=1, doc="control steps per episode (0.1 s each; 60 = 6 s, so that an "
+                                       "entry by 4 s is followed by 2 s of tested holding)")
     goal_z_tol: float = param(0.05, lo=0.0, lo_open=True, doc="goal set |z - goal_z| <= tol")
     goal_zdot_tol: float = param(0.2, lo=0.0, lo_open=True, doc="goal set |zdot - goal_zdot| <= tol")
     stay_z_tol: float = param(0.1, lo=0.0, lo_open=True,
                               doc="after entering the goal set, success needs |z - goal_z| <= this "
                                   "at every later control instant")
+    hold_s: float = param(2.0, lo=0.0, doc="success needs at least this much of the episode left "
+                                          "after the entry (the holding that is tested), s")
     dp_lattice: tuple[int, int, int] = param((800, 800, 81), lo=2,
                                              doc="DP reference lattice (cells in z, cells in zdot, "
                                                  "control levels)")
@@ -140,14 +155,16 @@ def load_config(spec: str) -> CarHillConfig:
 def with_overrides(cfg: CarHillConfig, *, steps: int | None = None, sampler: str | None = None,
                    iterations_first: int | None = None, iterations_later: int | None = None
                    ) -> CarHillConfig:
-    """A copy with the command-line overrides applied (validated).  ``sampler="paper"`` selects the
-    paper's exact algorithm (no tempering, random walk on all controls, fixed step, u* = u^[L])
-    for every horizon; ``"tempered"`` the tempered sampler for the first horizon."""
+    """A copy with the command-line overrides applied (validated).  ``sampler="paper"`` selects
+    Algorithms 1-3 as written for every horizon: one chain, a random walk on all controls with a
+    fixed step, proposals outside the control box rejected, u* = u^[L]; ``"tempered"`` the
+    tempered sampler for the first horizon."""
     exp, planner = cfg.experiment, cfg.planner
     if steps is not None:
         exp = replace(exp, steps=steps)
     if sampler == "paper":  # Algorithms 1-3 exactly as written, every horizon
-        exact = dict(sampler="paper", proposal="all", step_scaling="constant", estimate="last")
+        exact = dict(sampler="paper", proposal="all", step_scaling="constant", estimate="last",
+                     control_box="reject")
         planner = replace(planner, same=replace(planner.same, **exact),
                           same_later=replace(planner.same_later, **exact))
     elif sampler is not None:

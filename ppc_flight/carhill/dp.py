@@ -102,8 +102,9 @@ class DPResult:
 
 
 class _Lattice:
-    def __init__(self, cfg: CarHillConfig, bound_mode: str, cells: tuple[int, int], levels: int):
-        self.p = dynamics.pack_params(cfg.model, cfg.reward, bound_mode)
+    def __init__(self, cfg: CarHillConfig, p: dynamics.CarParams, cells: tuple[int, int],
+                 levels: int):
+        self.p = p
         self.nz, self.nzd = cells
         self.dz = (LATTICE_Z[1] - LATTICE_Z[0]) / self.nz
         self.dzd = (LATTICE_ZDOT[1] - LATTICE_ZDOT[0]) / self.nzd
@@ -125,8 +126,7 @@ def _backtrack(history, last_index, controls):
     return np.array(u[::-1])[:, None]
 
 
-def _rollout_states(cfg, x0, u, bound_mode):
-    p = dynamics.pack_params(cfg.model, cfg.reward, bound_mode)
+def _rollout_states(cfg, x0, u, p):
     xs = [np.asarray(x0, dtype=float)]
     for t in range(u.shape[0]):
         z, zd, _ = dynamics.interval(xs[-1][Z], xs[-1][ZDOT], float(u[t, 0]),
@@ -138,7 +138,8 @@ def _rollout_states(cfg, x0, u, bound_mode):
 def horizon_optimum(cfg: CarHillConfig, x0=None, *, cells=(400, 400), levels=41) -> DPResult:
     """Global optimum of the deterministic N-interval horizon problem from ``x0`` (default: start)."""
     x0 = np.asarray(cfg.model.start if x0 is None else x0, dtype=float)
-    lat = _Lattice(cfg, cfg.reward.constraint, cells, levels)
+    p = dynamics.planner_params(cfg)
+    lat = _Lattice(cfg, p, cells, levels)
     states, acc = x0[None].copy(), np.zeros(1)
     history = []
     for _ in range(cfg.planner.horizon):
@@ -148,8 +149,7 @@ def horizon_optimum(cfg: CarHillConfig, x0=None, *, cells=(400, 400), levels=41)
         history.append((parent, ctrl))
     best = int(np.argmax(acc))
     u = _backtrack(history, best, lat.controls)
-    return DPResult(float(acc[best]), u, _rollout_states(cfg, x0, u, cfg.reward.constraint),
-                    cells, levels)
+    return DPResult(float(acc[best]), u, _rollout_states(cfg, x0, u, p), cells, levels)
 
 
 def minimum_time(cfg: CarHillConfig, x0=None, *, cells=(400, 400), levels=41,
@@ -158,7 +158,8 @@ def minimum_time(cfg: CarHillConfig, x0=None, *, cells=(400, 400), levels=41,
     (``model.plant_bounds``) with nominal friction; ``value`` is ``inf`` if not reached."""
     x0 = np.asarray(cfg.model.start if x0 is None else x0, dtype=float)
     e, (gz, gzd) = cfg.experiment, cfg.reward.goal
-    lat = _Lattice(cfg, cfg.model.plant_bounds, cells, levels)
+    p = dynamics.pack_params(cfg.model, cfg.reward, cfg.model.plant_bounds)
+    lat = _Lattice(cfg, p, cells, levels)
     states, acc = x0[None].copy(), np.zeros(1)
     history = []
     for step in range(1, max_steps + 1):
@@ -168,7 +169,7 @@ def minimum_time(cfg: CarHillConfig, x0=None, *, cells=(400, 400), levels=41,
         if inside.size:
             u = _backtrack(history, int(inside[0]), lat.controls)
             return DPResult(step * cfg.model.control_interval_s, u,
-                            _rollout_states(cfg, x0, u, cfg.model.plant_bounds), cells, levels)
+                            _rollout_states(cfg, x0, u, p), cells, levels)
     return DPResult(np.inf, np.zeros((0, 1)), x0[None], cells, levels)
 
 

@@ -55,17 +55,25 @@ class CarParams(NamedTuple):
     q_zdot: float
 
 
-def pack_params(model, reward, bound_mode: str) -> CarParams:
+def pack_params(model, reward, bound_mode: str, *, open_top: bool = False) -> CarParams:
     """The kernels' :class:`CarParams` from the model/reward configs and a bound treatment
-    (a key of ``BOUND_MODES``)."""
+    (a key of ``BOUND_MODES``); ``open_top`` drops the upper position bound (the planner's
+    ``reward.box = "open_top"`` reading)."""
     return CarParams(
         dt_s=float(model.dt_s), substeps=int(model.substeps), mass_kg=float(model.mass_kg),
         g_mps2=float(model.g_mps2), coulomb=model.friction == "coulomb",
-        z_lo=float(model.z_bounds[0]), z_hi=float(model.z_bounds[1]),
+        z_lo=float(model.z_bounds[0]), z_hi=np.inf if open_top else float(model.z_bounds[1]),
         zdot_lo=float(model.zdot_bounds[0]), zdot_hi=float(model.zdot_bounds[1]),
         bound_mode=BOUND_MODES[bound_mode], penalty_weight=float(reward.penalty_weight),
         goal_z=float(reward.goal[0]), goal_zdot=float(reward.goal[1]), q_z=float(reward.q[0]),
         q_zdot=float(reward.q[1]))
+
+
+def planner_params(cfg) -> CarParams:
+    """The planner's :class:`CarParams` of a ``CarHillConfig``: its state box (``reward.box``)
+    treated as ``reward.constraint`` says (the problem SAME and the DP horizon optimum solve)."""
+    return pack_params(cfg.model, cfg.reward, cfg.reward.constraint,
+                       open_top=cfg.reward.box == "open_top")
 
 
 @njit(cache=True)

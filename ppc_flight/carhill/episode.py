@@ -30,26 +30,54 @@ class _PointMass:
         return np.repeat(self.x[None], n, axis=0)
 
 
-def deterministic_first_horizon(cfg: CarHillConfig, rng: np.random.Generator, evaluator=None) -> dict:
-    """SAME (first-horizon schedule) on the non-stochastic problem of DP: nominal friction, the
-    start state known.  Returns the plan, its log-reward and the wall time."""
-    det = replace(cfg, model=replace(cfg.model, friction_std=0.0))
+def _nominal(cfg: CarHillConfig) -> CarHillConfig:
+    """The non-stochastic problem of DP: nominal friction (the start state is taken as known)."""
+    return replace(cfg, model=replace(cfg.model, friction_std=0.0))
+
+
+def _plan_nominal(cfg: CarHillConfig, same, u_init: np.ndarray, rho: np.ndarray,
+                  rng: np.random.Generator, evaluator):
+    """SAME with settings ``same`` on the nominal problem from the known start; the plan
+    ``(N, 1)`` and its nominal log-reward."""
+    det = _nominal(cfg)
     model, problem = CarModel(det), CarHorizon(det)
     x = np.asarray(cfg.model.start, dtype=float)
-    own = evaluator is None
-    evaluator = det.planner.make_evaluator(problem) if own else evaluator
-    try:
-        planner = SamePlanner(problem, model, det.planner.same, evaluator)
-        rho = det.planner.rho_first()
-        t0 = time.perf_counter()
-        state, _ = planner.plan(np.zeros((problem.horizon, 1)), x, _PointMass(x),
-                                FilterState(x[None], np.ones(1), 0.0, 1.0), rho, rng)
-        wall = time.perf_counter() - t0
-    finally:
-        if own:
-            evaluator.close()
-    return {"u": state.u[:, 0].tolist(), "log_reward": problem.deterministic_log_reward(x, state.u),
-            "wall_s": wall}
+    planner = SamePlanner(problem, model, same, evaluator)
+    state, _ = planner.plan(u_init, x, _PointMass(x), FilterState(x[None], np.ones(1), 0.0, 1.0),
+                            rho, rng)
+    return state.u, problem.deterministic_log_reward(x, state.u)
+
+
+def initial_controls(cfg: CarHillConfig, rng: np.random.Generator, evaluator) -> np.ndarray:
+    """The first horizon's start u^[0] ``(N, 1)`` as ``planner.u0`` says.  ``"restarts"``: from
+    each of ``u0_restarts`` uniform random trajectories in the control box, ``u0_restart_iterations``
+    iterations of the later-horizon sampler at rho = 1 on the nominal problem; the plan with the
+    best nominal log-reward (a DP-free multi-start; its cost belongs to the first horizon)."""
+    pl, u_max = cfg.planner, cfg.model.u_max
+    shape = (pl.horizon, 1)
+    if pl.u0 == "zeros":
+        return np.zeros(shape)
+    if pl.u0 == "constant":
+        return np.full(shape, float(np.clip(pl.u0_value, -u_max, u_max)))
+    if pl.u0 == "push":
+        return np.full(shape, u_max)
+    rho = np.ones(pl.u0_restart_iterations, dtype=np.int64)
+    best, best_value = None, -np.inf
+    for _ in range(pl.u0_restarts):
+        start = rng.uniform(-u_max, u_max, shape)
+        u, value = _plan_nominal(cfg, pl.later_same, start, rho, rng, evaluator)
+        if best is None or value > best_value:
+            best, best_value = u, value
+    return best
+
+
+def deterministic_first_horizon(cfg: CarHillConfig, u_init: np.ndarray, rng: np.random.Generator,
+                                evaluator) -> dict:
+    """SAME (first-horizon schedule) on the non-stochastic problem of DP (nominal friction, the
+    start state known) from ``u_init``.  Returns the plan, its log-reward and the wall time."""
+    t0 = time.perf_counter()
+    u, value = _plan_nominal(cfg, cfg.planner.same, u_init, cfg.planner.rho_first(), rng, evaluator)
+    return {"u": u[:, 0].tolist(), "log_reward": value, "wall_s": time.perf_counter() - t0}
 
 
 def _in_goal(cfg: CarHillConfig, x: np.ndarray) -> bool:
@@ -58,28 +86,48 @@ def _in_goal(cfg: CarHillConfig, x: np.ndarray) -> bool:
 
 
 def closed_loop_metrics(cfg: CarHillConfig, states: np.ndarray) -> dict:
-    """Time of first entry into the goal set (control instants) and success: entered, and
-    ``|z - z_goal| <= stay_z_tol`` at every later instant.  ``states`` is ``(K + 1, 2)``."""
-    dt = cfg.model.control_interval_s
+    """Closed-loop success from the true states at the control instants ``(K + 1, 2)``:
+
+    * ``time_to_goal_s``: first entry into the goal set ``|z - z_g| <= goal_z_tol``,
+      ``|zdot - zdot_g| <= goal_zdot_tol`` (None if never);
+    * ``success``: entered, at least ``hold_s`` of the episode left after the entry, and
+      ``|z - z_g| <= stay_z_tol`` at every later instant (an entry too late to test the holding
+      does not count);
+    * ``trapped_in_valley``: never entered and the episode ends in the valley (z < 0).
+    """
+    e, dt = cfg.experiment, cfg.model.control_interval_s
     inside = [k for k in range(states.shape[0]) if _in_goal(cfg, states[k])]
+    trapped = bool(not inside and states[-1, 0] < 0.0)
     if not inside:
-        return {"time_to_goal_s": None, "success": False}
+        return {"time_to_goal_s": None, "success": False, "trapped_in_valley": trapped}
     k0 = inside[0]
-    stays = bool(np.all(np.abs(states[k0:, 0] - cfg.reward.goal[0]) <= cfg.experiment.stay_z_tol))
-    return {"time_to_goal_s": k0 * dt, "success": stays}
+    held_s = (states.shape[0] - 1 - k0) * dt
+    stays = bool(np.all(np.abs(states[k0:, 0] - cfg.reward.goal[0]) <= e.stay_z_tol))
+    return {"time_to_goal_s": k0 * dt, "success": stays and held_s >= e.hold_s - 1e-9,
+            "trapped_in_valley": False}
+
+
+def plan_jitter(decisions: list) -> float | None:
+    """Median over k >= 1 of ``|u_k - u*_{k-1}[1]|``: how far each applied control jumps from what
+    the previous plan intended for that instant."""
+    jumps = [abs(float(d.u[0]) - float(prev.plan.u[1, 0]))
+             for prev, d in zip(decisions[:-1], decisions[1:])]
+    return float(np.median(jumps)) if jumps else None
 
 
 def run_seed(cfg: CarHillConfig, seed: int) -> dict:
     """One closed-loop episode of ``experiment.steps`` control steps plus the deterministic
     first-horizon run; returns the JSON-ready record of ``runs.jsonl``."""
-    plant_rng, ctrl_rng, det_rng = (np.random.default_rng(s)
-                                    for s in np.random.SeedSequence(seed).spawn(3))
+    plant_rng, ctrl_rng, det_rng, u0_rng = (np.random.default_rng(s)
+                                            for s in np.random.SeedSequence(seed).spawn(4))
     model, problem = CarModel(cfg), CarHorizon(cfg)
     pl = cfg.planner
     with pl.make_evaluator(problem) as evaluator:
-        det = deterministic_first_horizon(cfg, det_rng, evaluator)
-        controller = RecedingHorizonController.from_config(pl, model, problem, evaluator,
-                                                           np.zeros((pl.horizon, 1)))
+        t0 = time.perf_counter()
+        u0 = initial_controls(cfg, u0_rng, evaluator)
+        u0_s = time.perf_counter() - t0
+        det = deterministic_first_horizon(cfg, u0, det_rng, evaluator)
+        controller = RecedingHorizonController.from_config(pl, model, problem, evaluator, u0)
         plant = CarPlant(model, plant_rng)
         t_episode = time.perf_counter()
         loop = run_closed_loop(controller, plant, cfg.experiment.steps, ctrl_rng)
@@ -96,7 +144,10 @@ def run_seed(cfg: CarHillConfig, seed: int) -> dict:
         "first_plan_u": first.plan.u[:, 0].tolist(),
         "first_plan_log_reward_det": problem.deterministic_log_reward(cfg.model.start, first.plan.u),
         "det_first_horizon": det,
-        "first_horizon_s": first.wall_s,
+        "u0": u0[:, 0].tolist(),
+        "first_horizon_s": first.wall_s + u0_s,
+        "u0_s": u0_s,
+        "plan_jitter": plan_jitter(loop.decisions),
         "median_step_ms": float(np.median(step_s) * 1e3) if step_s else None,
         "episode_s": episode_s,
         "compile_s": loop.compile_s,
@@ -104,6 +155,7 @@ def run_seed(cfg: CarHillConfig, seed: int) -> dict:
         "acceptance_state": d.acceptance_state,
         "acceptance_control_first_last": [float(np.mean(d.accepted_control[d.rho == d.rho[0]])),
                                           float(np.mean(d.accepted_control[d.rho == d.rho[-1]]))],
+        "trace_fraction_neg_inf": float(np.mean(np.isneginf(d.log_reward_proposed))),
         "trace_stride": TRACE_STRIDE,
         "trace_log_reward_proposed": d.log_reward_proposed[::TRACE_STRIDE].tolist(),
         "trace_log_reward_chain": d.log_reward_chain[::TRACE_STRIDE].tolist(),

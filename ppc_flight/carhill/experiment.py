@@ -67,6 +67,20 @@ def _median(values):
     return float(np.median(values)) if values else None
 
 
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> list[float] | None:
+    """The 95 % Wilson score interval of a success rate ``successes / n``.
+
+    >>> [round(v, 3) for v in wilson_interval(19, 20)]
+    [0.764, 0.991]
+    """
+    if n == 0:
+        return None
+    p, z2 = successes / n, z * z
+    centre = (p + z2 / (2 * n)) / (1 + z2 / n)
+    half = z * np.sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / (1 + z2 / n)
+    return [float(centre - half), float(centre + half)]
+
+
 def summarise(cfg: CarHillConfig, records: list[dict], ref: dict) -> dict:
     """The aggregate of ``summary.json`` (fields documented in the README)."""
     records = sorted(records, key=lambda r: r["seed"])
@@ -82,6 +96,11 @@ def summarise(cfg: CarHillConfig, records: list[dict], ref: dict) -> dict:
         "config": cfg.name,
         "seeds": [r["seed"] for r in records],
         "success_rate": float(np.mean([r["success"] for r in records])) if records else None,
+        "success_rate_ci95": wilson_interval(sum(r["success"] for r in records), len(records)),
+        "trapped_in_valley_rate": float(np.mean([r["trapped_in_valley"] for r in records]))
+        if records else None,
+        "median_plan_jitter": _median([r["plan_jitter"] for r in records]),
+        "fig2_fraction_neg_inf": _median([r["trace_fraction_neg_inf"] for r in records]),
         "reached_goal_rate": float(np.mean([r["time_to_goal_s"] is not None for r in records]))
         if records else None,
         "first_horizon_optimal_rate": rate(first),
@@ -103,6 +122,8 @@ def summarise(cfg: CarHillConfig, records: list[dict], ref: dict) -> dict:
         "dp_lattice": ref["lattice"],
         "steps": cfg.experiment.steps,
         "sampler": cfg.planner.same.sampler,
+        "u0": cfg.planner.u0,
+        "hold_s": cfg.experiment.hold_s,
     }
 
 

@@ -24,20 +24,27 @@ def _finite(values) -> np.ndarray:
 
 
 def figure2(record: dict, ref: dict, path: Path) -> None:
+    """The paper's Figure 2 for the first horizon of ``record``: the statistic
+    ``rho(l)^-1 sum_j ln r(c~(j), u^[l])`` of the Algorithm-2 proposals (-inf where a proposal is
+    rejected by the state box: drawn as gaps, their fraction in the legend), the chain's own mean
+    log-reward, the DP optimum and rho(l) on a second axis.  The y-limits show both curves."""
     proposed, chain = _finite(record["trace_log_reward_proposed"]), _finite(record["trace_log_reward_chain"])
     it = np.arange(proposed.size) * record["trace_stride"]
     fig, ax = plt.subplots(figsize=(8, 4.5))
+    neg_inf = record["trace_fraction_neg_inf"]
     ax.plot(it, proposed, color="0.2", lw=0.8,
-            label=r"$\rho(l)^{-1}\sum_j \ln r(\tilde c^{[l]}(j), u)$ (Alg. 2 proposals)")
+            label=r"$\rho(l)^{-1}\sum_j \ln r(\tilde c^{[l]}(j), u^{[l]})$ (Alg. 2 proposals; "
+                  f"-inf in {100 * neg_inf:.0f} % of iterations)")
     ax.plot(it, chain, color="tab:blue", lw=0.8, alpha=0.8,
             label=r"$\rho(l)^{-1}\sum_j \ln r(c^{[l]}(j), u^{[l]})$ (chain)")
-    ax.axhline(ref["first_horizon_log_reward"], color="tab:red", ls="--", lw=1,
-               label=f"DP optimum (deterministic) {ref['first_horizon_log_reward']:.2f}")
+    best = ref["first_horizon_log_reward"]
+    ax.axhline(best, color="tab:red", ls="--", lw=1, label=f"DP optimum (deterministic) {best:.2f}")
     ax.set_xlabel("MCMC iteration $l$")
     ax.set_ylabel("log reward")
-    best = ref["first_horizon_log_reward"]
-    lo = np.nanpercentile(chain, 2) if np.any(np.isfinite(chain)) else 4 * best
-    ax.set_ylim(max(lo, 4 * best) - 0.05 * abs(best), 0.8 * best)
+    shown = np.concatenate([proposed[np.isfinite(proposed)], chain[np.isfinite(chain)], [best]])
+    lo, hi = np.percentile(shown, 1), max(np.max(shown), best)
+    pad = 0.05 * (hi - lo) if hi > lo else 1.0
+    ax.set_ylim(lo - pad, hi + pad)
     ax2 = ax.twinx()
     ax2.plot(it, record["trace_rho"], color="tab:green", lw=1)
     ax2.set_ylabel(r"$\rho(l)$", color="tab:green")

@@ -85,9 +85,9 @@ class CarHorizon:
 
     @property
     def params(self) -> dynamics.CarParams:
-        """The kernel's parameters with the planner's bound treatment (``reward.constraint``)."""
-        return dynamics.pack_params(self.config.model, self.config.reward,
-                                    self.config.reward.constraint)
+        """The kernel's parameters with the planner's state box (``reward.box``) and its
+        treatment (``reward.constraint``)."""
+        return dynamics.planner_params(self.config)
 
     def new_memo(self) -> np.ndarray:
         """The kernel keeps no memo."""

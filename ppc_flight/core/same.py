@@ -124,7 +124,9 @@ class SameDiagnostics:
     """Per-iteration diagnostics of the cold chain, each ``(L,)``.
 
     ``log_reward_proposed``: the paper's Figure 2 statistic ``rho(l)^-1 sum_j log r(c~(j), .)`` over
-    the Algorithm-2 proposals (evaluated under ``u^[l-1]``, the control they are proposed with);
+    the Algorithm-2 proposals, evaluated under ``u^[l]`` (the control after the iteration's
+    Algorithm-3 move, as the paper's Figure 2; -inf where a proposal violates a state constraint
+    handled by rejection);
     ``log_reward_chain``: ``rho(l)^-1 sum_j log r(c^[l](j), u^[l])`` of the chain itself;
     ``rho``; ``accepted_control`` (Algorithm 3); ``accepted_state`` (fraction of replicates,
     Algorithm 2); ``accepted_swap`` (tempering exchanges; False where not used).

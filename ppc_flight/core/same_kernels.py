@@ -109,7 +109,8 @@ class Draws(NamedTuple):
 
 class Trace(NamedTuple):
     """Per-iteration outputs of the cold chain, each ``(L,)`` (see ``SameDiagnostics``): the
-    Figure-2 statistic ``mean_j log r(c~(j), u^[l-1])`` of the proposals (``proposed``), the
+    Figure-2 statistic ``mean_j log r(c~(j), u^[l])`` of the proposals (``proposed``; the paper's:
+    under the control after the iteration's Algorithm-3 move), the
     chain's ``mean_j log r(c^[l](j), u^[l])`` (``chain``), control acceptance (bool), fraction of
     replicates accepted, swap acceptance (bool)."""
 
@@ -242,8 +243,7 @@ def run_block(evaluate, params, memo, walk, chain, draws, trace, scratch):
                 rho_cur[c] = r
             lp = scratch.lr[:r]
             evaluate(draws.prop_x[c, o:o + r], draws.prop_v[c, o:o + r], u[c], params, memo, lp)
-            if c == 0:
-                trace.proposed[l] = _ordered_sum(lp) / r
+            proposed = _ordered_sum(lp) / r
             n_acc = state_step(chain.betas[c], lp, draws.prop_x[c, o:o + r],
                                draws.prop_v[c, o:o + r], draws.prop_ll[c, o:o + r],
                                draws.log_u_state[c, o:o + r],
@@ -261,6 +261,11 @@ def run_block(evaluate, params, memo, walk, chain, draws, trace, scratch):
                 trace.accepted_state[l] = n_acc / r
                 trace.accepted_control[l] = accepted
                 trace.chain[l] = _ordered_sum(lr[0, :r]) / r
+                if accepted:  # the Figure-2 statistic is taken under u^[l], the new control
+                    evaluate(draws.prop_x[0, o:o + r], draws.prop_v[0, o:o + r], u[0], params,
+                             memo, scratch.lr[:r])
+                    proposed = _ordered_sum(scratch.lr[:r]) / r
+                trace.proposed[l] = proposed
         if n_chains > 1:
             trace.accepted_swap[l] = swap_step(chain, draws.swap_pair[l], draws.log_u_swap[l], r)
         if draws.average[l]:
