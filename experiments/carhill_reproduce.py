@@ -1,12 +1,12 @@
-"""Reproduce the car-up-the-hill results (paper Section 5.1): both shipped configurations, both
-samplers, >= 50 seeds, and the DP grid-convergence table.
+"""Reproduce the car-up-the-hill results (paper Section 5.1): both shipped configurations with
+their shipped samplers, and the paper's sampler (Algorithms 1-3 as written) from each
+first-horizon start u0; >= 50 seeds; the DP grid-convergence table.
 
     python experiments/carhill_reproduce.py --seeds 50 --out runs/carhill-reproduce
 
-writes ``OUT/<config>-<sampler>/`` (the ``ppc-flight carhill`` outputs, resumable),
+writes ``OUT/<config>-<sampler>-u0_<u0>/`` (the ``ppc-flight carhill`` outputs, resumable),
 ``OUT/dp_convergence.json`` and ``OUT/table.md`` (the README's results table, one row per run
-folder in OUT, so that e.g. ``--samplers paper --seeds 20`` adds the paper's sampler beside an
-earlier 50-seed run).
+folder in OUT, so that a later invocation with other ``--samplers``/``--u0`` adds rows).
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+from dataclasses import replace
 from pathlib import Path
 
 from ppc_flight.carhill import dp
@@ -21,11 +22,20 @@ from ppc_flight.carhill.config import load_config, with_overrides
 from ppc_flight.carhill.experiment import run_experiment
 from ppc_flight.util.io import write_json_atomic
 
-COLUMNS = ("success_rate", "reached_goal_rate", "first_horizon_optimal_rate",
+COLUMNS = ("success_rate", "success_rate_ci95", "reached_goal_rate", "trapped_in_valley_rate",
+           "first_horizon_optimal_rate",
            "det_first_horizon_optimal_rate", "dp_first_horizon_log_reward",
            "median_first_horizon_log_reward", "median_time_to_goal_s", "dp_min_time_s",
            "first_horizon_s", "median_step_ms", "episode_s", "acceptance_control",
-           "acceptance_state")
+           "acceptance_state", "median_plan_jitter", "fig2_fraction_neg_inf")
+
+
+def _cell(value) -> str:
+    if isinstance(value, float):
+        return f"{value:.3g}"
+    if isinstance(value, list):
+        return "-".join(f"{v:.2f}" for v in value)
+    return str(value)
 
 
 def main() -> None:
@@ -34,17 +44,24 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--configs", nargs="+", default=["paper", "hard"])
     ap.add_argument("--samplers", nargs="+", default=["tempered", "paper"])
+    ap.add_argument("--u0", nargs="+", default=["zeros", "push", "restarts"],
+                    help="first-horizon starts tried with the paper's sampler (the shipped "
+                         "sampler runs from the configuration's u0)")
     ap.add_argument("--out", default="runs/carhill-reproduce")
     args = ap.parse_args()
     out = Path(args.out)
     for name in args.configs:
         for sampler in args.samplers:
-            cfg = with_overrides(load_config(name), sampler=sampler)
-            run_experiment(cfg, list(range(args.seeds)), args.workers, out / f"{name}-{sampler}")
+            shipped = load_config(name)
+            for u0 in (args.u0 if sampler == "paper" else [shipped.planner.u0]):
+                cfg = with_overrides(shipped, sampler=sampler)
+                cfg = replace(cfg, planner=replace(cfg.planner, u0=u0))
+                run_experiment(cfg, list(range(args.seeds)), args.workers,
+                               out / f"{name}-{sampler}-u0_{u0}")
     rows = []  # every run in OUT, also those of earlier invocations (e.g. fewer seeds of a sampler)
     for summary in sorted(out.glob("*/summary.json")):
         s = json.loads(summary.read_text())
-        rows.append((s["config"], f"{s['sampler']} ({len(s['seeds'])} seeds)", s))
+        rows.append((s["config"], f"{s['sampler']}, u0 {s['u0']} ({len(s['seeds'])} seeds)", s))
     conv_file = out / "dp_convergence.json"
     if not conv_file.exists():
         write_json_atomic(conv_file, {n: dp.grid_convergence(load_config(n)) for n in args.configs})
@@ -52,7 +69,7 @@ def main() -> None:
     lines = ["| config | sampler | " + " | ".join(COLUMNS) + " |",
              "|---|---|" + "---|" * len(COLUMNS)]
     for name, sampler, s in rows:
-        cells = [f"{s[c]:.3g}" if isinstance(s[c], float) else str(s[c]) for c in COLUMNS]
+        cells = [_cell(s[c]) for c in COLUMNS]
         lines.append(f"| {name} | {sampler} | " + " | ".join(cells) + " |")
     lines += ["", "DP grid convergence (cells z x zdot, control levels: horizon optimum, min time):"]
     for name, table in conv.items():
