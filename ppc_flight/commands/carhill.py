@@ -19,7 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seeds", type=integer("--seeds"), default=10,
                    help="number of seeds, run as seeds 0..S-1 (default 10; bounded by the memory)")
     p.add_argument("--steps", type=integer("--steps"), default=None,
-                   help="control steps per episode (default: the config's, 40 = 4 s)")
+                   help="control steps per episode (default: the config's, 60 = 6 s)")
     p.add_argument("--workers", type=workers("--workers"), default=None,
                    help="processes running seeds in parallel (default: the number of cores)")
     p.add_argument("--sampler", choices=("paper", "tempered"), default=None,
