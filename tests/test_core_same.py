@@ -56,7 +56,7 @@ def _single_chain(horizon, rho, u0, x0, v0, p):
 def _iterate(chain, rng, n_iter, proposal_x, proposal_ll, u_low, u_high, step, p, reflect=False):
     """Drive the compiled ``run_block`` one iteration per call; yields the chain state."""
     rho, n = int(chain.rho_cur[0]), chain.u.shape[1]
-    walk = ControlWalk(step, u_low, u_high, reflect)
+    walk = ControlWalk(step, u_low, u_high, reflect, False)
     trace = Trace.zeros(1)
     scratch = Scratch(np.empty(rho), np.empty((n, 1)))
     for _ in range(n_iter):
@@ -161,7 +161,7 @@ def test_figure2_statistic_is_taken_under_the_control_after_the_move():
     rho, n = 4, 3
     chain = _single_chain(n, rho, np.zeros((n, 1)), rng.standard_normal((rho, 1)),
                           SV * rng.standard_normal((rho, n, 1)), p)
-    walk = ControlWalk(np.full(1, 0.4), np.full(1, -50.0), np.full(1, 50.0), False)
+    walk = ControlWalk(np.full(1, 0.4), np.full(1, -50.0), np.full(1, 50.0), False, True)
     trace, scratch = Trace.zeros(1), Scratch(np.empty(rho), np.empty((n, 1)))
     moved = 0
     for _ in range(200):

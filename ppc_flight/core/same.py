@@ -86,6 +86,10 @@ class SameConfig:
                             doc="tempered sampler: 'copy': every chain starts at u_init; 'faces': "
                                 "the cold chain does, the others alternately at the upper and "
                                 "lower faces of the control box")
+    figure2_statistic: str = param("previous", choices=("previous", "paper"),
+                                   doc="the Figure-2 trace: proposals under u^[l-1] ('previous', "
+                                       "free) or under u^[l] as the paper ('paper': one more "
+                                       "evaluation of the proposals per accepted control move)")
     block_rows: int = param(40000, lo=100, doc="replicate proposals pre-drawn per block (memory)")
 
     def __post_init__(self):
@@ -125,8 +129,8 @@ class SameDiagnostics:
 
     ``log_reward_proposed``: the paper's Figure 2 statistic ``rho(l)^-1 sum_j log r(c~(j), .)`` over
     the Algorithm-2 proposals, evaluated under ``u^[l]`` (the control after the iteration's
-    Algorithm-3 move, as the paper's Figure 2; -inf where a proposal violates a state constraint
-    handled by rejection);
+    Algorithm-3 move, as the paper's Figure 2) with ``figure2_statistic = "paper"``, else under
+    ``u^[l-1]``; -inf where a proposal violates a state constraint handled by rejection;
     ``log_reward_chain``: ``rho(l)^-1 sum_j log r(c^[l](j), u^[l])`` of the chain itself;
     ``rho``; ``accepted_control`` (Algorithm 3); ``accepted_state`` (fraction of replicates,
     Algorithm 2); ``accepted_swap`` (tempering exchanges; False where not used).
@@ -180,7 +184,8 @@ class SamePlanner:
         self._walk = ControlWalk(config.step_for(problem.nu),
                                  np.asarray(problem.u_low, dtype=np.float64),
                                  np.asarray(problem.u_high, dtype=np.float64),
-                                 config.control_box == "reflect")
+                                 config.control_box == "reflect",
+                                 config.figure2_statistic == "paper")
 
     def plan(self, u_init: np.ndarray, y: np.ndarray, predictive: Sampler, posterior: FilterState,
              rho: np.ndarray, rng: np.random.Generator) -> tuple[ChainState, SameDiagnostics]:

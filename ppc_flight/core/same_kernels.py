@@ -43,12 +43,16 @@ from numba import njit
 
 class ControlWalk(NamedTuple):
     """The random-walk proposal of Algorithm 3 (:func:`propose_control`): ``step``, ``u_low``,
-    ``u_high`` ``(nu,)``; ``reflect`` folds proposals back into the box instead of rejecting them."""
+    ``u_high`` ``(nu,)``; ``reflect`` folds proposals back into the box instead of rejecting them;
+    ``statistic_after_move`` records the Figure-2 statistic under the control after the move
+    (the paper's, one more evaluation of the proposals when a move is accepted) rather than
+    under the control before it (free)."""
 
     step: np.ndarray
     u_low: np.ndarray
     u_high: np.ndarray
     reflect: bool
+    statistic_after_move: bool
 
 
 class Chain(NamedTuple):
@@ -109,8 +113,8 @@ class Draws(NamedTuple):
 
 class Trace(NamedTuple):
     """Per-iteration outputs of the cold chain, each ``(L,)`` (see ``SameDiagnostics``): the
-    Figure-2 statistic ``mean_j log r(c~(j), u^[l])`` of the proposals (``proposed``; the paper's:
-    under the control after the iteration's Algorithm-3 move), the
+    Figure-2 statistic ``mean_j log r(c~(j), u)`` of the proposals (``proposed``; ``u`` is
+    ``u^[l]``, the paper's, or ``u^[l-1]``: :attr:`ControlWalk.statistic_after_move`), the
     chain's ``mean_j log r(c^[l](j), u^[l])`` (``chain``), control acceptance (bool), fraction of
     replicates accepted, swap acceptance (bool)."""
 
@@ -261,7 +265,7 @@ def run_block(evaluate, params, memo, walk, chain, draws, trace, scratch):
                 trace.accepted_state[l] = n_acc / r
                 trace.accepted_control[l] = accepted
                 trace.chain[l] = _ordered_sum(lr[0, :r]) / r
-                if accepted:  # the Figure-2 statistic is taken under u^[l], the new control
+                if accepted and walk.statistic_after_move:  # under u^[l], the new control
                     evaluate(draws.prop_x[0, o:o + r], draws.prop_v[0, o:o + r], u[0], params,
                              memo, scratch.lr[:r])
                     proposed = _ordered_sum(scratch.lr[:r]) / r
