@@ -34,7 +34,7 @@ from numba import njit
 from ppc_flight.errors import PPCInputError
 from ppc_flight.terrain.sampling import segment_max_and_mean
 from ppc_flight.util.memory import SHARE, available_bytes
-from ppc_flight.util.spacing import check_spacing
+from ppc_flight.util.memory import check_spacing
 
 #: tie-breaking cost per metre of path in excess of the along-line distance (m of elevation per m)
 LENGTH_TIE_BREAK = 1e-6

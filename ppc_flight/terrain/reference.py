@@ -35,7 +35,7 @@ import rasterio.warp
 from rasterio.crs import CRS
 
 from ppc_flight.util.interrupts import deferred_interrupts
-from ppc_flight.util.spacing import check_spacing
+from ppc_flight.util.memory import check_spacing
 from ppc_flight.util.validation import param, validate
 from ppc_flight.errors import PPCInputError
 from ppc_flight.terrain.lateral import (MAX_LATERAL_STEP_M, MAX_STAGE_M, CorridorGrid, make_grid,

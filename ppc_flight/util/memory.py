@@ -5,12 +5,20 @@ work starts, when it exceeds the share of the available memory one allocation ma
 
     check_fits("--seeds", 10**9, bytes_each=60_000)   # raises PPCInputError naming the bound
 
+:func:`check_spacing` does the same for a grid spacing, a sampling interval or a step, whose memory
+grows as the value shrinks: it finds the smallest value that fits by bisection on the caller's
+estimate ``bytes_at(value)``, which must decrease as the value grows.
+
+>>> check_spacing("dt_s", 0.5, lambda dt: 8.0 * 100.0 / dt, hi=10.0)   # 1.6 kB: fits
+
 The available memory is ``MemAvailable`` of ``/proc/meminfo`` (Linux), else the physical memory.
 """
 
 from __future__ import annotations
 
+import math
 import os
+from typing import Callable
 
 from ppc_flight.errors import PPCInputError
 
@@ -47,16 +55,37 @@ def max_units(bytes_each: float, fixed_bytes: float = 0.0) -> int:
     return max(int((SHARE * available_bytes() - fixed_bytes) // max(bytes_each, 1.0)), 0)
 
 
+def _refuse(name: str, value, need: float, allowed: str, what: str) -> PPCInputError:
+    detail = f" for {what}" if what else ""
+    return PPCInputError(f"{name} = {value!r} is out of range: it needs ~{human_bytes(need)}{detail}, "
+                         f"more than this machine can spare ({human_bytes(SHARE * available_bytes())}); "
+                         f"allowed {allowed} here")
+
+
 def check_fits(name: str, value: int | float, bytes_each: float, *, lo: int | float = 1,
                fixed_bytes: float = 0.0, what: str = "") -> None:
     """Raise :class:`PPCInputError` when ``value`` units of ``bytes_each`` bytes (plus
     ``fixed_bytes``) do not fit in half the available memory; the message names ``name``, the
     value, the estimate and the allowed range on this machine."""
     need = float(value) * bytes_each + fixed_bytes
-    if need <= SHARE * available_bytes():
+    if need > SHARE * available_bytes():
+        raise _refuse(name, value, need, f"[{lo}, {max_units(bytes_each, fixed_bytes)}]", what)
+
+
+def check_spacing(name: str, value: float, bytes_at: Callable[[float], float], *, hi: float,
+                  what: str = "") -> None:
+    """Raise :class:`PPCInputError` when ``bytes_at(value)`` does not fit in half the available
+    memory; the message names ``name``, the value, the estimate and the smallest allowed value
+    on this machine (the range up to ``hi``)."""
+    budget = SHARE * available_bytes()
+    need = bytes_at(value)
+    if need <= budget:
         return
-    hi = max_units(bytes_each, fixed_bytes)
-    detail = f" for {what}" if what else ""
-    raise PPCInputError(f"{name} = {value!r} is out of range: it needs ~{human_bytes(need)}{detail}, "
-                        f"more than this machine can spare ({human_bytes(SHARE * available_bytes())}); "
-                        f"allowed [{lo}, {hi}] here")
+    lo, top = value, hi
+    if bytes_at(top) > budget:
+        lo = top
+    else:
+        for _ in range(60):  # bisection on log(value): the estimate decreases with the value
+            mid = math.sqrt(lo * top) if lo > 0.0 else 0.5 * top
+            lo, top = (mid, top) if bytes_at(mid) > budget else (lo, mid)
+    raise _refuse(name, value, need, f"[{top:.3g}, {hi:g}]", what)
