@@ -184,9 +184,11 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
     end_s = min(fc.duration_s, reference.duration_s - m.horizon * m.control_interval_s)
     n_steps = max(int(math.floor(end_s / m.control_interval_s + 1e-9)), 1)
     rows = []
+    computed_s = 0.0
 
     def record(step, y, _plant) -> str:
         """One row of ``Flight.steps`` before the control is applied; the progress text."""
+        nonlocal computed_s
         post, diag = step.posterior, step.diagnostics
         ref = problem.reference_at(y[T_S])
         ref_east, ref_north, ref_alt = ref
@@ -198,9 +200,9 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
             [y[T_S]], y[:NX_SL], post.mean()[NAV], step.u, ref,
             [dh, dv, post.ess, diag.rho[-1], diag.acceptance_control, diag.acceptance_state,
              diag.log_reward_chain[-1], step.wall_s]]))
-        computed = sum(r[-1] for r in rows)
+        computed_s += step.wall_s
         return (f"t={y[T_S]:6.2f}s dev h {dh:5.1f} m v {dv:+5.1f} m "
-                f"rtf {computed / max(y[T_S] + m.control_interval_s, 1e-9):5.2f}")
+                f"rtf {computed_s / max(y[T_S] + m.control_interval_s, 1e-9):5.2f}")
 
     with pc.make_evaluator(problem) as evaluator:
         controller = RecedingHorizonController.from_config(
