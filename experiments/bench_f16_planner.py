@@ -30,8 +30,8 @@ from ppc_flight.terrain_following.flight import build_problem
 from ppc_flight.aircraft.frames import LocalFrame
 from ppc_flight.aircraft.jsbsim_plant import PlantConfig
 from ppc_flight.terrain_following.config import load_config
-from ppc_flight.terrain_following.filter import OptimalProposal, TFStateSpace
-from ppc_flight.terrain_following.problem import H_ATM, NAV, NX_SL, NX_TF, SURFACES
+from ppc_flight.terrain_following.filter import OptimalProposal, state_space
+from ppc_flight.terrain_following.problem import NAV, mismatch_prior_mean, planner_state
 from ppc_flight.terrain.jacksboro import DEFAULT_ROUTE
 from ppc_flight.terrain.reference import ReferenceConfig, make_reference
 from ppc_flight.terrain.route import terrain_for_route
@@ -44,12 +44,10 @@ def _setup(cfg):
     frame = LocalFrame(terrain, 0.5 * (e0 + ref.east_m[-1]), 0.5 * (n0 + ref.north_m[-1]),
                        origin_east_m=e0, origin_north_m=n0)
     trim = trim_level(cfg.flight.speed_kmh / 3.6 / 0.3048, float(ref.alt_m[0]) / 0.3048)
-    x = np.zeros(NX_TF)
-    x[:NX_SL] = trim.x
-    x[sl.PN] = x[sl.PE] = 0.0
-    x[sl.PSI] = float(ref.heading_rad[0])
-    x[SURFACES] = trim.u[sl.ELEVATOR:]
-    x[H_ATM] = x[sl.H]
+    x_sl = trim.x.copy()
+    x_sl[sl.PN] = x_sl[sl.PE] = 0.0
+    x_sl[sl.PSI] = float(ref.heading_rad[0])
+    x = planner_state(x_sl, trim.u[sl.ELEVATOR:], 0.0, mismatch_prior_mean(cfg, "f16"))
     return terrain, ref, frame, x, trim.u
 
 
@@ -80,7 +78,7 @@ def _kernel_times(problem, x0, u_trim, rho, repeats=200):
 
 
 def _plan(problem, x0, u_trim, evaluator, rho, seed=0):
-    model = TFStateSpace(problem, x0, problem.config.model.gps_noise_var_ft2)
+    model = state_space(problem, x0, "f16")
     pf = ParticleFilter(model, problem.config.planner.particles, proposal=OptimalProposal(model))
     rng = np.random.default_rng(seed)
     post = pf.initialise(x0, rng)

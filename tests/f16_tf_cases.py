@@ -10,8 +10,7 @@ from ppc_flight.aircraft import stevens_lewis as sl
 from ppc_flight.aircraft.trim import trim_level
 from ppc_flight.aircraft.actuators import ActuatorConfig
 from ppc_flight.terrain_following.config import TFConfig, load_config
-from ppc_flight.terrain_following.problem import (H_ATM, NX_SL, NX_TF, SURFACES, T_S,
-                                                    TerrainFollowingProblem, pack_params)
+from ppc_flight.terrain_following.problem import (TerrainFollowingProblem, pack_params, mismatch_prior_mean, planner_state)
 from ppc_flight.terrain.dem import Terrain
 from ppc_flight.terrain.reference import ReferenceConfig, make_reference
 
@@ -42,9 +41,11 @@ def route(terrain: Terrain, km: float = 20.0):
     return ref
 
 
-def small_config(first: int = 200, later: int = 100, **model) -> TFConfig:
+def small_config(first: int = 200, later: int = 100, estimate_mismatch: bool = True,
+                 **model) -> TFConfig:
     cfg = load_config()
     return replace(cfg, model=replace(cfg.model, **model),
+                   mismatch=replace(cfg.mismatch, estimate=estimate_mismatch),
                    planner=replace(cfg.planner, iterations_first=first, iterations_later=later,
                                    first_schedule=replace(cfg.planner.first_schedule, every=50),
                                    later_schedule=replace(cfg.planner.later_schedule, every=25)))
@@ -61,10 +62,7 @@ def straight_problem(cfg: TFConfig, terrain: Terrain, alt_m: float = GROUND_M + 
     params = pack_params(cfg, terrain, np.full(t.size, e0), ref_n, np.full(t.size, alt_m),
                          cfg.model.control_interval_s, e0, n0, ActuatorConfig(), aircraft)
     trim = trim_level(VT_FPS, alt_m / 0.3048)
-    x = np.zeros(NX_TF)
-    x[:NX_SL] = trim.x
-    x[sl.PN] = x[sl.PE] = 0.0
-    x[SURFACES] = trim.u[sl.ELEVATOR:]
-    x[T_S] = 0.0
-    x[H_ATM] = x[sl.H]
+    x_sl = trim.x.copy()
+    x_sl[sl.PN] = x_sl[sl.PE] = 0.0
+    x = planner_state(x_sl, trim.u[sl.ELEVATOR:], 0.0, mismatch_prior_mean(cfg, aircraft))
     return TerrainFollowingProblem(cfg, params), x, trim.u

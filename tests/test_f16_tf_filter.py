@@ -8,13 +8,13 @@ import numpy as np
 
 from ppc_flight.core.filter import ParticleFilter
 from ppc_flight.aircraft import stevens_lewis as sl
-from ppc_flight.terrain_following.filter import ObservedPredictive, OptimalProposal, TFStateSpace
+from ppc_flight.terrain_following.filter import ObservedPredictive, OptimalProposal, state_space
 from ppc_flight.terrain_following.problem import NAV, NX_SL
 from f16_tf_cases import flat_terrain, small_config, straight_problem
 
 
 def test_particle_filter_matches_kalman_filter_on_positions():
-    cfg = small_config(atmosphere="frozen")
+    cfg = small_config(atmosphere="frozen", estimate_mismatch=False)
     problem, x_true, u_trim = straight_problem(cfg, flat_terrain(), alt_m=300.0)
     q, r, p0 = 1.0, 6.0, 6.0
     rng_sim, rng_pf = np.random.default_rng(11), np.random.default_rng(12)
@@ -27,7 +27,7 @@ def test_particle_filter_matches_kalman_filter_on_positions():
         return y
 
     y = observe(x_true)
-    model = TFStateSpace(problem, y, p0)
+    model = state_space(problem, y, "f16sl", p0)
     n = 4000
     pf = ParticleFilter(model, n, proposal=OptimalProposal(model))
     post = pf.initialise(y, rng_pf)

@@ -11,7 +11,7 @@ from ppc_flight.core.model import log_reward
 from ppc_flight.core.filter import ParticleFilter, PriorMixture
 from ppc_flight.core.same import SamePlanner
 from ppc_flight.aircraft import stevens_lewis as sl
-from ppc_flight.terrain_following.filter import OptimalProposal, TFStateSpace
+from ppc_flight.terrain_following.filter import OptimalProposal, state_space
 from ppc_flight.terrain_following.problem import NAV
 from f16_tf_cases import hill_terrain, small_config, straight_problem
 
@@ -87,7 +87,7 @@ def test_memo_hit_equals_fresh_computation_and_params_stay_unwritten():
 
 
 def _plan(problem, x0, u_trim, evaluator, seed):
-    model = TFStateSpace(problem, x0, 6.0)
+    model = state_space(problem, x0, "f16sl", 6.0)
     pf = ParticleFilter(model, 20, proposal=OptimalProposal(model))
     rng = np.random.default_rng(seed)
     post = pf.initialise(x0, rng)

@@ -258,11 +258,14 @@ def thrust(pow_level, h_ft, mach, model):
 
 # ----------------------------------------------------------------------------- the derivative
 @njit(cache=True)
-def xdot_row(x, u, model, out, h_atm=np.nan):
+def xdot_row(x, u, model, out, h_atm=np.nan, bias=None):
     """State derivative of one row: ``x`` (13,), ``u`` (4,), ``model`` from :func:`model_vector`;
     writes ``out`` (13,) (which may not alias ``x``).  ``h_atm`` (ft), if given, replaces the
     altitude in the atmosphere and the engine (the only places h enters; NaN: ``x``'s own).
-    Callable from other numba kernels."""
+    ``bias`` (3,), if given, adds unmodelled accelerations: ``bias[0]`` to ``udot`` (body-x
+    specific force, ft/s^2: thrust minus drag), ``bias[1]`` to ``-wdot`` (body-z specific force
+    upward, ft/s^2: lift) and ``bias[2]`` to ``qdot`` (pitching acceleration, rad/s^2); they enter
+    VTdot, alphadot, betadot through the force equations.  Callable from other numba kernels."""
     vt = x[VT]
     alpha = x[ALPHA] * 57.29577951308232
     beta = x[BETA] * 57.29577951308232
@@ -343,6 +346,9 @@ def xdot_row(x, u, model, out, h_atm=np.nan):
     udot = r * vv - q * ww - g * sth + rm * (qs * cxt + thr)
     vdot = p * ww - r * uu + gcth * sph + rm * qs * cyt
     wdot = q * uu - p * vv + gcth * cph + rm * qs * czt
+    if bias is not None:
+        udot += bias[0]
+        wdot -= bias[1]
     dum = uu * uu + ww * ww
     vtdot = (uu * udot + vv * vdot + ww * wdot) / vt
     out[VT] = vtdot
@@ -368,6 +374,8 @@ def xdot_row(x, u, model, out, h_atm=np.nan):
     c9 = model[_C1 + 8]
     out[P] = (c2 * p + c1 * r + c4 * he) * q + qsb * (c3 * clt + c4 * cnt)
     out[Q] = (c5 * p - c7 * he) * r + c6 * (r * r - p * p) + qs * cbar * c7 * cmt
+    if bias is not None:
+        out[Q] += bias[2]
     out[R] = (c8 * p - c2 * r + c9 * he) * q + qsb * (c4 * clt + c9 * cnt)
 
     # navigation (north, east, altitude up)
@@ -386,25 +394,26 @@ def _xdot_batch(x, u, model, out):
 
 
 @njit(cache=True)
-def rk4_step(x, u, model, dt, out, work, h_atm=np.nan):
+def rk4_step(x, u, model, dt, out, work, h_atm=np.nan, bias=None):
     """One classical RK4 step of length ``dt`` s with ``u`` held: ``x`` (13,) -> ``out`` (13,)
-    (``out`` may be ``x``).  ``work`` is (5, 13) scratch; ``h_atm`` as in :func:`xdot_row`.
+    (``out`` may be ``x``).  ``work`` is (5, 13) scratch; ``h_atm`` and ``bias`` as in
+    :func:`xdot_row`.
     Callable from other numba kernels."""
     k1 = work[0]
     k2 = work[1]
     k3 = work[2]
     k4 = work[3]
     xt = work[4]
-    xdot_row(x, u, model, k1, h_atm)
+    xdot_row(x, u, model, k1, h_atm, bias)
     for j in range(NX):
         xt[j] = x[j] + 0.5 * dt * k1[j]
-    xdot_row(xt, u, model, k2, h_atm)
+    xdot_row(xt, u, model, k2, h_atm, bias)
     for j in range(NX):
         xt[j] = x[j] + 0.5 * dt * k2[j]
-    xdot_row(xt, u, model, k3, h_atm)
+    xdot_row(xt, u, model, k3, h_atm, bias)
     for j in range(NX):
         xt[j] = x[j] + dt * k3[j]
-    xdot_row(xt, u, model, k4, h_atm)
+    xdot_row(xt, u, model, k4, h_atm, bias)
     h6 = dt / 6.0
     for j in range(NX):
         out[j] = x[j] + h6 * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j])

@@ -40,6 +40,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="SAME iterations on later horizons (default: configuration, 4000)")
     parser.add_argument("--replicates", choices=("structure", "general"), default=None,
                         help="replicate evaluation (default: configuration, 'structure')")
+    parser.add_argument("--mismatch", choices=("estimate", "fixed"), default=None,
+                        help="model mismatch: 'estimate' online in the filter, or 'fixed' at the "
+                             "calibration (default: configuration, 'estimate')")
     parser.add_argument("--workers", type=workers("--workers"), default=1,
                         help="1: in-process evaluation (default); W > 1: a pool of W processes")
     parser.add_argument("--seed", type=integer("--seed", lo=0), default=0,
@@ -53,7 +56,7 @@ def _config(args):
     from ppc_flight.terrain_following.config import load_config
 
     cfg = load_config(args.config)
-    planner, model, flight = cfg.planner, cfg.model, cfg.flight
+    planner, model, flight, mismatch = cfg.planner, cfg.model, cfg.flight, cfg.mismatch
     if args.iterations_first is not None:
         planner = replace(planner, iterations_first=args.iterations_first)
     if args.iterations_later is not None:
@@ -64,7 +67,9 @@ def _config(args):
         model = replace(model, replicates=args.replicates)
     if args.duration_s is not None:
         flight = replace(flight, duration_s=args.duration_s)
-    return replace(cfg, planner=planner, model=model, flight=flight)
+    if args.mismatch is not None:
+        mismatch = replace(mismatch, estimate=args.mismatch == "estimate")
+    return replace(cfg, planner=planner, model=model, flight=flight, mismatch=mismatch)
 
 
 def run(args: argparse.Namespace) -> int:

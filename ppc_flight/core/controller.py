@@ -67,6 +67,10 @@ class ControlStep:
     wall_s: float
 
 
+#: ``replicates(previous, posterior, u_prev, y) -> (posterior to start from, sampler of (12))``
+ReplicateHook = Callable[[FilterState | None, FilterState, np.ndarray | None, np.ndarray],
+                         tuple[FilterState, Any]]
+
 #: iterations of the compile-only planning call of :meth:`RecedingHorizonController.warm_up`
 _WARM_UP_ITERATIONS = 2
 
@@ -75,9 +79,13 @@ class RecedingHorizonController:
     """PPC: particle filter + SAME planner with warm starts.
 
     ``planners`` is one :class:`SamePlanner` or a pair (first horizon, later horizons), e.g. with a
-    more exploratory sampler for the long first horizon.  ``predictive(previous_posterior, u_prev,
-    y)`` builds the proposal (12) of Algorithm 2 at k >= 1; the default is the filter's mixture,
-    which ignores ``y`` (a problem whose states are partly observed exactly fills them in from y).
+    more exploratory sampler for the long first horizon.  ``replicates(previous, posterior,
+    u_prev, y)`` gives the planner's replicate distributions at control instant k: the filter
+    posterior the replicates start from and the sampler of the proposal (12) of Algorithm 2
+    (``previous`` and ``u_prev`` are ``None`` at k = 0).  The default is the posterior itself and
+    the filter's mixture (the prior at k = 0), which ignores ``y``; a problem whose states are
+    partly observed exactly fills them in from ``y``, and one that plans with the posterior mean
+    of some states sets them (:class:`ppc_flight.terrain_following.filter.ReplicateSource`).
     ``first_rho`` / ``later_rho`` are the annealing schedules (as ``(L,)`` rho arrays) of the first
     and the later horizons; ``warm_start`` maps the previous plan ``(N, nu)`` to the next initial
     trajectory (:mod:`ppc_flight.core.warmstart`); ``u_init`` ``(N, nu)`` starts the first horizon.
@@ -88,7 +96,7 @@ class RecedingHorizonController:
                  planners: SamePlanner | tuple[SamePlanner, SamePlanner],
                  first_rho: np.ndarray, later_rho: np.ndarray,
                  warm_start: Callable[[np.ndarray], np.ndarray], u_init: np.ndarray, *,
-                 predictive: Callable[[FilterState, np.ndarray, np.ndarray], Any] | None = None):
+                 replicates: ReplicateHook | None = None):
         self.filter = particle_filter
         self.first_planner, self.later_planner = (planners if isinstance(planners, tuple)
                                                   else (planners, planners))
@@ -96,13 +104,18 @@ class RecedingHorizonController:
         self.later_rho = np.asarray(later_rho, dtype=np.int64)
         self.warm_start = warm_start
         self.u_init = np.asarray(u_init, dtype=np.float64)
-        self.predictive = predictive or (lambda state, u_prev, y: particle_filter.predictive(state, u_prev))
+        self.replicates = replicates or self._filter_replicates
+
+    def _filter_replicates(self, previous, posterior, u_prev, y):
+        """The default replicate distributions: the posterior and the filter's mixture (12)."""
+        if previous is None:
+            return posterior, PriorMixture(self.filter.model)
+        return posterior, self.filter.predictive(previous, u_prev)
 
     @classmethod
     def from_config(cls, config: PlannerConfig, model: StateSpaceModel, problem: HorizonProblem,
                     evaluator, u_init: np.ndarray, *, proposal: Proposal | None = None,
-                    predictive: Callable[[FilterState, np.ndarray, np.ndarray], Any] | None = None
-                    ) -> "RecedingHorizonController":
+                    replicates: ReplicateHook | None = None) -> "RecedingHorizonController":
         """PPC over ``model`` (filter) and ``problem`` (planner) with the settings of ``config``;
         ``evaluator`` runs the replicate rewards (``config.make_evaluator(problem)``), ``proposal``
         is the filter's importance density (default: bootstrap)."""
@@ -111,23 +124,23 @@ class RecedingHorizonController:
         planners = (SamePlanner(problem, model, config.same, evaluator),
                     SamePlanner(problem, model, config.later_same, evaluator))
         return cls(pf, planners, config.rho_first(), config.rho_later(),
-                   WARM_STARTS[config.warm_start], u_init, predictive=predictive)
+                   WARM_STARTS[config.warm_start], u_init, replicates=replicates)
 
     def start(self, y0: np.ndarray, rng: np.random.Generator) -> ControlStep:
         """k = 0: filter from the prior, plan the first horizon (the long one)."""
         t0 = time.perf_counter()
         posterior = self.filter.initialise(y0, rng)
-        predictive = PriorMixture(self.filter.model)
-        plan, diag = self.first_planner.plan(self.u_init, y0, predictive, posterior, self.first_rho, rng)
+        start, predictive = self.replicates(None, posterior, None, y0)
+        plan, diag = self.first_planner.plan(self.u_init, y0, predictive, start, self.first_rho, rng)
         return ControlStep(0, plan.u[0].copy(), plan, diag, posterior, time.perf_counter() - t0)
 
     def step(self, previous: ControlStep, y: np.ndarray, rng: np.random.Generator) -> ControlStep:
         """k >= 1: filter update with the applied ``previous.u`` and ``y_k``; warm-started plan."""
         t0 = time.perf_counter()
         posterior = self.filter.update(previous.posterior, previous.u, y, rng)
-        predictive = self.predictive(previous.posterior, previous.u, y)
+        start, predictive = self.replicates(previous.posterior, posterior, previous.u, y)
         u_init = self.warm_start(previous.plan.u)
-        plan, diag = self.later_planner.plan(u_init, y, predictive, posterior, self.later_rho, rng)
+        plan, diag = self.later_planner.plan(u_init, y, predictive, start, self.later_rho, rng)
         return ControlStep(previous.k + 1, plan.u[0].copy(), plan, diag, posterior,
                            time.perf_counter() - t0)
 
@@ -139,7 +152,7 @@ class RecedingHorizonController:
         rng = np.random.default_rng(0)
         posterior = self.filter.initialise(y0, rng)
         self.filter.update(posterior, self.u_init[0], y0, rng)
+        start, predictive = self.replicates(None, posterior, None, y0)
         for planner, rho in ((self.first_planner, self.first_rho),
                              (self.later_planner, self.later_rho)):
-            planner.plan(self.u_init, y0, PriorMixture(self.filter.model), posterior,
-                         rho[:_WARM_UP_ITERATIONS], rng)
+            planner.plan(self.u_init, y0, predictive, start, rho[:_WARM_UP_ITERATIONS], rng)

@@ -32,13 +32,16 @@ from ppc_flight.aircraft.trim import trim_level
 from ppc_flight.core.controller import RecedingHorizonController
 from ppc_flight.core.loop import run_closed_loop
 from ppc_flight.terrain_following.config import TFConfig
-from ppc_flight.terrain_following.filter import ObservedPredictive, OptimalProposal, TFStateSpace
-from ppc_flight.terrain_following.problem import (H_ATM, M_PER_FT, NAV, NX_SL, NX_TF, SURFACES,
-                                                  T_S, TerrainFollowingProblem, pack_params)
+from ppc_flight.terrain_following.filter import (OptimalProposal, ReplicateSource,
+                                                 mismatch_moments, state_space)
+from ppc_flight.terrain_following.problem import (M_PER_FT, MISMATCH_NAMES, NAV, NX_SL, T_S,
+                                                  TerrainFollowingProblem, pack_params,
+                                                  planner_state)
 
 #: per-control-step record columns (``Flight.steps``)
 STEP_COLUMNS = (("t_s",) + tuple("y_" + n for n in sl.STATE_NAMES)
                 + tuple("est_" + sl.STATE_NAMES[i] for i in NAV)
+                + tuple("est_" + n for n in MISMATCH_NAMES) + tuple("sd_" + n for n in MISMATCH_NAMES)
                 + tuple("u_" + n for n in sl.INPUT_NAMES)
                 + ("ref_east_m", "ref_north_m", "ref_alt_m", "horizontal_dev_m", "vertical_dev_m",
                    "filter_ess", "rho", "acceptance_control", "acceptance_state",
@@ -79,13 +82,9 @@ class TerrainFollowingPlant:
 
 def observation(plant: F16Plant) -> np.ndarray:
     """``y`` (NX_TF,): the plant's observation, its actuator positions, its time, and the observed
-    altitude as the structure path's atmosphere altitude."""
-    y = np.empty(NX_TF)
-    y[:NX_SL] = plant.observe()
-    y[SURFACES] = plant.u_pos[sl.ELEVATOR:]
-    y[T_S] = plant.t_s
-    y[H_ATM] = y[sl.H]
-    return y
+    altitude as the structure path's atmosphere altitude; the mismatch is not observed (NaN)."""
+    return planner_state(plant.observe(), plant.u_pos[sl.ELEVATOR:], plant.t_s,
+                         np.full(len(MISMATCH_NAMES), np.nan))
 
 
 def initial_controls(config: TFConfig, y: np.ndarray) -> np.ndarray:
@@ -180,7 +179,7 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
     plant = TerrainFollowingPlant(aircraft, m.control_interval_s)
     problem = build_problem(config, terrain, reference, frame, plant_config)
     y0 = observation(aircraft)
-    model = TFStateSpace(problem, y0, m.gps_noise_var_ft2)
+    model = state_space(problem, y0, plant_config.aircraft)
     end_s = min(fc.duration_s, reference.duration_s - m.horizon * m.control_interval_s)
     n_steps = max(int(math.floor(end_s / m.control_interval_s + 1e-9)), 1)
     rows = []
@@ -197,7 +196,7 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
                         true[sl.PN] * M_PER_FT + n0 - ref_north)
         dv = true[sl.H] * M_PER_FT - ref_alt
         rows.append(np.concatenate([
-            [y[T_S]], y[:NX_SL], post.mean()[NAV], step.u, ref,
+            [y[T_S]], y[:NX_SL], post.mean()[NAV], *mismatch_moments(post), step.u, ref,
             [dh, dv, post.ess, diag.rho[-1], diag.acceptance_control, diag.acceptance_state,
              diag.log_reward_chain[-1], step.wall_s]]))
         computed_s += step.wall_s
@@ -207,8 +206,7 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
     with pc.make_evaluator(problem) as evaluator:
         controller = RecedingHorizonController.from_config(
             pc, model, problem, evaluator, initial_controls(config, y0),
-            proposal=OptimalProposal(model),
-            predictive=lambda post, u_prev, y_k: ObservedPredictive(model, post, u_prev, y_k))
+            proposal=OptimalProposal(model), replicates=ReplicateSource(model))
         loop = run_closed_loop(controller, plant, n_steps, rng, y0=y0, on_decision=record,
                                progress=progress, label="fly")
     log = aircraft.log().data

@@ -8,18 +8,25 @@
                   ACT_RUDDER; ppc_flight.aircraft.actuators)
     x[T_S]        time since the reference start, s
     x[H_ATM]      altitude of the atmosphere of the structure path, ft (the observed h at t_k)
+    x[MISMATCH]   the model-mismatch parameters (MISMATCH_NAMES): body-x and upward body-z
+                  specific-force biases ft/s^2, a pitching-acceleration bias rad/s^2 (added to
+                  the Stevens-Lewis derivative, ``sl.xdot_row(..., bias)``) and the aileron and
+                  rudder control-power factors (multiplying the deflections)
 
-Only the navigation states ``x[NAV] = (pn, pe, h)`` are uncertain (paper: every other state is
-observed exactly and deterministic), so every row of a batch shares the others (the filter builds
-them so).  **Disturbances** ``v`` ``(N, 3)``: position perturbations (north, east, up,
+The paper's uncertain states are the navigation states ``x[NAV] = (pn, pe, h)`` (every other
+state is observed exactly and deterministic).  The mismatch parameters are unknown too: the
+filter estimates them (:mod:`~ppc_flight.terrain_following.filter`), and the replicates take them
+from its posterior, each its own on the general path, the posterior mean on the structure path,
+so that every row of a structure batch shares every state but the navigation states (the filter
+and its samplers build them so).  **Disturbances** ``v`` ``(N, 3)``: position perturbations (north, east, up,
 ft) ~ N(0, position_noise_var_ft2) added at the control instants ``t_k + 0.32 i``, ``i = 1..N``.
 **Controls** ``u`` ``(N, 4)`` = [throttle 0-1, elevator, aileron, rudder deg] (sample-and-hold,
 Stevens-Lewis limits), commands to the same first-order rate-limited actuators the plant uses.
 
 **Rollout**: per RK4 step of ``dt_s`` (0.02 s): actuators advance with the held command
 (``actuator_step``), then one classical RK4 step of the Stevens-Lewis derivative with the surfaces
-at their new positions (16 steps per 0.32 s interval).  The aileron and rudder deflections are
-multiplied by the calibration factors (control power of the stock f16; 1 for f16sl).
+at their new positions and the row's mismatch biases (16 steps per 0.32 s interval).  The aileron
+and rudder deflections are multiplied by the row's control-power factors.
 
 **Two replicate evaluations** (``model.replicates``):
 
@@ -74,7 +81,12 @@ N_SURFACES = 3
 SURFACES = np.array([ACT_ELEVATOR, ACT_AILERON, ACT_RUDDER])
 T_S = 16
 H_ATM = 17
-NX_TF = 18
+#: the mismatch parameters of the state, in this order (units in the names)
+MISMATCH_NAMES = ("axial_accel_fps2", "lift_accel_fps2", "pitch_accel_radps2", "aileron_power",
+                  "rudder_power")
+AXIAL_ACCEL, LIFT_ACCEL, PITCH_ACCEL, AILERON_POWER, RUDDER_POWER = range(18, 23)
+MISMATCH = np.arange(AXIAL_ACCEL, RUDDER_POWER + 1)
+NX_TF = 23
 NAV = np.array([sl.PN, sl.PE, sl.H])
 M_PER_FT = 0.3048
 MEMO_SLOTS = 2
@@ -93,15 +105,13 @@ class Actuators(NamedTuple):
 
 class RolloutParams(NamedTuple):
     """The planner's model: RK4 step ``dt_s`` s, ``steps`` per control interval, ``structure``
-    (replicates = 'structure'), ``frozen_atmosphere``, the aileron / rudder control-power factors,
-    ``g_fps2``, the Stevens-Lewis ``model`` vector ``(sl.MODEL_SIZE,)`` and the ``actuators``."""
+    (replicates = 'structure'), ``frozen_atmosphere``, ``g_fps2``, the Stevens-Lewis ``model``
+    vector ``(sl.MODEL_SIZE,)`` and the ``actuators`` (the mismatch parameters are in the state)."""
 
     dt_s: float
     steps: int
     structure: bool
     frozen_atmosphere: bool
-    aileron_scale: float
-    rudder_scale: float
     g_fps2: float
     model: np.ndarray
     actuators: Actuators
@@ -172,7 +182,6 @@ def pack_params(config: TFConfig, terrain, ref_east_m: np.ndarray, ref_north_m: 
     seconds from its start (metres in the terrain CRS); ``origin_*`` the frame origin."""
     m, r = config.model, config.reward
     z, x0, y0, dx, dy = terrain.grid_args()
-    scale = aircraft == "f16" and m.calibrate
     ref = Reference(float(ref_dt_s), *(np.array(a, dtype=np.float64)
                                        for a in (ref_east_m, ref_north_m, ref_alt_m)))
     if not ref.east_m.ndim == 1 or not ref.east_m.shape == ref.north_m.shape == ref.alt_m.shape \
@@ -183,8 +192,7 @@ def pack_params(config: TFConfig, terrain, ref_east_m: np.ndarray, ref_north_m: 
         rollout=RolloutParams(
             dt_s=float(m.dt_s), steps=int(m.steps_per_control),
             structure=m.replicates == "structure", frozen_atmosphere=m.atmosphere == "frozen",
-            aileron_scale=float(m.f16_aileron_scale) if scale else 1.0,
-            rudder_scale=float(m.f16_rudder_scale) if scale else 1.0, g_fps2=float(sl.G_FPS2),
+            g_fps2=float(sl.G_FPS2),
             model=np.array(sl.model_vector(xcg=m.xcg)),
             actuators=Actuators(actuators.tau_s_array(), actuators.rate_array(),
                                 actuators.lo_array(), actuators.hi_array())),
@@ -197,6 +205,30 @@ def pack_params(config: TFConfig, terrain, ref_east_m: np.ndarray, ref_north_m: 
         terrain=DemGrid(np.ascontiguousarray(z, dtype=np.float64), float(x0), float(y0),
                         float(dx), float(dy)),
         reference=ref, origin_east_m=float(origin_east_m), origin_north_m=float(origin_north_m))
+
+
+def planner_state(x_sl: np.ndarray, surfaces_deg: np.ndarray, t_s: float,
+                  mismatch: np.ndarray) -> np.ndarray:
+    """One state row ``(NX_TF,)`` from its parts (module docstring): the Stevens-Lewis state
+    ``x_sl`` (NX_SL,), the elevator/aileron/rudder actuator positions ``surfaces_deg`` (3,), the
+    time ``t_s`` since the reference start and the ``mismatch`` parameters (5,); the atmosphere
+    altitude is ``x_sl``'s."""
+    x = np.empty(NX_TF)
+    x[:NX_SL] = x_sl
+    x[SURFACES] = surfaces_deg
+    x[T_S] = t_s
+    x[H_ATM] = x_sl[sl.H]
+    x[MISMATCH] = mismatch
+    return x
+
+
+def mismatch_prior_mean(config: TFConfig, aircraft: str) -> np.ndarray:
+    """``(5,)`` prior means of the mismatch parameters (MISMATCH_NAMES): no biases; the stock
+    f16's calibrated aileron/rudder control power (``model.calibrate``) or the book's (1)."""
+    m = config.model
+    scale = aircraft == "f16" and m.calibrate
+    return np.array([0.0, 0.0, 0.0, m.f16_aileron_scale if scale else 1.0,
+                     m.f16_rudder_scale if scale else 1.0])
 
 
 class RolloutMemo(NamedTuple):
@@ -247,7 +279,8 @@ def rollout(x_init, v_row, add_noise, u, ro, states, nz, surfaces):
     there into ``nz`` (N,) and the final actuator positions into ``surfaces`` (N_SURFACES,).
     """
     model, act = ro.model, ro.actuators
-    dt, steps, ail, rud = ro.dt_s, ro.steps, ro.aileron_scale, ro.rudder_scale
+    dt, steps, ail, rud = ro.dt_s, ro.steps, x_init[AILERON_POWER], x_init[RUDDER_POWER]
+    bias = x_init[AXIAL_ACCEL:PITCH_ACCEL + 1].copy()
     h_atm = x_init[H_ATM] if ro.frozen_atmosphere else np.nan
     x = x_init[:NX_SL].copy()
     pos = np.empty((1, sl.NU))
@@ -267,14 +300,14 @@ def rollout(x_init, v_row, add_noise, u, ro, states, nz, surfaces):
             ue[sl.ELEVATOR] = pos[0, sl.ELEVATOR]
             ue[sl.AILERON] = pos[0, sl.AILERON] * ail
             ue[sl.RUDDER] = pos[0, sl.RUDDER] * rud
-            sl.rk4_step(x, ue, model, dt, x, work, h_atm)
+            sl.rk4_step(x, ue, model, dt, x, work, h_atm, bias)
         if add_noise:
             x[sl.PN] += v_row[i, 0]
             x[sl.PE] += v_row[i, 1]
             x[sl.H] += v_row[i, 2]
         for j in range(NX_SL):
             states[i, j] = x[j]
-        sl.xdot_row(x, ue, model, xd, h_atm)
+        sl.xdot_row(x, ue, model, xd, h_atm, bias)
         nz[i] = load_factor(x, xd, ro.g_fps2)
     for j in range(N_SURFACES):
         surfaces[j] = pos[0, sl.ELEVATOR + j]
@@ -435,10 +468,11 @@ def tf_log_reward(x0, v, u, params, memo, out):
 
 
 @njit(cache=True)
-def predict_batch(x, u, params, out):
+def predict_batch(x, u, params, per_row, out):
     """The deterministic transition of a batch over one control interval: ``x`` (B, NX_TF),
     ``u`` (4,) -> ``out`` (B, NX_TF) (no noise; time advanced; structure or general as the
-    params say, like :func:`tf_log_reward`)."""
+    params say, like :func:`tf_log_reward`; ``per_row``: one rollout per row whatever the params
+    say, for rows that differ in more than the navigation states)."""
     nb = x.shape[0]
     if nb == 0:
         return
@@ -451,7 +485,7 @@ def predict_batch(x, u, params, out):
     surf = np.empty(N_SURFACES)
     dtc = ro.dt_s * ro.steps
     v0 = np.zeros((1, 3))
-    if ro.structure:
+    if ro.structure and not per_row:
         xn = _shared_states(x[0])
         rollout(xn, v0, False, u1, ro, states, nz, surf)
         for b in range(nb):
@@ -505,11 +539,12 @@ class TerrainFollowingProblem:
         """``(n, N, 3)`` position perturbations (north, east, up, ft)."""
         return self._sd_ft * rng.standard_normal((n, self.horizon, 3))
 
-    def predict(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """Deterministic one-interval transition of ``x`` (B, NX_TF) under ``u`` (4,)."""
+    def predict(self, x: np.ndarray, u: np.ndarray, per_row: bool = False) -> np.ndarray:
+        """Deterministic one-interval transition of ``x`` (B, NX_TF) under ``u`` (4,);
+        ``per_row`` as in :func:`predict_batch`."""
         x = np.ascontiguousarray(x, dtype=np.float64)
         out = np.empty_like(x)
-        predict_batch(x, np.ascontiguousarray(u, dtype=np.float64), self.params, out)
+        predict_batch(x, np.ascontiguousarray(u, dtype=np.float64), self.params, per_row, out)
         return out
 
     def reference_at(self, t_s: float) -> np.ndarray:
