@@ -1,11 +1,27 @@
-"""Figures 5 and 6 of the paper for a flown terrain-following run (:class:`~ppc_flight.terrain_following.flight.Flight`).
+"""Figures 5 and 6 of the paper for a flown terrain-following run
+(:class:`~ppc_flight.terrain_following.flight.Flight`), and the online model-mismatch estimates.
 
 * ``figure5(path, flight, reference, terrain)``: top, the terrain elevation under the reference
-  (grey), the reference altitude and the aircraft's altitude (black x at the control instants)
-  against the distance along the reference; bottom, reference height minus aircraft height.
-* ``figure6(path, flight, reference, terrain, corridor_m)``: top, a contour map with the corridor
-  (dashed: the straight line A-B +- ``corridor_m``), the reference and the actual ground track;
-  bottom, the horizontal distance to the reference against time.
+  (grey, filled from the axis bottom), the reference altitude and the aircraft's altitude (black x
+  at the control instants) against the distance along the reference, all up to the flown distance
+  (the title gives the flown and the whole time and length); bottom, reference height minus
+  aircraft height.
+* ``figure6(path, flight, reference, terrain, corridor_m)``: top left, a map zoomed to the flown
+  part (a square around it, 15 % margin, cut to the DEM): elevation bands with labelled contours
+  (up to 120 DEM cells across), the corridor (dashed: the straight line A-B +- ``corridor_m``),
+  the reference (thick, translucent blue; dotted and labelled "reference (not flown)" past the
+  flown time) and the ground track on top of it (thin black, x at the control instants); top
+  right, the whole route (elevation bands, corridor, reference) with the flown part (red) and the
+  zoom window marked, and the elevation colour bar (m) for both maps; bottom, the horizontal
+  distance to the reference against time.
+* ``figure_mismatch(path, flight, names, labels)``: one panel per estimated parameter ``name``:
+  the filter's posterior mean (step column ``est_<name>``) +- 2 standard deviations
+  (``sd_<name>``) against time, y label ``labels[i]`` (with units).
+
+Each function writes the PNG at ``path`` (120 dpi; the maps are filled bands, not images, to keep
+Figure 6 near 200-250 KB on the Jacksboro route) and returns the (closed) figure for inspection;
+the axes carry labels (``Axes.get_label()``): ``"profile"``, ``"height_error"``, ``"map"``,
+``"route"``, ``"horizontal_error"``, and the parameter names.
 """
 
 from __future__ import annotations
@@ -15,9 +31,27 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.cm import ScalarMappable  # noqa: E402
+from matplotlib.colors import ListedColormap, Normalize  # noqa: E402
+from matplotlib.patches import Rectangle  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
+from ppc_flight.errors import PPCInputError  # noqa: E402
 from ppc_flight.terrain_following.problem import M_PER_FT  # noqa: E402
 from ppc_flight.util.io import write_figure_atomic  # noqa: E402
+
+DPI = 120
+
+#: matplotlib's 'terrain' without its sea blues, so that the blue reference stands out
+_ELEVATION_CMAP = ListedColormap(plt.get_cmap("terrain")(np.linspace(0.25, 1.0, 256)))
+
+#: zoom window margin around the flown part: this fraction of its larger side, at least _ZOOM_MIN_M
+_ZOOM_MARGIN = 0.15
+_ZOOM_MIN_M = 300.0
+
+#: the zoom draws labelled contours over its bands when it spans at most this many DEM cells (a
+#: wider window, e.g. a whole route's, would be all contour lines and double the PNG's size)
+_CONTOUR_MAX_CELLS = 120
 
 
 def _flown(flight):
@@ -27,58 +61,186 @@ def _flown(flight):
     return t, e, n, flight.column("h_ft") * M_PER_FT
 
 
-def figure5(path, flight, reference, terrain) -> None:
+def _reference_between(reference, t0: float, t1: float):
+    """The reference's (s, east, north, alt) (m) from time ``t0`` to ``t1``, both ends included."""
+    inside = reference.t_s[(reference.t_s > t0) & (reference.t_s < t1)]
+    t = np.concatenate([[t0], inside, [t1]])
+    return tuple(np.interp(t, reference.t_s, a)
+                 for a in (reference.s_m, reference.east_m, reference.north_m, reference.alt_m))
+
+
+def _control_rows(flight, t):
+    """Indices into the plant log ``t`` at the control instants."""
+    rows = np.searchsorted(t, flight.step_column("t_s"))
+    return rows[rows < t.size]
+
+
+def _save(fig, path):
+    write_figure_atomic(fig, path, dpi=DPI)
+    plt.close(fig)
+    return fig
+
+
+def figure5(path, flight, reference, terrain):
     t, _, _, alt = _flown(flight)
     t_end = min(float(t[-1]), reference.duration_s)
-    keep = reference.t_s <= t_end + 5.0
-    s_ref = reference.s_m[keep] / 1000.0
-    s_log = np.interp(np.clip(t, 0.0, reference.duration_s), reference.t_s, reference.s_m) / 1000.0
-    ground = terrain.elevation_m(reference.east_m[keep], reference.north_m[keep])
-    steps = np.searchsorted(t, flight.step_column("t_s"))
-    steps = steps[steps < t.size]
+    s_ref, e_ref, n_ref, alt_ref = _reference_between(reference, 0.0, t_end)
+    ground = terrain.elevation_m(e_ref, n_ref)
+    s_log = np.interp(np.clip(t, 0.0, reference.duration_s), reference.t_s, reference.s_m)
+    steps = _control_rows(flight, t)
+    lo = float(np.nanmin(np.concatenate([ground, alt])))
+    hi = float(np.nanmax(np.concatenate([alt_ref, alt])))
+    pad = max(0.08 * (hi - lo), 5.0)
+    bottom = lo - pad
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True,
                                  gridspec_kw={"height_ratios": [2, 1]})
-    a1.fill_between(s_ref, np.nanmin(ground) - 50.0, ground, color="0.8", label="terrain under reference")
-    a1.plot(s_ref, reference.alt_m[keep], color="tab:blue", lw=1.2, label="reference")
-    a1.plot(s_log[steps], alt[steps], "kx", ms=3, label="aircraft")
+    a1.set_label("profile")
+    a2.set_label("height_error")
+    a1.fill_between(s_ref / 1000.0, bottom, ground, color="0.8", lw=0,
+                    label="terrain under the reference")
+    a1.plot(s_ref / 1000.0, alt_ref, color="tab:blue", lw=1.2, label="reference")
+    a1.plot(s_log[steps] / 1000.0, alt[steps], "kx", ms=3, label="aircraft")
+    a1.set_ylim(bottom, hi + pad)
+    a1.set_xlim(0.0, s_ref[-1] / 1000.0)
     a1.set_ylabel("altitude (m)")
     a1.legend(loc="upper right", fontsize=8)
-    a1.set_title(f"terrain following: {flight.status}, {t[-1]:.1f} s flown")
-    dv = flight.column("ref_alt_m") - alt
-    a2.plot(s_log, dv, color="k", lw=0.8)
+    a1.set_title(f"terrain following: {flight.status}, {t_end:.1f} of {reference.duration_s:.1f} s "
+                 f"flown ({s_ref[-1] / 1000.0:.2f} of {reference.length_m / 1000.0:.2f} km)")
+    a2.plot(s_log / 1000.0, flight.column("ref_alt_m") - alt, color="k", lw=0.8)
     a2.axhline(0.0, color="0.6", lw=0.6)
     a2.set_xlabel("distance along the reference (km)")
     a2.set_ylabel("ref - actual height (m)")
     fig.tight_layout()
-    write_figure_atomic(fig, path, dpi=120)
-    plt.close(fig)
+    return _save(fig, path)
 
 
-def figure6(path, flight, reference, terrain, corridor_m: float) -> None:
-    t, e, n, _ = _flown(flight)
+def _zoom_window(e, n, terrain):
+    """``(e_lo, e_hi, n_lo, n_hi)`` (m): a square around the points with the zoom margin, cut to
+    the terrain's extent."""
+    half = 0.5 * max(np.ptp(e), np.ptp(n))
+    half += max(2.0 * _ZOOM_MARGIN * half, _ZOOM_MIN_M)
+    ce, cn = 0.5 * (e.min() + e.max()), 0.5 * (n.min() + n.max())
+    e_lo, e_hi, n_lo, n_hi = terrain.extent_m
+    return (max(ce - half, e_lo), min(ce + half, e_hi), max(cn - half, n_lo), min(cn + half, n_hi))
+
+
+def _elevation(ax, terrain, norm, window=None) -> None:
+    """Filled elevation bands of the cells in ``window`` (m; None = all: 16 bands), or, with a
+    window, 12 bands over its own range and, up to ``_CONTOUR_MAX_CELLS`` across, their labelled
+    contours; rasterized.  (Bands, not an image: a DEM as an image is most of a PNG's size.)"""
+    z, e_ax, n_ax = terrain.elevation, terrain.east_axis_m, terrain.north_axis_m
+    if window is not None:
+        ie = (e_ax >= window[0] - terrain.dx_m) & (e_ax <= window[1] + terrain.dx_m)
+        jn = (n_ax >= window[2] - terrain.dy_m) & (n_ax <= window[3] + terrain.dy_m)
+        z, e_ax, n_ax = z[np.ix_(jn, ie)], e_ax[ie], n_ax[jn]
+    if z.shape[0] < 2 or z.shape[1] < 2 or not np.nanmax(z) > np.nanmin(z):
+        return
+    levels = MaxNLocator(16 if window is None else 12).tick_values(np.nanmin(z), np.nanmax(z))
+    bands = ax.contourf(e_ax / 1000.0, n_ax / 1000.0, z, levels=levels, cmap=_ELEVATION_CMAP,
+                        norm=norm, antialiased=False, zorder=0)
+    bands.set_rasterized(True)
+    if window is not None and max(z.shape) <= _CONTOUR_MAX_CELLS:
+        lines = ax.contour(e_ax / 1000.0, n_ax / 1000.0, z, levels=levels, colors="0.45",
+                           linewidths=0.4, antialiased=False, zorder=1)
+        lines.set_rasterized(True)
+        ax.clabel(lines, fontsize=6, fmt="%.0f")
+
+
+def _corridor(ax, reference, corridor_m: float, label=None):
     a = np.array([reference.east_m[0], reference.north_m[0]])
     b = np.array([reference.east_m[-1], reference.north_m[-1]])
     d = (b - a) / np.linalg.norm(b - a)
     side = np.array([-d[1], d[0]]) * corridor_m
-    e_ax, n_ax = terrain.east_axis_m, terrain.north_axis_m
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 10), gridspec_kw={"height_ratios": [3, 1]})
-    cs = a1.contour(e_ax / 1000.0, n_ax / 1000.0, terrain.elevation, levels=15, cmap="terrain",
-                    linewidths=0.6)
-    a1.clabel(cs, fontsize=6, fmt="%.0f")
     for s in (-1.0, 1.0):
         p, q = (a + s * side) / 1000.0, (b + s * side) / 1000.0
-        a1.plot([p[0], q[0]], [p[1], q[1]], "k--", lw=0.8)
-    a1.plot(reference.east_m / 1000.0, reference.north_m / 1000.0, color="tab:blue", lw=1.0,
-            label="reference")
-    a1.plot(e / 1000.0, n / 1000.0, color="k", lw=1.6, label="aircraft")
-    a1.set_aspect("equal")
-    a1.set_xlabel("east (km)")
-    a1.set_ylabel("north (km)")
-    a1.legend(loc="upper right", fontsize=8)
+        ax.plot([p[0], q[0]], [p[1], q[1]], "k--", lw=0.8, zorder=2, label=label)
+        label = None
+
+
+def figure6(path, flight, reference, terrain, corridor_m: float):
+    t, e, n, _ = _flown(flight)
+    t_end = min(float(t[-1]), reference.duration_s)
+    _, e_ref, n_ref, _ = _reference_between(reference, 0.0, t_end)
+    window = _zoom_window(np.concatenate([e, e_ref]), np.concatenate([n, n_ref]), terrain)
+    steps = _control_rows(flight, t)
+    norm = Normalize(float(np.nanmin(terrain.elevation)), float(np.nanmax(terrain.elevation)))
+    fig = plt.figure(figsize=(11, 9))
+    grid = fig.add_gridspec(2, 2, height_ratios=[2.2, 1], width_ratios=[1.6, 1], left=0.08,
+                            right=0.96, bottom=0.06, top=0.96, wspace=0.2, hspace=0.2)
+    zoom, route = fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[0, 1])
+    a2 = fig.add_subplot(grid[1, :])
+    zoom.set_label("map")
+    route.set_label("route")
+    a2.set_label("horizontal_error")
+
+    _elevation(zoom, terrain, norm, window)
+    _corridor(zoom, reference, corridor_m)
+    _, e_rest, n_rest, _ = _reference_between(reference, t_end, reference.duration_s)
+    zoom.plot(e_rest / 1000.0, n_rest / 1000.0, color="tab:blue", lw=1.0, ls=":", zorder=3,
+              label="reference (not flown)")
+    zoom.plot(e_ref / 1000.0, n_ref / 1000.0, color="tab:blue", lw=3.0, alpha=0.7, zorder=3,
+              label="reference")
+    zoom.plot(e / 1000.0, n / 1000.0, color="k", lw=0.8, zorder=4)
+    zoom.plot(e[steps] / 1000.0, n[steps] / 1000.0, "kx", ms=4, mew=0.8, zorder=4,
+              label="aircraft (x: control instants)")
+    zoom.set_xlim(window[0] / 1000.0, window[1] / 1000.0)
+    zoom.set_ylim(window[2] / 1000.0, window[3] / 1000.0)
+    zoom.set_aspect("equal")
+    zoom.set_xlabel("east (km)")
+    zoom.set_ylabel("north (km)")
+    zoom.set_title(f"flown part: {flight.status}, {t_end:.1f} of {reference.duration_s:.1f} s",
+                   fontsize=10)
+    zoom.legend(loc="best", fontsize=7, framealpha=0.85)
+
+    _elevation(route, terrain, norm)
+    _corridor(route, reference, corridor_m, f"corridor (A-B +- {corridor_m / 1000.0:g} km)")
+    route.plot(reference.east_m / 1000.0, reference.north_m / 1000.0, color="tab:blue", lw=0.8,
+               zorder=3, label="reference")
+    route.plot(e / 1000.0, n / 1000.0, color="tab:red", lw=2.5, zorder=4, label="flown")
+    route.add_patch(Rectangle((window[0] / 1000.0, window[2] / 1000.0),
+                              (window[1] - window[0]) / 1000.0, (window[3] - window[2]) / 1000.0,
+                              fill=False, ec="tab:red", lw=0.8, zorder=5, label="zoom window"))
+    route.set_aspect("equal")
+    route.set_xlabel("east (km)")
+    route.set_title("whole route", fontsize=10)
+    route.legend(loc="upper right", fontsize=7, framealpha=0.85)
+    fig.colorbar(ScalarMappable(norm, _ELEVATION_CMAP), ax=route, shrink=0.8,
+                 label="elevation (m)")
+
     dh, _ = flight.deviations()
     a2.plot(t, dh, color="k", lw=0.8)
     a2.set_xlabel("time (s)")
     a2.set_ylabel("horizontal distance to reference (m)")
+    return _save(fig, path)
+
+
+def figure_mismatch(path, flight, names, labels):
+    """For each ``names[i]``, a panel of the posterior mean +- 2 sd against time (step columns
+    ``est_<name>``, ``sd_<name>``, ``t_s`` of ``flight.step_column``), y label ``labels[i]``.
+    A missing column is a PPCInputError naming it."""
+    names, labels = tuple(names), tuple(labels)
+    if not names or len(names) != len(labels):
+        raise PPCInputError(f"figure_mismatch needs one label per name, at least one: got "
+                            f"{len(names)} names and {len(labels)} labels")
+    columns = {}
+    for key in ("t_s",) + tuple(f"{p}_{name}" for name in names for p in ("est", "sd")):
+        try:
+            columns[key] = np.asarray(flight.step_column(key), dtype=np.float64)
+        except (KeyError, ValueError, IndexError):
+            raise PPCInputError(f"figure_mismatch: the flight has no step column {key!r} (was "
+                                f"the filter estimating it?)") from None
+    t = columns["t_s"]
+    fig, axes = plt.subplots(len(names), 1, figsize=(9, 1.0 + 2.2 * len(names)), sharex=True,
+                             squeeze=False)
+    for ax, name, label in zip(axes[:, 0], names, labels):
+        mean, sd = columns[f"est_{name}"], columns[f"sd_{name}"]
+        ax.set_label(name)
+        ax.fill_between(t, mean - 2.0 * sd, mean + 2.0 * sd, color="tab:blue", alpha=0.25, lw=0,
+                        label="+- 2 sd")
+        ax.plot(t, mean, color="tab:blue", lw=1.0, label="posterior mean")
+        ax.set_ylabel(label)
+    axes[0, 0].set_title("online model-mismatch estimates (filter posterior)")
+    axes[0, 0].legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("time (s)")
     fig.tight_layout()
-    write_figure_atomic(fig, path, dpi=120)
-    plt.close(fig)
+    return _save(fig, path)
