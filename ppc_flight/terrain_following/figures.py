@@ -201,6 +201,8 @@ def figure6(path, flight, reference, terrain, corridor_m: float):
                               (window[1] - window[0]) / 1000.0, (window[3] - window[2]) / 1000.0,
                               fill=False, ec="tab:red", lw=0.8, zorder=5, label="zoom window"))
     route.set_aspect("equal")
+    for ax in (zoom, route):  # fewer east ticks: their labels are long (km of UTM easting)
+        ax.xaxis.set_major_locator(MaxNLocator(5))
     route.set_xlabel("east (km)")
     route.set_title("whole route", fontsize=10)
     route.legend(loc="upper right", fontsize=7, framealpha=0.85)
