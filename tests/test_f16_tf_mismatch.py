@@ -4,8 +4,9 @@ filter recovers known constant biases injected into a simulated plant, and estim
 The simulated plant is the planner's own model with the injected parameters (so the innovation
 scales can be small: the test's, not the shipped ones, which also cover the stock f16's
 unmodelled dynamics), flown with gentle control excitation for 40 control intervals (12.8 s).
-Tolerances: about 3x the worst error over seeds 0-1 (measured: axial 0.08 ft/s^2, lift
-0.14 ft/s^2, pitch 0.002 rad/s^2).
+Tolerances: several times the errors measured (axial < 0.001 ft/s^2, lift 0.035 ft/s^2, pitch
+0.004 rad/s^2 after 40 intervals); the lift bias and its slope in alpha are confounded on a
+straight flight (their posterior sds stay ~1/4 of the prior's), which the sd check allows.
 """
 
 import math
@@ -17,17 +18,20 @@ import pytest
 from ppc_flight.aircraft import stevens_lewis as sl
 from ppc_flight.core.filter import ParticleFilter
 from ppc_flight.terrain_following.config import InnovationScales
-from ppc_flight.terrain_following.filter import (OptimalProposal, ReplicateSource,
+from ppc_flight.terrain_following.filter import (OptimalProposal, ReplicateSource, TFFilter,
                                                  mismatch_moments, state_space)
-from ppc_flight.terrain_following.problem import AXIAL_ACCEL, MISMATCH, NAV, PITCH_ACCEL
+from ppc_flight.terrain_following.problem import MISMATCH, MISMATCH_NAMES, NAV
 from f16_tf_cases import flat_terrain, small_config, straight_problem
 
 #: tolerances on (axial ft/s^2, lift ft/s^2, pitch rad/s^2) after 40 intervals
-TOLERANCE = np.array([0.3, 0.5, 0.01])
-BIASES = slice(AXIAL_ACCEL - MISMATCH[0], PITCH_ACCEL - MISMATCH[0] + 1)
+TOLERANCE = np.array([0.1, 0.3, 0.01])
+#: the injected parameters: axial and lift specific-force biases, pitching-acceleration bias
+INJECTED = [MISMATCH_NAMES.index(n) for n in ("axial_accel_fps2", "lift_accel_fps2",
+                                               "pitch_accel_radps2")]
+BIASES = np.array(INJECTED)
 
 
-def _filtered(true_biases, seed=0, n_particles=300, steps=40):
+def _filtered(true_biases, seed=0, n_particles=50, steps=40):
     cfg = small_config()
     cfg = replace(cfg, mismatch=replace(cfg.mismatch, innovation=InnovationScales(
         vt_fps=0.1, alpha_deg=0.02, beta_deg=0.02, p_dps=0.2, q_dps=0.1, r_dps=0.05)))
@@ -44,7 +48,7 @@ def _filtered(true_biases, seed=0, n_particles=300, steps=40):
 
     y = observe(x)
     model = state_space(problem, y, "f16sl")
-    pf = ParticleFilter(model, n_particles, proposal=OptimalProposal(model))
+    pf = TFFilter(ParticleFilter(model, n_particles, proposal=OptimalProposal(model)))
     post = pf.initialise(y, rng_pf)
     for k in range(steps):
         u = u_trim.copy()
@@ -65,8 +69,8 @@ def test_filter_recovers_injected_biases(biases):
     mean, sd = mismatch_moments(post)
     err = np.abs(mean[BIASES] - np.array(biases))
     assert np.all(err < TOLERANCE), (mean, sd)
-    assert np.all(sd[BIASES] < TOLERANCE)           # and it knows it
-    assert np.all(sd[BIASES] < np.array([p.prior_sd for p in model.problem.config.mismatch.parameters()])[BIASES] / 3)
+    prior_sd = np.array([p.prior_sd for p in model.problem.config.mismatch.parameters()])
+    assert np.all(sd[BIASES] < prior_sd[BIASES] / 3)    # and it knows it
 
 
 def test_structure_replicates_plan_with_the_posterior_mean_and_general_ones_sample():

@@ -262,10 +262,14 @@ def xdot_row(x, u, model, out, h_atm=np.nan, bias=None):
     """State derivative of one row: ``x`` (13,), ``u`` (4,), ``model`` from :func:`model_vector`;
     writes ``out`` (13,) (which may not alias ``x``).  ``h_atm`` (ft), if given, replaces the
     altitude in the atmosphere and the engine (the only places h enters; NaN: ``x``'s own).
-    ``bias`` (3,), if given, adds unmodelled accelerations: ``bias[0]`` to ``udot`` (body-x
-    specific force, ft/s^2: thrust minus drag), ``bias[1]`` to ``-wdot`` (body-z specific force
-    upward, ft/s^2: lift) and ``bias[2]`` to ``qdot`` (pitching acceleration, rad/s^2); they enter
-    VTdot, alphadot, betadot through the force equations.  Callable from other numba kernels."""
+    ``bias`` (7,), if given, corrects the model by unmodelled terms: ``bias[0]`` is added to
+    ``udot`` (body-x specific force, ft/s^2: thrust minus drag), ``bias[1] + bias[2] alpha`` to
+    ``-wdot`` (upward body-z specific force, ft/s^2, and its slope per rad of alpha: lift),
+    ``bias[3] + bias[4] alpha`` to ``qdot`` (pitching acceleration rad/s^2 and its slope per rad
+    of alpha: pitch stiffness), the engine's power rate is multiplied by ``exp(bias[5])`` (spool
+    speed) and ``bias[6] p`` is added to ``pdot`` (roll damping, 1/s); the forces enter VTdot,
+    alphadot, betadot through the force equations.
+    Callable from other numba kernels."""
     vt = x[VT]
     alpha = x[ALPHA] * 57.29577951308232
     beta = x[BETA] * 57.29577951308232
@@ -289,6 +293,8 @@ def xdot_row(x, u, model, out, h_atm=np.nan, bias=None):
 
     mach, qbar = air_data(vt, alt)
     out[POW] = power_rate(x[POW], tgear(u[THROTTLE]))
+    if bias is not None:
+        out[POW] *= math.exp(bias[5])
     thr = thrust(x[POW], alt, mach, model)
 
     # aerodynamic coefficients: one alpha cell for every table
@@ -348,7 +354,7 @@ def xdot_row(x, u, model, out, h_atm=np.nan, bias=None):
     wdot = q * uu - p * vv + gcth * cph + rm * qs * czt
     if bias is not None:
         udot += bias[0]
-        wdot -= bias[1]
+        wdot -= bias[1] + bias[2] * x[ALPHA]
     dum = uu * uu + ww * ww
     vtdot = (uu * udot + vv * vdot + ww * wdot) / vt
     out[VT] = vtdot
@@ -373,9 +379,11 @@ def xdot_row(x, u, model, out, h_atm=np.nan, bias=None):
     c8 = model[_C1 + 7]
     c9 = model[_C1 + 8]
     out[P] = (c2 * p + c1 * r + c4 * he) * q + qsb * (c3 * clt + c4 * cnt)
+    if bias is not None:
+        out[P] += bias[6] * p
     out[Q] = (c5 * p - c7 * he) * r + c6 * (r * r - p * p) + qs * cbar * c7 * cmt
     if bias is not None:
-        out[Q] += bias[2]
+        out[Q] += bias[3] + bias[4] * x[ALPHA]
     out[R] = (c8 * p - c2 * r + c9 * he) * q + qsb * (c4 * clt + c9 * cnt)
 
     # navigation (north, east, altitude up)

@@ -10,7 +10,8 @@ atomically):
 * ``flight_log.npz``: ``plant_log`` (every JSBSim step, columns ``plant_columns``), ``steps`` (every
   control step: observation, estimate, control, reference, deviations, planner diagnostics;
   columns ``step_columns``), ``ref_at_log`` (reference east/north/alt at the plant steps);
-* ``fig5_profile.png`` and ``fig6_map.png`` (the paper's Figures 5 and 6).
+* ``fig5_profile.png`` and ``fig6_map.png`` (the paper's Figures 5 and 6), and
+  ``fig_mismatch.png``: the filter's estimates of the model mismatch (mean +- 2 sd) against time.
 """
 
 from __future__ import annotations
@@ -77,7 +78,8 @@ def run(args: argparse.Namespace) -> int:
 
     from ppc_flight.aircraft.jsbsim_plant import LOG_COLUMNS, PlantConfig
     from ppc_flight.terrain.route import route_reference
-    from ppc_flight.terrain_following.figures import figure5, figure6
+    from ppc_flight.terrain_following.figures import figure5, figure6, figure_mismatch
+    from ppc_flight.terrain_following.problem import MISMATCH_LABELS, MISMATCH_NAMES
     from ppc_flight.terrain_following.flight import STEP_COLUMNS, fly
     from ppc_flight.util.io import atomic_file, output_folder, write_json_atomic
     from ppc_flight.util.validation import to_dict
@@ -102,9 +104,11 @@ def run(args: argparse.Namespace) -> int:
                             config=json.dumps(to_dict(cfg)))
     figure5(out / "fig5_profile.png", flight, route.reference, route.terrain)
     figure6(out / "fig6_map.png", flight, route.reference, route.terrain, route.config.corridor_m)
+    figure_mismatch(out / "fig_mismatch.png", flight, MISMATCH_NAMES, MISMATCH_LABELS)
     print(f"fly: {summary['status']} after {summary['duration_s']:.1f} s; max deviation "
           f"{summary['max_horizontal_dev_m']:.1f} m horizontal, {summary['max_vertical_dev_m']:.1f} m "
           f"vertical; min AGL {summary['min_agl_m']:.1f} m; max nz {summary['max_load_factor']:.2f} g; "
           f"compute {summary['compute_s']:.1f} s (x{summary['realtime_factor']:.1f} real time); "
-          f"wrote {out}/summary.json, flight_log.npz, fig5_profile.png, fig6_map.png")
+          f"wrote {out}/summary.json, flight_log.npz, fig5_profile.png, fig6_map.png, "
+          f"fig_mismatch.png")
     return 0

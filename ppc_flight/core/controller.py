@@ -115,12 +115,18 @@ class RecedingHorizonController:
     @classmethod
     def from_config(cls, config: PlannerConfig, model: StateSpaceModel, problem: HorizonProblem,
                     evaluator, u_init: np.ndarray, *, proposal: Proposal | None = None,
-                    replicates: ReplicateHook | None = None) -> "RecedingHorizonController":
+                    replicates: ReplicateHook | None = None,
+                    wrap_filter: Callable[[ParticleFilter], Any] | None = None
+                    ) -> "RecedingHorizonController":
         """PPC over ``model`` (filter) and ``problem`` (planner) with the settings of ``config``;
         ``evaluator`` runs the replicate rewards (``config.make_evaluator(problem)``), ``proposal``
-        is the filter's importance density (default: bootstrap)."""
+        is the filter's importance density (default: bootstrap); ``wrap_filter`` turns the particle
+        filter into the one the controller runs (same ``initialise``/``update``/``predictive``/
+        ``model``; e.g. one that also estimates parameters marginally)."""
         pf = ParticleFilter(model, config.particles, resampling=config.resampling,
                             proposal=proposal)
+        if wrap_filter is not None:
+            pf = wrap_filter(pf)
         planners = (SamePlanner(problem, model, config.same, evaluator),
                     SamePlanner(problem, model, config.later_same, evaluator))
         return cls(pf, planners, config.rho_first(), config.rho_later(),

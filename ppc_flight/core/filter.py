@@ -135,14 +135,15 @@ class ParticleFilter:
         return self._weigh(x, log_w, 0.0)
 
     def update(self, state: FilterState, u_prev: np.ndarray, y: np.ndarray,
-               rng: np.random.Generator) -> FilterState:
-        """Steps 1-2: resample (if ESS is low), propagate with the proposal, weigh with ``y_k``."""
+               rng: np.random.Generator, proposal: Proposal | None = None) -> FilterState:
+        """Steps 1-2: resample (if ESS is low), propagate with the proposal (``proposal``, else the
+        filter's), weigh with ``y_k``."""
         if state.ess < self.resample_threshold * self.n_particles:
             idx = self._resample(state.weights, rng)
             x_prev, log_prev = state.particles[idx], np.full(self.n_particles, -np.log(self.n_particles))
         else:
             x_prev, log_prev = state.particles, np.log(state.weights)
-        x, log_inc = self.proposal.sample(x_prev, np.asarray(u_prev, dtype=float), y, rng)
+        x, log_inc = (proposal or self.proposal).sample(x_prev, np.asarray(u_prev, dtype=float), y, rng)
         return self._weigh(x, log_prev + log_inc, state.log_likelihood)
 
     def predictive(self, state: FilterState, u_prev: np.ndarray) -> PredictiveMixture:

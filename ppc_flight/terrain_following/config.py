@@ -93,12 +93,16 @@ class TFModelConfig:
     atmosphere: str = param("live", choices=("live", "frozen"),
                             doc="'live': density/Mach at the rolled-out altitude; 'frozen': at "
                                 "the altitude observed at the start of the horizon")
-    calibrate: bool = param(True, doc="prior mean of the aileron/rudder power: the stock f16's "
-                                      "calibration when the plant is 'f16' (else the book's, 1)")
+    calibrate: bool = param(True, doc="prior mean of the engine spool rate and the aileron/"
+                                      "rudder power: the stock f16's calibration when the plant "
+                                      "is 'f16' (else the book's)")
     f16_aileron_scale: float = param(0.316, lo=0.0, hi=2.0, lo_open=True,
                                      doc="aileron control power of the stock f16 / book")
     f16_rudder_scale: float = param(0.564, lo=0.0, hi=2.0, lo_open=True,
                                     doc="rudder control power of the stock f16 / book")
+    f16_spool_rate_factor: float = param(25.0, lo=0.01, hi=100.0,
+                                         doc="power rate of the stock f16's engine / the book's "
+                                             "(experiments/mismatch_fit.py)")
 
     def __post_init__(self):
         validate(self)
@@ -118,8 +122,8 @@ class MismatchParameter:
     prior_sd^2)`` (the mean of the control powers is the calibration, of the biases 0) and
     ``x_k = x_{k-1} + N(0, walk_sd^2)`` per control interval."""
 
-    prior_sd: float = param(1.0, lo=0.0, hi=100.0, doc="prior standard deviation")
-    walk_sd: float = param(0.01, lo=0.0, hi=10.0, doc="random-walk standard deviation per "
+    prior_sd: float = param(1.0, lo=0.0, hi=1000.0, doc="prior standard deviation")
+    walk_sd: float = param(0.01, lo=0.0, hi=100.0, doc="random-walk standard deviation per "
                                                       "control interval")
 
     def __post_init__(self):
@@ -131,16 +135,16 @@ class InnovationScales:
     """Standard deviations of the unmodelled change of the exactly observed states over one control
     interval (the likelihood of the mismatch parameters, :mod:`~ppc_flight.terrain_following.filter`).
     The defaults are the residuals of the best constant mismatch fitted by least squares to a
-    default flight with the stock f16 (``experiments/mismatch_fit.py``), rounded up: what five
+    default flight with the stock f16 (``experiments/mismatch_fit.py``), rounded up: what nine
     constant parameters cannot explain (chiefly the engine's spool and control-dependent pitch
     and roll errors) is noise to the filter."""
 
-    vt_fps: float = param(3.5, lo=0.0, lo_open=True, doc="airspeed, ft/s")
-    alpha_deg: float = param(0.5, lo=0.0, lo_open=True, doc="angle of attack, deg")
-    beta_deg: float = param(0.2, lo=0.0, lo_open=True, doc="sideslip, deg")
-    p_dps: float = param(4.0, lo=0.0, lo_open=True, doc="roll rate, deg/s")
-    q_dps: float = param(3.0, lo=0.0, lo_open=True, doc="pitch rate, deg/s")
-    r_dps: float = param(1.0, lo=0.0, lo_open=True, doc="yaw rate, deg/s")
+    vt_fps: float = param(2.0, lo=0.0, lo_open=True, doc="airspeed, ft/s")
+    alpha_deg: float = param(0.45, lo=0.0, lo_open=True, doc="angle of attack, deg")
+    beta_deg: float = param(0.15, lo=0.0, lo_open=True, doc="sideslip, deg")
+    p_dps: float = param(2.5, lo=0.0, lo_open=True, doc="roll rate, deg/s")
+    q_dps: float = param(2.0, lo=0.0, lo_open=True, doc="pitch rate, deg/s")
+    r_dps: float = param(0.8, lo=0.0, lo_open=True, doc="yaw rate, deg/s")
 
     def __post_init__(self):
         validate(self)
@@ -149,14 +153,19 @@ class InnovationScales:
 @dataclass(frozen=True)
 class TFMismatchConfig:
     """Online estimation of the plant/model mismatch (DESIGN section 6, "where the stock f16
-    differs"): five slowly varying parameters in the filter's state, estimated from the exactly
-    observed states, sampled by the replicates (:mod:`~ppc_flight.terrain_following.problem`).
-    ``estimate = false`` holds them at their prior means (the fixed calibration)."""
+    differs"): nine slowly varying parameters in the filter's state (``problem.MISMATCH_NAMES``),
+    estimated from the exactly observed states, sampled by the replicates
+    (:mod:`~ppc_flight.terrain_following.filter`).  ``estimate = false`` holds them at their prior
+    means (no correction, the fixed aileron/rudder calibration): the paper's filter."""
 
     estimate: bool = param(True, doc="estimate the mismatch parameters online")
     axial_accel: MismatchParameter = field(default_factory=lambda: MismatchParameter(1.0, 0.05))
     lift_accel: MismatchParameter = field(default_factory=lambda: MismatchParameter(3.0, 0.1))
+    lift_slope: MismatchParameter = field(default_factory=lambda: MismatchParameter(100.0, 2.0))
     pitch_accel: MismatchParameter = field(default_factory=lambda: MismatchParameter(0.2, 0.005))
+    pitch_stiffness: MismatchParameter = field(default_factory=lambda: MismatchParameter(5.0, 0.1))
+    spool_rate: MismatchParameter = field(default_factory=lambda: MismatchParameter(0.5, 0.02))  # log
+    roll_damping: MismatchParameter = field(default_factory=lambda: MismatchParameter(0.5, 0.02))
     aileron_power: MismatchParameter = field(default_factory=lambda: MismatchParameter(0.05, 0.002))
     rudder_power: MismatchParameter = field(default_factory=lambda: MismatchParameter(0.1, 0.004))
     innovation: InnovationScales = field(default_factory=InnovationScales)
@@ -165,8 +174,9 @@ class TFMismatchConfig:
         validate(self)
 
     def parameters(self) -> tuple[MismatchParameter, ...]:
-        """The five parameters in the state's order (``problem.MISMATCH_NAMES``)."""
-        return (self.axial_accel, self.lift_accel, self.pitch_accel, self.aileron_power,
+        """The nine parameters in the state's order (``problem.MISMATCH_NAMES``)."""
+        return (self.axial_accel, self.lift_accel, self.lift_slope, self.pitch_accel,
+                self.pitch_stiffness, self.spool_rate, self.roll_damping, self.aileron_power,
                 self.rudder_power)
 
 

@@ -1,41 +1,50 @@
 """The F-16's particle filter: uncertain positions (paper 5.2.1) and online model mismatch.
 
 **State** (layout in :mod:`ppc_flight.terrain_following.problem`): the paper's filter is uncertain
-only in the navigation states; every other state is observed exactly.  We add the five mismatch
-parameters ``theta = x[MISMATCH]`` (force and pitching biases, aileron/rudder control power) as
-unknown, slowly varying states with a random-walk prior.  Over one control interval::
+only in the navigation states; every other state is observed exactly.  We add the nine mismatch
+parameters ``theta = x[MISMATCH]`` (corrections of the forces, pitching and rolling moments and the
+engine, aileron/rudder control power) as unknown, slowly varying states with a random-walk prior.
+Over one control interval::
 
-    theta_k = theta_{k-1} + w_k,                        w_k ~ N(0, diag(walk_sd^2))
+    theta_k = theta_{k-1} + w_k,                        w_k ~ N(0, Q),  Q = diag(walk_sd^2)
     x_k = f(x_{k-1}, u_{k-1}; theta_k) + [0 .. 0, v_k, 0 .. 0],   v_k ~ N(0, s_v^2 I_3) on (pn, pe, h)
     y_k = x_k + [0 .. 0, w'_k, 0 .. 0],                 w'_k ~ N(0, s_w^2 I_3) (GPS)
 
-with ``s_v^2`` = 1 ft^2, ``s_w^2`` = 6 ft^2 and ``theta_0 ~ N(prior_mean, diag(prior_sd^2))``.
+with ``s_v^2`` = 1 ft^2, ``s_w^2`` = 6 ft^2 and ``theta_0 ~ N(prior_mean, P_0 = diag(prior_sd^2))``.
 The non-navigation states of every particle are *set* to the observed ones (the filter conditions
 on them, as the paper assumes).  What the observation says about ``theta`` is the unmodelled part
 of their change: the exactly observed airspeed, angles and rates ``c in (VT, alpha, beta, p, q,
-r)`` at ``t_k`` against their prediction ``f_c(x_{k-1}, u_{k-1}; theta_k)`` from the observed
-``x_{k-1}``, with the unmodelled dynamics as Gaussian innovations of standard deviation
-``sigma_c`` (``mismatch.innovation``)::
+r)`` at ``t_k`` against their prediction from the observed ``x_{k-1}``, with the unmodelled
+dynamics as Gaussian innovations ``R = diag(sigma_c^2)`` (``mismatch.innovation``)::
 
-    p(y_c,k | x_{k-1}, theta_k) = prod_c N(y_c,k; f_c(x_{k-1}, u_{k-1}; theta_k), sigma_c^2).
+    y_c,k = f_c(x_{k-1}, u_{k-1}; theta_k) + e_k,   e_k ~ N(0, R).
 
-**Proposal**: ``theta_k`` from its random walk (bootstrap), then for the navigation states the
-optimal importance density of their linear-Gaussian observation (Doucet et al. 2000)::
+**Marginalised filter** (:class:`TFFilter`; Schoen, Gustafsson & Nordlund 2005): that evidence
+depends on ``theta`` and on the observed states, which every particle shares (the positions
+enter only through the atmosphere's altitude, a few ft apart), so the posterior of ``theta`` is
+one and the same for every particle, and Gaussian to first order: an extended Kalman filter with
+the Jacobian ``H = d f_c / d theta`` by forward differences (one rollout per parameter)::
 
-    f_k(pos | x_{k-1}, theta_k) = N(m + K (y - m), P I_3),   m = f_pos(x_{k-1}, u_{k-1}; theta_k),
-    K = s_v^2 / (s_v^2 + s_w^2),  P = s_v^2 s_w^2 / (s_v^2 + s_w^2)
+    P- = P + Q,   S = H P- H' + R,   K = P- H' S^-1,
+    theta^ += K (y_c - f_c(x_{k-1}, u; theta^)),   P = (I - K H) P- (I - K H)' + K R K'
 
-with incremental weight ``N(y_pos; m, (s_v^2 + s_w^2) I_3) prod_c N(y_c; f_c, sigma_c^2)``.  Each
-particle is rolled out with its own ``theta`` (``problem.predict(per_row=True)``).  With
-``mismatch.estimate = false``, ``theta`` is held at its prior mean, the innovation factor is
-constant and dropped, and the filter is the paper's.
+runs beside the particles, which carry the positions (the paper's filter, now with
+``f(.; theta^_k)``) and, each, a draw of ``theta`` from ``N(theta^_k, P_k)``.  The navigation
+states use the optimal importance density of their linear-Gaussian observation (Doucet et al.
+2000)::
+
+    f_k(pos | x_{k-1}) = N(m + K_p (y - m), P_p I_3),   m = f_pos(x_{k-1}, u_{k-1}; theta^_k),
+    K_p = s_v^2 / (s_v^2 + s_w^2),  P_p = s_v^2 s_w^2 / (s_v^2 + s_w^2)
+
+with incremental weight ``N(y_pos; m, (s_v^2 + s_w^2) I_3)``; the evidence ``N(e; 0, S)`` of the
+observed states is common to all particles and enters only the likelihood estimate.  With
+``mismatch.estimate = false`` the parameters are held at their prior means and the filter is the
+paper's.
 
 **Replicates** (:class:`ReplicateSource`, the controller's ``replicates`` hook): on the general
-path every replicate starts from a posterior particle with its own ``theta`` (and the predictive
-(12) propagates it); on the structure path, whose one nominal rollout serves every replicate of a
-call, the replicates plan with the posterior mean of ``theta`` (the prior mean at k = 0, where
-``y_0`` carries no information on it).  ``experiments/f16_terrain_following.py`` reports the
-posterior spread that this neglects.
+path every replicate starts from a posterior particle with its own draw of ``theta`` (and the
+predictive (12) walks it on); on the structure path, whose one nominal rollout serves every
+replicate of a call, the replicates plan with the posterior mean ``theta^_k``.
 """
 
 from __future__ import annotations
@@ -46,7 +55,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ppc_flight.aircraft import stevens_lewis as sl
-from ppc_flight.core.filter import FilterState, PriorMixture
+from ppc_flight.core.filter import FilterState, ParticleFilter
 from ppc_flight.core.resampling import multinomial
 from ppc_flight.terrain_following.config import TFMismatchConfig
 from ppc_flight.terrain_following.problem import (MISMATCH, NAV, NX_TF, TerrainFollowingProblem,
@@ -54,6 +63,8 @@ from ppc_flight.terrain_following.problem import (MISMATCH, NAV, NX_TF, TerrainF
 
 #: the exactly observed states whose unmodelled change is the evidence on the mismatch
 INNOVATION_STATES = np.array([sl.VT, sl.ALPHA, sl.BETA, sl.P, sl.Q, sl.R])
+#: forward-difference step of the Jacobian, as a fraction of each parameter's prior sd
+JACOBIAN_STEP = 1e-3
 
 
 def _log_normal3(d: np.ndarray, var: float) -> np.ndarray:
@@ -63,7 +74,7 @@ def _log_normal3(d: np.ndarray, var: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class MismatchPrior:
-    """The mismatch parameters' prior and random walk, ``(5,)`` each in the parameters' units
+    """The mismatch parameters' prior and random walk, ``(9,)`` each in the parameters' units
     (``problem.MISMATCH_NAMES``), and the innovation scales ``(6,)`` of ``INNOVATION_STATES`` in
     state units (ft/s, rad, rad/s).  ``estimate = False`` holds them at ``mean``."""
 
@@ -131,26 +142,15 @@ class TFStateSpace:
             x[:, MISMATCH] += self.mismatch.walk_sd * rng.standard_normal((x.shape[0], MISMATCH.size))
         return x
 
-    def predict(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """``f(x, u; theta)`` (B, NX_TF): one rollout per row while the rows' ``theta`` differ."""
-        return self.problem.predict(x, u, per_row=self.mismatch.estimate)
-
     def sample_transition(self, x: np.ndarray, u: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        out = self.predict(self.walk(x, rng), u)
+        """``theta`` walked, then ``f(x, u; theta)`` per row, then the position noise."""
+        out = self.problem.predict(self.walk(x, rng), u, per_row=self.mismatch.estimate)
         out[:, NAV] += math.sqrt(self.noise_var_ft2) * rng.standard_normal((x.shape[0], 3))
         return out
 
     def log_likelihood(self, y: np.ndarray, x: np.ndarray) -> np.ndarray:
         """GPS likelihood of the navigation states; the others are conditioned upon."""
         return _log_normal3(x[:, NAV] - y[NAV], self.gps_var_ft2)
-
-    def log_innovation(self, y: np.ndarray, predicted: np.ndarray) -> np.ndarray:
-        """``log prod_c N(y_c; predicted_c, sigma_c^2)`` over ``INNOVATION_STATES`` for rows of
-        ``predicted`` (B, NX_TF): the evidence of ``y`` (NX_TF,) on each row's mismatch."""
-        sd = self.mismatch.innovation_sd
-        d = (predicted[:, INNOVATION_STATES] - y[INNOVATION_STATES]) / sd
-        return -0.5 * np.sum(d * d, axis=1) - float(np.sum(np.log(sd))) \
-            - 0.5 * INNOVATION_STATES.size * math.log(2.0 * math.pi)
 
 
 def state_space(problem: TerrainFollowingProblem, x_start: np.ndarray, aircraft: str,
@@ -164,42 +164,130 @@ def state_space(problem: TerrainFollowingProblem, x_start: np.ndarray, aircraft:
     return TFStateSpace(problem, np.asarray(x_start, dtype=np.float64), float(var), prior)
 
 
-def mismatch_moments(posterior: FilterState) -> tuple[np.ndarray, np.ndarray]:
-    """Posterior mean and standard deviation ``(5,)`` each of the mismatch parameters."""
-    theta = posterior.particles[:, MISMATCH]
-    mean = posterior.weights @ theta
-    var = posterior.weights @ (theta - mean) ** 2
-    return mean, np.sqrt(np.maximum(var, 0.0))
+@dataclass(frozen=True)
+class MismatchKalman:
+    """The extended Kalman filter of the mismatch parameters (module docstring)."""
+
+    model: TFStateSpace
+
+    def initial(self) -> tuple[np.ndarray, np.ndarray]:
+        """``theta^_0`` (9,) and ``P_0`` (9, 9): the prior (0 when not estimated)."""
+        m = self.model.mismatch
+        return m.mean.copy(), np.diag(m.prior_sd ** 2 if m.estimate else np.zeros(m.mean.size))
+
+    def update(self, mean: np.ndarray, cov: np.ndarray, x_prev: np.ndarray, u_prev: np.ndarray,
+               y: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """``(theta^_k, P_k, log N(e; 0, S))`` from ``theta^_{k-1}``, ``P_{k-1}``, the observed
+        state ``x_prev`` (NX_TF,) at ``t_{k-1}``, the applied ``u_prev`` (4,) and ``y`` (NX_TF,)."""
+        m = self.model.mismatch
+        p_pred = cov + np.diag(m.walk_sd ** 2)
+        steps = JACOBIAN_STEP * m.prior_sd
+        rows = np.tile(x_prev, (1 + MISMATCH.size, 1))
+        rows[:, MISMATCH] = mean
+        rows[1:, MISMATCH] += np.diag(steps)
+        pred = self.model.problem.predict(rows, u_prev, per_row=True)[:, INNOVATION_STATES]
+        h = ((pred[1:] - pred[0]) / steps[:, None]).T                        # (6, 9)
+        e = y[INNOVATION_STATES] - pred[0]
+        r = np.diag(m.innovation_sd ** 2)
+        s = h @ p_pred @ h.T + r
+        gain = np.linalg.solve(s, h @ p_pred).T                              # (9, 6)
+        a = np.eye(MISMATCH.size) - gain @ h
+        new_cov = a @ p_pred @ a.T + gain @ r @ gain.T                       # Joseph form
+        log_evidence = -0.5 * (e @ np.linalg.solve(s, e) + np.linalg.slogdet(2.0 * np.pi * s)[1])
+        return mean + gain @ e, 0.5 * (new_cov + new_cov.T), float(log_evidence)
+
+
+@dataclass(frozen=True)
+class TFFilterState(FilterState):
+    """The particles (positions, each with a draw of the mismatch) and the Kalman posterior of
+    the mismatch: ``mismatch_mean`` (9,), ``mismatch_cov`` (9, 9)."""
+
+    mismatch_mean: np.ndarray
+    mismatch_cov: np.ndarray
+
+
+def _draws(mean: np.ndarray, cov: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """``(n, 9)`` draws of ``N(mean, cov)``."""
+    sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    corr = cov / np.outer(np.where(sd > 0, sd, 1.0), np.where(sd > 0, sd, 1.0))
+    chol = np.linalg.cholesky(corr + 1e-12 * np.eye(mean.size))
+    return mean + (rng.standard_normal((n, mean.size)) @ chol.T) * sd
 
 
 @dataclass(frozen=True)
 class OptimalProposal:
-    """The random walk for the mismatch, then the optimal importance density of the linear-Gaussian
-    position observation (module doc); a :class:`~ppc_flight.core.filter.Proposal`."""
+    """The optimal importance density of the linear-Gaussian position observation under the
+    mismatch estimate ``mismatch_mean`` (9,), each new particle with a draw of ``N(mismatch_mean,
+    mismatch_cov)`` (module doc); a :class:`~ppc_flight.core.filter.Proposal`.  Without them, the
+    particles' own mismatch."""
 
     model: TFStateSpace
+    mismatch_mean: np.ndarray | None = None
+    mismatch_cov: np.ndarray | None = None
 
     def sample(self, x_prev, u_prev, y, rng):
         sv2, sw2 = self.model.noise_var_ft2, self.model.gps_var_ft2
-        x_walk = self.model.walk(x_prev, rng)
-        pred = self.model.predict(x_walk, u_prev)
+        x_prev = np.array(x_prev, dtype=np.float64)
+        if self.mismatch_mean is not None:
+            x_prev[:, MISMATCH] = self.mismatch_mean
+        pred = self.model.problem.predict(x_prev, u_prev,
+                                          per_row=self.mismatch_mean is None and self.model.mismatch.estimate)
         m = pred[:, NAV]
         gain = sv2 / (sv2 + sw2)
         var = sv2 * sw2 / (sv2 + sw2)
         x = np.tile(y, (x_prev.shape[0], 1))
         x[:, NAV] = m + gain * (y[NAV] - m) + math.sqrt(var) * rng.standard_normal(m.shape)
-        x[:, MISMATCH] = x_walk[:, MISMATCH]
-        log_w = _log_normal3(m - y[NAV], sv2 + sw2)
+        x[:, MISMATCH] = x_prev[:, MISMATCH]
+        if self.mismatch_mean is not None and self.model.mismatch.estimate:
+            x[:, MISMATCH] = _draws(self.mismatch_mean, self.mismatch_cov, x.shape[0], rng)
+        return x, _log_normal3(m - y[NAV], sv2 + sw2)
+
+
+class TFFilter:
+    """The marginalised filter of the module docstring around the core particle filter
+    ``particles`` (its model a :class:`TFStateSpace`): ``initialise``, ``update`` and
+    ``predictive`` as the core filter's, returning :class:`TFFilterState`."""
+
+    def __init__(self, particles: ParticleFilter):
+        self.particles = particles
+        self.model: TFStateSpace = particles.model
+        self.kalman = MismatchKalman(self.model)
+        self.n_particles = particles.n_particles
+
+    def initialise(self, y0: np.ndarray, rng: np.random.Generator) -> TFFilterState:
+        """Step 0: the particle prior; the mismatch's prior (``y_0`` says nothing about it)."""
+        state = self.particles.initialise(y0, rng)
+        mean, cov = self.kalman.initial()
+        return TFFilterState(state.particles, state.weights, state.log_likelihood, state.ess,
+                             mean, cov)
+
+    def update(self, state: TFFilterState, u_prev: np.ndarray, y: np.ndarray,
+               rng: np.random.Generator) -> TFFilterState:
+        """The Kalman step of the mismatch from the observed ``x_{k-1}``, then the particles'
+        step under its new estimate."""
+        mean, cov, log_evidence = state.mismatch_mean, state.mismatch_cov, 0.0
         if self.model.mismatch.estimate:
-            log_w = log_w + self.model.log_innovation(y, pred)
-        return x, log_w
+            x_prev = state.mean()
+            mean, cov, log_evidence = self.kalman.update(mean, cov, x_prev, u_prev, y)
+        new = self.particles.update(state, u_prev, y, rng,
+                                    proposal=OptimalProposal(self.model, mean, cov))
+        return TFFilterState(new.particles, new.weights, new.log_likelihood + log_evidence,
+                             new.ess, mean, cov)
+
+    def predictive(self, state: TFFilterState, u_prev: np.ndarray):
+        return self.particles.predictive(state, u_prev)
+
+
+def mismatch_moments(posterior: TFFilterState) -> tuple[np.ndarray, np.ndarray]:
+    """Posterior mean and standard deviation ``(9,)`` each of the mismatch parameters."""
+    return posterior.mismatch_mean, np.sqrt(np.maximum(np.diag(posterior.mismatch_cov), 0.0))
 
 
 @dataclass(frozen=True)
 class ObservedPredictive:
     """The predicted filter (12) for the SAME state sampler, with the exactly observed states of
     ``y`` (NX_TF,): ancestors from ``previous``, mismatch walked and navigation states propagated
-    with noise; with ``mismatch`` (5,) given, every draw takes that mismatch instead (structure
+    with noise; with ``mismatch`` (9,) given, every draw takes that mismatch instead (structure
     path: one nominal rollout for all)."""
 
     model: TFStateSpace
@@ -225,7 +313,7 @@ class ObservedPredictive:
 
 @dataclass(frozen=True)
 class _WithMismatch:
-    """Draws of ``sampler`` with every row's mismatch set to ``mismatch`` (5,)."""
+    """Draws of ``sampler`` with every row's mismatch set to ``mismatch`` (9,)."""
 
     sampler: object
     mismatch: np.ndarray
@@ -245,11 +333,11 @@ class ReplicateSource:
 
     model: TFStateSpace
 
-    def __call__(self, previous: FilterState | None, posterior: FilterState,
+    def __call__(self, previous: TFFilterState | None, posterior: TFFilterState,
                  u_prev: np.ndarray | None, y: np.ndarray):
-        shared = None
-        if self.model.shared_mismatch:
-            shared = self.model.mismatch.mean if previous is None else mismatch_moments(posterior)[0]
+        from ppc_flight.core.filter import PriorMixture
+
+        shared = posterior.mismatch_mean if self.model.shared_mismatch else None
         if previous is None:
             predictive = PriorMixture(self.model)
             if shared is not None:

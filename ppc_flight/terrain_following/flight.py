@@ -32,7 +32,7 @@ from ppc_flight.aircraft.trim import trim_level
 from ppc_flight.core.controller import RecedingHorizonController
 from ppc_flight.core.loop import run_closed_loop
 from ppc_flight.terrain_following.config import TFConfig
-from ppc_flight.terrain_following.filter import (OptimalProposal, ReplicateSource,
+from ppc_flight.terrain_following.filter import (OptimalProposal, ReplicateSource, TFFilter,
                                                  mismatch_moments, state_space)
 from ppc_flight.terrain_following.problem import (M_PER_FT, MISMATCH_NAMES, NAV, NX_SL, T_S,
                                                   TerrainFollowingProblem, pack_params,
@@ -148,6 +148,7 @@ class Flight:
             "rms_horizontal_dev_m": float(np.sqrt(np.mean(dh ** 2))),
             "rms_vertical_dev_m": float(np.sqrt(np.mean(dv ** 2))),
             "min_agl_m": float(self.column("agl_m").min()),
+            "mean_vertical_dev_m": float(np.mean(dv)),
             "max_load_factor": float(self.column("nz_g").max()),
             "min_load_factor": float(self.column("nz_g").min()),
             "compute_s": self.compute_s,
@@ -158,6 +159,9 @@ class Flight:
             "realtime_factor_later": (float(later.mean()) / self.control_interval_s
                                       if later.size else math.nan),
             "wall_s": self.wall_s,
+            "mismatch_final": {n: {"mean": float(self.step_column("est_" + n)[-1]),
+                                   "sd": float(self.step_column("sd_" + n)[-1])}
+                               for n in MISMATCH_NAMES},
         }
 
 
@@ -206,7 +210,7 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
     with pc.make_evaluator(problem) as evaluator:
         controller = RecedingHorizonController.from_config(
             pc, model, problem, evaluator, initial_controls(config, y0),
-            proposal=OptimalProposal(model), replicates=ReplicateSource(model))
+            proposal=OptimalProposal(model), replicates=ReplicateSource(model), wrap_filter=TFFilter)
         loop = run_closed_loop(controller, plant, n_steps, rng, y0=y0, on_decision=record,
                                progress=progress, label="fly")
     log = aircraft.log().data

@@ -8,9 +8,10 @@
                   ACT_RUDDER; ppc_flight.aircraft.actuators)
     x[T_S]        time since the reference start, s
     x[H_ATM]      altitude of the atmosphere of the structure path, ft (the observed h at t_k)
-    x[MISMATCH]   the model-mismatch parameters (MISMATCH_NAMES): body-x and upward body-z
-                  specific-force biases ft/s^2, a pitching-acceleration bias rad/s^2 (added to
-                  the Stevens-Lewis derivative, ``sl.xdot_row(..., bias)``) and the aileron and
+    x[MISMATCH]   the model-mismatch parameters (MISMATCH_NAMES): corrections of the
+                  Stevens-Lewis derivative (``sl.xdot_row(..., bias)``: axial and lift
+                  specific-force biases, the lift's slope in alpha, a pitching-acceleration bias
+                  and its slope in alpha, the log of the engine's spool-rate factor, roll damping) and the aileron and
                   rudder control-power factors (multiplying the deflections)
 
 The paper's uncertain states are the navigation states ``x[NAV] = (pn, pe, h)`` (every other
@@ -81,12 +82,21 @@ N_SURFACES = 3
 SURFACES = np.array([ACT_ELEVATOR, ACT_AILERON, ACT_RUDDER])
 T_S = 16
 H_ATM = 17
-#: the mismatch parameters of the state, in this order (units in the names)
-MISMATCH_NAMES = ("axial_accel_fps2", "lift_accel_fps2", "pitch_accel_radps2", "aileron_power",
-                  "rudder_power")
-AXIAL_ACCEL, LIFT_ACCEL, PITCH_ACCEL, AILERON_POWER, RUDDER_POWER = range(18, 23)
-MISMATCH = np.arange(AXIAL_ACCEL, RUDDER_POWER + 1)
-NX_TF = 23
+#: the mismatch parameters of the state, in this order (units in the names; the first six are the
+#: ``bias`` of ``sl.xdot_row``, the last two factors on the aileron and rudder deflections)
+MISMATCH_NAMES = ("axial_accel_fps2", "lift_accel_fps2", "lift_slope_fps2_per_rad",
+                  "pitch_accel_radps2", "pitch_stiffness_per_s2", "log_spool_rate",
+                  "roll_damping_per_s", "aileron_power", "rudder_power")
+#: axis labels (with units) of the mismatch parameters, for figures
+MISMATCH_LABELS = ("axial bias, ft/s$^2$", "lift bias, ft/s$^2$", "lift slope, ft/s$^2$/rad",
+                   "pitch bias, rad/s$^2$", "pitch stiffness, 1/s$^2$", "log spool-rate factor",
+                   "roll damping, 1/s", "aileron power", "rudder power")
+MISMATCH = np.arange(18, 18 + len(MISMATCH_NAMES))
+#: the model-correction terms (``sl.xdot_row``'s ``bias``) and the control-power factors
+BIAS_FIRST, N_BIAS = 18, 7
+SPOOL_RATE = 23
+AILERON_POWER, RUDDER_POWER = 25, 26
+NX_TF = 27
 NAV = np.array([sl.PN, sl.PE, sl.H])
 M_PER_FT = 0.3048
 MEMO_SLOTS = 2
@@ -211,7 +221,7 @@ def planner_state(x_sl: np.ndarray, surfaces_deg: np.ndarray, t_s: float,
                   mismatch: np.ndarray) -> np.ndarray:
     """One state row ``(NX_TF,)`` from its parts (module docstring): the Stevens-Lewis state
     ``x_sl`` (NX_SL,), the elevator/aileron/rudder actuator positions ``surfaces_deg`` (3,), the
-    time ``t_s`` since the reference start and the ``mismatch`` parameters (5,); the atmosphere
+    time ``t_s`` since the reference start and the ``mismatch`` parameters (9,); the atmosphere
     altitude is ``x_sl``'s."""
     x = np.empty(NX_TF)
     x[:NX_SL] = x_sl
@@ -223,12 +233,17 @@ def planner_state(x_sl: np.ndarray, surfaces_deg: np.ndarray, t_s: float,
 
 
 def mismatch_prior_mean(config: TFConfig, aircraft: str) -> np.ndarray:
-    """``(5,)`` prior means of the mismatch parameters (MISMATCH_NAMES): no biases; the stock
-    f16's calibrated aileron/rudder control power (``model.calibrate``) or the book's (1)."""
+    """``(9,)`` prior means of the mismatch parameters (MISMATCH_NAMES): no corrections but the
+    stock f16's calibrated engine spool rate, aileron and rudder control power
+    (``model.calibrate``); the book's model (f16sl, or no calibration) otherwise."""
     m = config.model
-    scale = aircraft == "f16" and m.calibrate
-    return np.array([0.0, 0.0, 0.0, m.f16_aileron_scale if scale else 1.0,
-                     m.f16_rudder_scale if scale else 1.0])
+    mean = np.zeros(len(MISMATCH_NAMES))
+    mean[AILERON_POWER - BIAS_FIRST] = mean[RUDDER_POWER - BIAS_FIRST] = 1.0
+    if aircraft == "f16" and m.calibrate:
+        mean[SPOOL_RATE - BIAS_FIRST] = math.log(m.f16_spool_rate_factor)
+        mean[AILERON_POWER - BIAS_FIRST] = m.f16_aileron_scale
+        mean[RUDDER_POWER - BIAS_FIRST] = m.f16_rudder_scale
+    return mean
 
 
 class RolloutMemo(NamedTuple):
@@ -280,7 +295,7 @@ def rollout(x_init, v_row, add_noise, u, ro, states, nz, surfaces):
     """
     model, act = ro.model, ro.actuators
     dt, steps, ail, rud = ro.dt_s, ro.steps, x_init[AILERON_POWER], x_init[RUDDER_POWER]
-    bias = x_init[AXIAL_ACCEL:PITCH_ACCEL + 1].copy()
+    bias = x_init[BIAS_FIRST:BIAS_FIRST + N_BIAS].copy()
     h_atm = x_init[H_ATM] if ro.frozen_atmosphere else np.nan
     x = x_init[:NX_SL].copy()
     pos = np.empty((1, sl.NU))
