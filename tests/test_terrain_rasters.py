@@ -6,8 +6,8 @@ without ``../shared/dems``; each of them has a counterpart here over the synthet
 geographic int16 / -32768, projected UTM 17S float32 / NaN; GeoTIFF, HFA and netCDF) and over the
 Jacksboro DEM that ships inside matplotlib.  Expected heights come from the closed-form surface at
 the point's source coordinates, found with an independent ``rasterio.warp.transform`` call.  The
-clearance against the source raster is a DESIGN section 7 requirement that geographic DEMs do not
-meet yet (strict xfail, see CUT_PEAKS).
+clearance against the source raster (DESIGN section 7, "the source raster is the truth") is checked
+with an independent sampler of the stored grid.
 """
 
 import numpy as np
@@ -145,19 +145,16 @@ def test_synthetic_dems_give_valid_references(reference_run):
     assert info.dp_cost_m < info.straight_cost_m               # the saddles were worth a detour
 
 
-CUT_PEAKS = pytest.mark.xfail(strict=True, reason=(
-    "DESIGN section 7, 'the source raster is the truth': terrain_for_route reprojects a geographic "
-    "DEM bilinearly at its native cell size, which cuts the ridges' crests (by 7-8 m here), and "
-    "make_reference keeps the clearance above that working grid only: the references pass 42.7 m "
-    "(geo_uint16) and 45.4 m (geo_int16) above the source instead of 50 m"))
-
-
-def test_reference_keeps_clearance_over_the_source_raster(reference_run, request):
-    """AGL >= clearance against the source raster sampled in its own CRS (independent bilinear):
-    exact for a DEM already in the route's UTM zone, the known peak cut for geographic ones."""
+def test_reference_keeps_clearance_over_the_source_raster(reference_run):
+    """AGL >= clearance against the source raster sampled in its own CRS (independent bilinear,
+    scipy on the stored grid) at every node and densely between them, for every case: before the
+    source became the truth, geographic DEMs' references passed 42.7 m (geo_uint16) and 45.4 m
+    (geo_int16) above it, the bilinear working grid having cut the ridges' crests."""
     case, terrain, config, ref, info = reference_run
-    if case.crs == "EPSG:4326":
-        request.applymarker(CUT_PEAKS)
+    x, y = rasterio.warp.transform(terrain.crs, case.crs, ref.east_m, ref.north_m)
+    truth = case.sample(case.grid("ridges"), np.asarray(x), np.asarray(y))
+    np.testing.assert_allclose(ref.terrain_m, truth, rtol=0, atol=1e-6)
+    assert (ref.alt_m - truth).min() >= config.clearance_m - 1e-9
     dense = ref.resample(0.002)
     x, y = rasterio.warp.transform(terrain.crs, case.crs, dense.east_m, dense.north_m)
     agl = dense.alt_m - case.sample(case.grid("ridges"), np.asarray(x), np.asarray(y))

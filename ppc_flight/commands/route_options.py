@@ -27,8 +27,17 @@ def add_route_arguments(parser: argparse.ArgumentParser) -> None:
                         help="maximum climb angle (deg, default 15)")
     parser.add_argument("--max-dive-deg", type=number("--max-dive-deg"), default=None,
                         help="maximum dive angle (deg, default: --max-climb-deg)")
+    parser.add_argument("--max-pull-g", type=number("--max-pull-g", lo=0.1, hi=9.0), default=3.0,
+                        help="largest pull-up of the reference, g over 1 g (default 3)")
+    parser.add_argument("--max-push-g", type=number("--max-push-g", lo=-5.0, hi=-0.1),
+                        default=-1.5, help="largest push-over of the reference, g below 1 g "
+                                           "(negative, default -1.5)")
     parser.add_argument("--resolution-m", type=number("--resolution-m"), default=None,
-                        help="grid cell size after reprojection (m; default 90 for jacksboro, else native)")
+                        help="working grid cell size (m; default 30 for jacksboro, a third of the "
+                             "native cell for a resampled DEM, native for one in the route's UTM zone)")
+    parser.add_argument("--resampling", choices=("max", "bilinear"), default="max",
+                        help="working grid: 'max' (each node the source's maximum around it, never "
+                             "below the source; default) or 'bilinear' (unbiased, cuts peaks)")
 
 
 def route_spec(args: argparse.Namespace):
@@ -43,4 +52,6 @@ def route_spec(args: argparse.Namespace):
                      end_latlon=None if args.end is None else tuple(args.end),
                      corridor_m=args.corridor_m, turn_rate_deg_s=args.turn_rate_deg_s,
                      clearance_m=args.clearance_m, max_climb_deg=args.max_climb_deg,
-                     max_dive_deg=args.max_dive_deg, resolution_m=args.resolution_m, seed=args.seed)
+                     max_dive_deg=args.max_dive_deg, max_pull_g=args.max_pull_g,
+                     max_push_g=args.max_push_g, resolution_m=args.resolution_m,
+                     resampling=args.resampling, seed=args.seed)

@@ -58,7 +58,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"terrain-ref: {summary['length_m'] / 1000:.1f} km path (straight "
               f"{route.info.grid.length_m / 1000:.1f} km), mean altitude {summary['mean_alt_m']:.0f} m "
               f"vs straight line {summary['straight_line_mean_alt_m']:.0f} m, min AGL "
-              f"{summary['min_agl_m']:.2f} m, max turn {summary['max_turn_rate_deg_s']:.2f} deg/s; "
+              f"{summary['min_agl_m']:.2f} m over the source DEM ({summary['min_agl_working_m']:.2f}"
+              f" m over the working grid), load factor {summary['min_load_factor_g']:.2f} to "
+              f"{summary['max_load_factor_g']:.2f} g, max turn "
+              f"{summary['max_turn_rate_deg_s']:.2f} deg/s; "
               f"wrote {out}/reference.{{csv,geojson,png}} and summary.json in "
               f"{summary['total_s']:.2f} s")
     return 0

@@ -40,10 +40,14 @@ from rasterio.transform import Affine
 
 from ppc_flight.errors import PPCInputError
 from ppc_flight.terrain.sampling import sample_elevation, sample_gradient
+from ppc_flight.terrain.source import SourceDem, support_max_grid
 from ppc_flight.util.io import atomic_file
 
 #: largest reprojected grid (cells) that from_file will allocate (8 bytes each: 400 MB)
 MAX_CELLS = 50_000_000
+
+#: working-grid resampling methods of :meth:`Terrain.from_file`
+RESAMPLING = ("bilinear", "max")
 
 #: metres per degree of latitude (WGS84 mean), used only to pick a default grid resolution
 _M_PER_DEG = 111_320.0
@@ -83,6 +87,7 @@ class Terrain:
     source: str = "array"
     source_crs: CRS | None = field(default=None, repr=False)
     source_bounds: tuple[float, float, float, float] | None = field(default=None, repr=False)
+    source_dem: SourceDem | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         z = np.ascontiguousarray(self.elevation, dtype=np.float64)
@@ -98,6 +103,8 @@ class Terrain:
         object.__setattr__(self, "elevation", z)
         for name in ("x0_m", "y0_m", "dx_m", "dy_m"):
             object.__setattr__(self, name, float(getattr(self, name)))
+        if self.source_dem is None:              # built in memory: the working grid is the source
+            object.__setattr__(self, "source_dem", SourceDem.from_terrain(self))
 
     # ------------------------------------------------------------------ geometry
     @property
@@ -133,6 +140,15 @@ class Terrain:
                                    np.asarray(north_m, dtype=np.float64))
         out = sample_elevation(*self.grid_args(), e.ravel(), n.ravel())
         return out.reshape(e.shape)
+
+    def source_elevation_m(self, east_m, north_m) -> np.ndarray:
+        """The SOURCE DEM's elevation (m) at working-CRS points (broadcast arrays, m): bilinear in
+        the source raster's own CRS (:class:`~ppc_flight.terrain.source.SourceDem`), NaN off the
+        raster or on nodata.  The truth against which clearance and AGL are reported; for terrain
+        from an array it equals :meth:`elevation_m`."""
+        e, n = np.broadcast_arrays(np.asarray(east_m, dtype=np.float64),
+                                   np.asarray(north_m, dtype=np.float64))
+        return self.source_dem.elevation_m(e.ravel(), n.ravel()).reshape(e.shape)
 
     def gradient(self, east_m, north_m) -> tuple[np.ndarray, np.ndarray]:
         """``(dz/deast, dz/dnorth)`` (m/m) of the bilinear surface at points (broadcast arrays)."""
@@ -186,7 +202,7 @@ class Terrain:
     @classmethod
     def from_file(cls, path: str | Path, crs: object = None, *, local_crs: object = None,
                   bounds_local: tuple[float, float, float, float] | None = None,
-                  resolution_m: float | None = None) -> "Terrain":
+                  resolution_m: float | None = None, resampling: str = "bilinear") -> "Terrain":
         """Read band 1 of a GDAL raster and reproject it to a metric grid.
 
         ``crs`` overrides (or supplies) the file's CRS.  ``local_crs`` is the target metric CRS
@@ -196,7 +212,16 @@ class Terrain:
         ``resolution_m`` is the square cell size (default: the DEM's native cell size in metres,
         geometric mean of x and y).  Nodata becomes NaN.  Raises PPCInputError for a
         missing/unreadable file, a missing CRS, a grid over :data:`MAX_CELLS` or an empty result.
+
+        ``resampling`` is ``"bilinear"`` (``rasterio.warp.reproject``; it cuts peaks that fall
+        between working cell centres) or ``"max"`` (each node the maximum of the source surface
+        over its 2 x 2 working cells, :func:`~ppc_flight.terrain.source.support_max_grid`: the
+        working surface bounds the source from above).  A DEM already in ``local_crs`` at its own
+        cell size is copied either way.  The source pixels read are kept as
+        :attr:`source_dem` (:class:`~ppc_flight.terrain.source.SourceDem`), the truth.
         """
+        if resampling not in RESAMPLING:
+            raise PPCInputError(f"resampling = {resampling!r} is not one of {RESAMPLING}")
         path = Path(path)
         with open_dem(path, crs) as (src, src_crs):
             if local_crs is None and bounds_local is not None:
@@ -208,8 +233,9 @@ class Terrain:
                                             0.5 * (src_bounds[1] + src_bounds[3]))
                 local_crs = utm_crs(float(lon), float(lat))
             dst_crs = parse_crs(local_crs, "local_crs")
+            native_m = _native_resolution_m(src, src_crs)
             if resolution_m is None:
-                resolution_m = _native_resolution_m(src, src_crs)
+                resolution_m = native_m
             if not (resolution_m > 0.0):
                 raise PPCInputError(f"resolution_m = {resolution_m} must be > 0")
             whole_dem = bounds_local is None
@@ -235,8 +261,13 @@ class Terrain:
                 z_src, src_transform = _read_window(src, src_crs, dst_crs, bounds_local)
             except rasterio.errors.RasterioError as e:
                 raise PPCInputError(f"DEM file {path} could not be read (corrupt?): {e}") from None
+        source = SourceDem.from_raster(z_src if z_src.size else np.full((2, 2), np.nan),
+                                       src_transform, src_crs, dst_crs, str(path), native_m)
         dst = np.full((ny, nx), np.nan)
-        if z_src.size:
+        if z_src.size and resampling == "max" and not aligned:
+            dst = support_max_grid(source, west + 0.5 * res, north - (ny - 0.5) * res, res, res,
+                                   (ny, nx))[::-1]
+        elif z_src.size:
             rasterio.warp.reproject(z_src, dst, src_transform=src_transform, src_crs=src_crs,
                                     dst_transform=north_up_transform(west, north, res, res),
                                     dst_crs=dst_crs, src_nodata=np.nan, dst_nodata=np.nan,
@@ -245,7 +276,8 @@ class Terrain:
             raise PPCInputError(f"DEM file {path} has no valid elevation in the requested area "
                                 f"(local bounds {tuple(round(b) for b in bounds_local)} in {dst_crs})")
         return cls(dst[::-1], west + 0.5 * res, north - (ny - 0.5) * res, res, res, dst_crs,
-                   source=str(path), source_crs=src_crs, source_bounds=src_bounds)
+                   source=str(path), source_crs=src_crs, source_bounds=src_bounds,
+                   source_dem=source)
 
     # ------------------------------------------------------------------ output
     def to_geotiff(self, path: str | Path) -> Path:

@@ -35,11 +35,18 @@ def write_outputs(out: Path, route, dt_s: float, t0: float) -> dict:
 #: CSV columns: (name, printf format)
 CSV_COLUMNS = (("t_s", "%.4f"), ("s_m", "%.3f"), ("east_m", "%.3f"), ("north_m", "%.3f"),
                ("lat_deg", "%.8f"), ("lon_deg", "%.8f"), ("terrain_m", "%.3f"), ("alt_m", "%.3f"),
-               ("heading_rad", "%.8f"), ("gamma_rad", "%.8f"))
+               ("heading_rad", "%.8f"), ("gamma_rad", "%.8f"),
+               ("load_factor_g", "%.6f"))
 
 
 def summarise(ref: Reference, info: ReferenceInfo, config: ReferenceConfig) -> dict:
-    """The numbers of summary.json (turn rate and climb angles measured on the output nodes)."""
+    """The numbers of summary.json (turn rate and climb angles measured on the output nodes).
+
+    ``min_agl_m`` (= ``min_agl_source_m``) is the clearance against the source DEM, the truth (a
+    lower bound over the whole track, exact up to the projection margin of
+    :mod:`~ppc_flight.terrain.source`); ``min_agl_working_m`` the exact one against the working
+    grid the planner samples; ``min/max_load_factor_g`` the commanded normal load factor (g) at
+    the nodes (:func:`~ppc_flight.terrain.vertical.load_factor_g`)."""
     dt = np.diff(ref.t_s)
     ds = np.diff(ref.s_m)
     climb = np.degrees(np.arctan2(np.diff(ref.alt_m), ds))
@@ -57,6 +64,12 @@ def summarise(ref: Reference, info: ReferenceInfo, config: ReferenceConfig) -> d
         "turn_radius_m": config.turn_radius_m,
         "max_lateral_dev_m": info.max_lateral_dev_m,
         "min_agl_m": info.min_agl_m,
+        "min_agl_source_m": info.min_agl_m,
+        "min_agl_working_m": info.min_agl_working_m,
+        "min_load_factor_g": float(ref.load_factor_g.min()),
+        "max_load_factor_g": float(ref.load_factor_g.max()),
+        "max_pull_g": config.max_pull_g,
+        "max_push_g": config.max_push_g,
         "max_climb_deg": float(max(climb.max(), 0.0)),
         "max_dive_deg": float(max(-climb.min(), 0.0)),
         "n_nodes": int(ref.t_s.size),
@@ -110,7 +123,8 @@ def write_geojson(path: Path, ref: Reference, info: ReferenceInfo, terrain) -> N
 
 def plot_reference(path: Path, ref: Reference, info: ReferenceInfo, terrain,
                    config: ReferenceConfig) -> None:
-    """Contour map (top) and elevation profile (bottom), saved as PNG."""
+    """Contour map (top), elevation profile (middle) and commanded load factor with its limits
+    (bottom), saved as PNG."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -126,8 +140,8 @@ def plot_reference(path: Path, ref: Reference, info: ReferenceInfo, terrain,
     ri = (na >= lo_n) & (na <= hi_n)
     z = terrain.elevation[np.ix_(ri, ci)]
     map_h = min(9.0, max(2.5, 6.0 * (hi_n - lo_n) / (hi_e - lo_e)))   # inches, equal aspect
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8.0, map_h + 3.8),
-                                      gridspec_kw={"height_ratios": [map_h, 3.0]})
+    fig, (top, bottom, loads) = plt.subplots(3, 1, figsize=(8.0, map_h + 5.8),
+                                             gridspec_kw={"height_ratios": [map_h, 3.0, 1.8]})
     km = 1e-3
     xe, yn = (ea[ci] - ae) * km, (na[ri] - an) * km
     filled = top.contourf(xe, yn, z, levels=20, cmap="terrain")
@@ -147,16 +161,25 @@ def plot_reference(path: Path, ref: Reference, info: ReferenceInfo, terrain,
                   f"turn radius {config.turn_radius_m:.0f} m")
     top.legend(loc="best", fontsize=8)
     s = info.straight
-    bottom.fill_between(ref.s_m * km, 0.0, ref.terrain_m, color="0.75", label="terrain under path")
+    bottom.fill_between(ref.s_m * km, 0.0, ref.terrain_m, color="0.75",
+                        label="terrain under path (source DEM)")
     bottom.plot(ref.s_m * km, ref.alt_m, "k-", lw=1.2, label="reference altitude")
     bottom.plot(s.s_m * km, s.alt_m, "--", color="tab:blue", lw=0.9,
                 label="straight-line altitude (same limits)")
     bottom.set_ylim(min(np.nanmin(ref.terrain_m), np.nanmin(s.terrain_m)) - 50.0,
                     max(ref.alt_m.max(), s.alt_m.max()) + 50.0)
     bottom.set_xlim(0.0, max(ref.length_m, s.length_m) * km)
-    bottom.set_xlabel("distance along path (km)")
     bottom.set_ylabel("altitude (m)")
     bottom.legend(loc="best", fontsize=8)
+    loads.plot(ref.s_m * km, ref.load_factor_g, "-", color="crimson", lw=0.9,
+               label="commanded load factor")
+    for limit, label in ((1.0 + config.max_pull_g, "limits 1 + max pull / push"),
+                         (1.0 + config.max_push_g, None)):
+        loads.axhline(limit, color="k", ls="--", lw=0.8, label=label)
+    loads.set_xlim(bottom.get_xlim())
+    loads.set_xlabel("distance along path (km)")
+    loads.set_ylabel("load factor (g)")
+    loads.legend(loc="best", fontsize=8)
     fig.tight_layout()
     write_figure_atomic(fig, path, dpi=110)
     plt.close(fig)

@@ -3,9 +3,13 @@
 Pipeline: the straight line A-B and a corridor of half-width ``corridor_m`` around it; the exact
 corridor DP of :mod:`~ppc_flight.terrain.lateral` picks the polyline that minimises terrain
 elevation within the turn limit (radius ``R = V / omega``); :mod:`~ppc_flight.terrain.path` rounds
-its corners with arcs of radius R; :mod:`~ppc_flight.terrain.vertical` gives the lowest altitude
-with ``AGL >= clearance_m`` everywhere on the track (exact against the bilinear DEM) and the
-climb/dive limits; time is distance / ground speed (constant).
+its corners with arcs of radius R; :mod:`~ppc_flight.terrain.vertical` gives the lowest mean
+altitude with ``AGL >= clearance_m`` everywhere on the track against the SOURCE raster (the truth,
+:class:`~ppc_flight.terrain.source.SourceDem`: bilinear in its own CRS, chord maxima bounded
+exactly up to a sub-micrometre projection margin), the climb/dive-angle limits and the load-factor
+limits ``max_push_g <= V^2 a''/g <= max_pull_g`` (pull-up and push-over arcs, an LP); time is
+distance / ground speed (constant).  ``terrain_m`` is the source DEM under each node; clearance is
+reported against the source and against the working grid the planner sees.
 
 :class:`Reference` is what the planner consumes: arrays over nodes spaced at most ``node_step_m``
 apart.  Between nodes the ground track, altitude and time are linear and heading is linear (it is
@@ -37,13 +41,12 @@ from rasterio.crs import CRS
 from ppc_flight.util.interrupts import deferred_interrupts
 from ppc_flight.util.memory import check_spacing
 from ppc_flight.util.validation import param, validate
-from ppc_flight.errors import PPCInputError
+from ppc_flight.errors import ConfigError, PPCInputError
 from ppc_flight.terrain.lateral import (MAX_LATERAL_STEP_M, MAX_STAGE_M, CorridorGrid, make_grid,
                                         optimise_lateral)
 from ppc_flight.terrain.path import fillet_track
-from ppc_flight.terrain.sampling import sample_elevation
-from ppc_flight.terrain.vertical import (chord_max_terrain, chord_min_clearance,
-                                         clearance_bounds, envelope_profile)
+from ppc_flight.terrain.vertical import (G_MPS2, chord_min_clearance, clearance_bounds,
+                                         load_factor_g, load_limited_profile, push_bound_g)
 
 
 @dataclass(frozen=True)
@@ -60,7 +63,8 @@ class ReferenceConfig:
     max_dive_deg: float = param(15.0, lo=0.0, hi=60.0, lo_open=True,
                                 doc="maximum dive angle (deg)")
     lateral_step_m: float = param(0.0, lo=0.0, hi=MAX_LATERAL_STEP_M,
-                                  doc="DP lateral node spacing (m); 0 = the DEM cell size")
+                                  doc="DP lateral node spacing (m); 0 = the larger of the source "
+                                      "DEM's and the working grid's cell size")
     stage_m: float = param(0.0, lo=0.0, hi=MAX_STAGE_M,
                            doc="DP stage spacing along the line (m); 0 = 2 sqrt(turn radius * "
                                "lateral step)")
@@ -68,9 +72,32 @@ class ReferenceConfig:
                                           doc="largest heading away from the line's (deg)")
     node_step_m: float = param(10.0, lo=0.5, hi=1000.0,
                                doc="largest spacing of the output track nodes (m)")
+    max_pull_g: float = param(3.0, lo=0.1, hi=9.0,
+                              doc="largest pull-up vertical acceleration, g over 1 g "
+                                  "(n - 1 <= this)")
+    max_push_g: float = param(-1.5, lo=-5.0, hi=-0.1,
+                              doc="largest push-over vertical acceleration, g (n - 1 >= this)")
 
     def __post_init__(self) -> None:
         validate(self)
+        steepest = max(self.max_climb_deg, self.max_dive_deg)
+        if push_bound_g(self.max_push_g, steepest) >= -1e-3:
+            raise ConfigError(f"max_push_g = {self.max_push_g!r} is out of range with "
+                              f"max_climb_deg/max_dive_deg up to {steepest:g}: allowed [-5.0, "
+                              f"{math.cos(math.radians(steepest)) - 1.0 - 1e-3:.4f}] (1 + "
+                              f"max_push_g must stay below cos(steepest angle))")
+
+    @property
+    def pull_kappa(self) -> float:
+        """Pull-up curvature limit ``max_pull_g g / V^2`` (1/m): 3 g at 600 km/h is 1/944 m."""
+        return self.max_pull_g * G_MPS2 / self.speed_mps ** 2
+
+    @property
+    def push_kappa(self) -> float:
+        """Push-over curvature limit (1/m, > 0) from :func:`~ppc_flight.terrain.vertical.push_bound_g`:
+        -1.5 g at 600 km/h is 1/1888 m."""
+        steepest = max(self.max_climb_deg, self.max_dive_deg)
+        return -push_bound_g(self.max_push_g, steepest) * G_MPS2 / self.speed_mps ** 2
 
     @property
     def speed_mps(self) -> float:
@@ -90,7 +117,11 @@ class Reference:
     local metric CRS ``crs`` (WKT); ``alt_m`` altitude above the DEM datum (m); ``terrain_m`` DEM
     elevation under the node (m); ``heading_rad`` clockwise from grid north, continuous (no 2 pi
     jumps); ``gamma_rad`` flight-path angle of the chord that starts at the node (the last node
-    repeats the last chord's); ``lat_deg, lon_deg`` WGS84.  ``speed_mps`` is the ground speed.
+    repeats the last chord's); ``lat_deg, lon_deg`` WGS84; ``load_factor_g`` the commanded
+    normal load factor (g, 1 in level flight) of the rounded profile at the node,
+    ``cos(gamma) (1 + V^2 a''/g)`` (:func:`~ppc_flight.terrain.vertical.load_factor_g`).
+    ``speed_mps`` is the ground speed.  ``terrain_m`` is the source DEM's elevation (bilinear in its
+    own CRS) under the node.
     """
 
     t_s: np.ndarray
@@ -103,6 +134,7 @@ class Reference:
     gamma_rad: np.ndarray
     lat_deg: np.ndarray
     lon_deg: np.ndarray
+    load_factor_g: np.ndarray
     crs: str
     speed_mps: float
 
@@ -125,7 +157,8 @@ class Reference:
     def at_times(self, t_s) -> "Reference":
         """The reference at times ``t_s`` (1-D, s, within ``[0, duration_s]``), linear between nodes.
 
-        ``terrain_m`` is interpolated too (use ``Terrain.elevation_m`` for the DEM at the points);
+        ``terrain_m`` and ``load_factor_g`` are interpolated too (use
+        ``Terrain.source_elevation_m`` for the DEM at the points);
         ``gamma_rad`` is the angle of the node chord containing each time.
         """
         t = np.asarray(t_s, dtype=np.float64)
@@ -133,7 +166,8 @@ class Reference:
                 t.min() < 0.0 or t.max() > self.duration_s * (1 + 1e-12))):
             raise PPCInputError(f"times must be a 1-D array within [0, {self.duration_s:.3f}] s")
         cols = {name: np.interp(t, self.t_s, getattr(self, name))
-                for name in ("s_m", "east_m", "north_m", "alt_m", "terrain_m", "heading_rad")}
+                for name in ("s_m", "east_m", "north_m", "alt_m", "terrain_m", "heading_rad",
+                             "load_factor_g")}
         chord = np.clip(np.searchsorted(self.t_s, t, side="right") - 1, 0, self.t_s.size - 2)
         lon, lat = rasterio.warp.transform(CRS.from_user_input(self.crs), CRS.from_epsg(4326),
                                            cols["east_m"], cols["north_m"])
@@ -188,7 +222,8 @@ class ReferenceInfo:
     dp_cost_m: float              # mean terrain elevation along the DP polyline (over u)
     straight_cost_m: float        # the same for the straight line
     straight: Reference           # straight-line reference with the same vertical limits
-    min_agl_m: float              # exact minimum of alt - terrain over the whole track
+    min_agl_m: float              # minimum of alt - SOURCE terrain over the whole track (a bound)
+    min_agl_working_m: float      # exact minimum of alt - working grid over the whole track
     max_lateral_dev_m: float      # largest distance of a track node from the line A-B
     compute_s: float              # seconds spent in make_reference
 
@@ -213,25 +248,28 @@ def make_reference(terrain, start_latlon, end_latlon, config: ReferenceConfig = 
                                 f"{terrain.source}")
         ends.append((float(e), float(n)))
     radius = config.turn_radius_m
-    dv = config.lateral_step_m or max(terrain.dx_m, terrain.dy_m)
+    # default DP lateral step: the DEM's own cell size (a finer working grid adds no detail)
+    dv = config.lateral_step_m or max(terrain.dx_m, terrain.dy_m, terrain.source_dem.cell_m)
     grid = make_grid(ends[0], ends[1], config.corridor_m, dv, config.stage_m, radius,
                      config.max_heading_offset_deg)
     with deferred_interrupts() as checkpoint:  # compiled kernels: Ctrl-C waits for a safe point
         j, dp_cost, straight_cost = optimise_lateral(terrain, grid, radius)
         checkpoint()
         vertices = np.stack(grid.points(np.arange(grid.n_stages + 1), j), axis=1)
-        ref, min_agl = _profile(terrain, vertices, config)
+        ref, min_agl, min_agl_working = _profile(terrain, vertices, config)
         checkpoint()
-        straight, _ = _profile(terrain, np.array(ends), config)
+        straight = _profile(terrain, np.array(ends), config)[0]
     _, v = grid.axes
     lateral = (ref.east_m - ends[0][0]) * v[0] + (ref.north_m - ends[0][1]) * v[1]
     info = ReferenceInfo(grid, j, vertices, dp_cost, straight_cost, straight, min_agl,
-                         float(np.abs(lateral).max()), time.perf_counter() - t0)
+                         min_agl_working, float(np.abs(lateral).max()), time.perf_counter() - t0)
     return ref, info
 
 
-def _profile(terrain, vertices_m: np.ndarray, config: ReferenceConfig) -> tuple[Reference, float]:
-    """Filleted track through ``vertices_m`` with its least vertical profile; and its exact min AGL."""
+def _profile(terrain, vertices_m: np.ndarray, config: ReferenceConfig
+             ) -> tuple[Reference, float, float]:
+    """Filleted track through ``vertices_m`` with its least vertical profile against the source
+    raster; and its minimum AGL against the source (a lower bound) and the working grid (exact)."""
     east, north, heading = fillet_track(vertices_m, config.turn_radius_m, config.node_step_m)
     keep = np.concatenate([[True], np.hypot(np.diff(east), np.diff(north)) > 1e-6])
     east, north, heading = east[keep], north[keep], heading[keep]
@@ -239,14 +277,24 @@ def _profile(terrain, vertices_m: np.ndarray, config: ReferenceConfig) -> tuple[
     # distance along the smooth track: a chord spanning heading change dpsi on an arc of radius R
     # is 2 R sin(dpsi / 2) long and the arc R dpsi, so ds = chord / sinc(dpsi / 2)
     ds = np.hypot(np.diff(east), np.diff(north)) / np.sinc(np.diff(heading) / (2.0 * np.pi))
-    lower = clearance_bounds(chord_max_terrain(*grid, east, north), config.clearance_m)
-    alt = envelope_profile(lower, ds, math.tan(math.radians(config.max_climb_deg)),
-                           math.tan(math.radians(config.max_dive_deg)))
+    source = terrain.source_dem
+    chord_max = source.chord_max_m(east, north)
+    if np.isnan(chord_max).any():
+        k = int(np.flatnonzero(np.isnan(chord_max))[0])
+        lon, lat = terrain.local_to_lonlat(east[k], north[k])
+        raise PPCInputError(f"the track crosses nodata (or the edge) of the source DEM "
+                            f"{terrain.source} near lat {float(lat):.5f}, lon {float(lon):.5f}")
+    lower = clearance_bounds(chord_max, config.clearance_m)
+    alt = load_limited_profile(lower, ds, math.tan(math.radians(config.max_climb_deg)),
+                               math.tan(math.radians(config.max_dive_deg)), config.pull_kappa,
+                               config.push_kappa)
     gamma = np.arctan2(np.diff(alt), ds)
     s = np.concatenate([[0.0], np.cumsum(ds)])
     lon, lat = terrain.local_to_lonlat(east, north)
     ref = Reference(t_s=s / config.speed_mps, s_m=s, east_m=east, north_m=north, alt_m=alt,
-                    terrain_m=sample_elevation(*grid, east, north), heading_rad=heading,
+                    terrain_m=source.elevation_m(east, north), heading_rad=heading,
                     gamma_rad=np.append(gamma, gamma[-1]), lat_deg=lat, lon_deg=lon,
+                    load_factor_g=load_factor_g(alt, s, config.speed_mps),
                     crs=terrain.crs.to_wkt(), speed_mps=config.speed_mps)
-    return ref, float(chord_min_clearance(*grid, east, north, alt).min())
+    return (ref, float(source.chord_min_clearance_m(east, north, alt).min()),
+            float(np.nanmin(chord_min_clearance(*grid, east, north, alt))))

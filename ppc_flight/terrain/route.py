@@ -6,15 +6,42 @@ needs, and the terrain-following reference along it (:func:`route_reference`).
 raster file GDAL reads.  :func:`terrain_for_route` loads the DEM reprojected to the local UTM zone
 of the route's centre, covering just the corridor's bounding box.
 
+**The working grid** (what the planner samples, ``Terrain.grid_args()``) cannot cut peaks: a DEM
+that must be resampled (another CRS or cell size) goes to a grid :data:`REFINEMENT` times finer
+than its native cell (30 m for Jacksboro's 3", 83 m cells) with ``resampling="max"``: each node
+holds the exact maximum of the source surface over its 2 x 2 working cells, so the working
+surface is >= the source everywhere (:func:`~ppc_flight.terrain.source.support_max_grid`).  A DEM
+already in the route's UTM zone is copied cell for cell (nothing to cut).  The reference itself
+is computed against the source raster, not this grid.  Measured (2 cores, 2026-12-16), over the
+corridor bounding box of the default routes (random points; over-estimate = working - source):
+
+=========================  =========  =======  ==========  ==========================
+DEM, working grid          cells      memory   build time  cut / over-estimate (m)
+=========================  =========  =======  ==========  ==========================
+Jacksboro, 90 m bilinear   318x212    0.5 MB   0.03 s      cut 15.0 / mean 0.0
+Jacksboro, 28 m bilinear   1019x673   5.5 MB   0.07 s      cut 4.7 / mean 0.0
+Jacksboro, 83 m max        318x212    0.5 MB   0.1 s       cut 0 / mean 31.6, p99 62.5
+Jacksboro, 28 m max        1019x673   5.5 MB   0.3 s       cut 0 / mean 10.1, p99 20.3
+Jacksboro, 14 m max        2032x1340  21.8 MB  1.8 s       cut 0 / mean 5.1, p99 10.3
+Zion 3", 83 m bilinear     370x63     0.2 MB   0.01 s      cut 65.0 / mean -0.1
+Zion 3", 28 m bilinear     1093x175   1.5 MB   0.02 s      cut 28.3 / mean 0.0
+Zion 3", 28 m max          1093x175   1.5 MB   0.5 s       cut 0 / mean 11.9, p99 58.2
+Fort Worth 3", 28 m max    891x165    1.2 MB   0.3 s       cut 0 / mean 0.8, p99 2.9
+=========================  =========  =======  ==========  ==========================
+
+Bilinear resampling keeps cutting (GDAL's warper also places points only to 1/8 pixel); the max
+grid's price is a bias of about slope x cell, which a finer grid shrinks at quadratic memory.
+``RouteSpec(resampling="bilinear")`` (``--resampling bilinear``) gives the old unbiased grid.
+
 Example
 -------
 >>> t = terrain_for_route("jacksboro", None, (36.709, -84.367), (36.471, -84.208), 2000.0)
 >>> t.crs.to_epsg(), t.dx_m
-(32616, 90.0)
+(32616, 30.0)
 >>> RouteSpec(resolution_m=0.1)
 Traceback (most recent call last):
 ...
-ppc_flight.errors.ConfigError: resolution_m = 0.1 is out of range: allowed [1.0, 5000.0] (grid cell size after reprojection, m; None = 90 for jacksboro, else native)
+ppc_flight.errors.ConfigError: resolution_m = 0.1 is out of range: allowed [1.0, 5000.0] (grid cell size after reprojection, m; None = 30 for jacksboro, else native / 3 or native for a DEM in the route's UTM zone)
 """
 
 from __future__ import annotations
@@ -29,8 +56,8 @@ from rasterio._err import CPLE_BaseError
 from rasterio.crs import CRS
 
 from ppc_flight.errors import ConfigError, PPCInputError
-from ppc_flight.terrain.dem import (Terrain, dem_footprint, footprint_contains, transform_coords,
-                                    utm_crs)
+from ppc_flight.terrain.dem import (RESAMPLING, Terrain, dem_footprint, footprint_contains,
+                                    parse_crs, transform_coords, utm_crs)
 from ppc_flight.terrain.jacksboro import DEFAULT_ROUTE, jacksboro_geotiff
 from ppc_flight.terrain.reference import Reference, ReferenceConfig, ReferenceInfo, make_reference
 from ppc_flight.util.validation import param, validate
@@ -40,6 +67,12 @@ _MARGIN_CELLS = 3
 
 #: synthetic DEM: default route 3 km in from the west and east edges, across the middle
 _SYNTHETIC_INSET_M = 3000.0
+
+#: a resampled DEM's default working cell is its native cell / REFINEMENT
+REFINEMENT = 3
+
+#: Jacksboro's default working cell (m): about its 83 m native cell / REFINEMENT
+JACKSBORO_RESOLUTION_M = 30.0
 
 #: allowed cell size after reprojection (m)
 RESOLUTION_RANGE_M = (1.0, 5000.0)
@@ -61,7 +94,11 @@ class RouteSpec:
     clearance_m: float = 50.0
     max_climb_deg: float = 15.0
     max_dive_deg: float | None = None
+    max_pull_g: float = 3.0
+    max_push_g: float = -1.5
     resolution_m: float | None = None
+    resampling: str = param("max", choices=RESAMPLING,
+                            doc="working grid: 'max' (>= the source everywhere) or 'bilinear'")
     seed: int = param(0, lo=0, doc="seed of the synthetic DEM")
 
     def __post_init__(self) -> None:
@@ -71,8 +108,9 @@ class RouteSpec:
                 RESOLUTION_RANGE_M[0] <= self.resolution_m <= RESOLUTION_RANGE_M[1]):
             lo, hi = RESOLUTION_RANGE_M
             raise ConfigError(f"resolution_m = {self.resolution_m!r} is out of range: allowed "
-                              f"[{lo}, {hi}] (grid cell size after reprojection, m; None = 90 "
-                              f"for jacksboro, else native)")
+                              f"[{lo}, {hi}] (grid cell size after reprojection, m; None = "
+                              f"{JACKSBORO_RESOLUTION_M:g} for jacksboro, else native / "
+                              f"{REFINEMENT} or native for a DEM in the route's UTM zone)")
         if (self.start_latlon is None) != (self.end_latlon is None):
             raise ConfigError("give both start and end (LAT LON), or neither (the default route)")
         for name in ("start_latlon", "end_latlon"):
@@ -89,7 +127,7 @@ class RouteSpec:
             corridor_m=self.corridor_m, speed_kmh=speed_kmh, turn_rate_deg_s=self.turn_rate_deg_s,
             clearance_m=self.clearance_m, max_climb_deg=self.max_climb_deg,
             max_dive_deg=self.max_climb_deg if self.max_dive_deg is None else self.max_dive_deg,
-            **fields)
+            max_pull_g=self.max_pull_g, max_push_g=self.max_push_g, **fields)
 
 
 class RouteReference(NamedTuple):
@@ -144,7 +182,8 @@ def route_reference(spec: RouteSpec, out_dir: str | Path, speed_kmh: float, *,
     dem, start, end = dem_and_route(spec, out_dir)
     if before_work is not None:
         before_work(config, start, end)
-    terrain = terrain_for_route(dem, spec.crs, start, end, config.corridor_m, spec.resolution_m)
+    terrain = terrain_for_route(dem, spec.crs, start, end, config.corridor_m, spec.resolution_m,
+                                spec.resampling)
     reference, info = make_reference(terrain, start, end, config)
     return RouteReference(config, dem, start, end, terrain, reference, info)
 
@@ -158,12 +197,15 @@ def _inside(src_crs: CRS, bounds, lat: float, lon: float) -> bool:
 
 
 def terrain_for_route(dem: str | Path, crs: object, start_latlon, end_latlon, corridor_m: float,
-                      resolution_m: float | None = None) -> Terrain:
+                      resolution_m: float | None = None, resampling: str = "max") -> Terrain:
     """Load ``dem`` reprojected to the UTM zone of the route's centre, covering the corridor.
 
     Raises PPCInputError when the start or end lies outside the DEM (checked before any reading).
 
-    ``resolution_m`` defaults to 90 m for ``jacksboro`` and to the file's native cell size otherwise.
+    ``resolution_m`` defaults to :data:`JACKSBORO_RESOLUTION_M` for ``jacksboro``, to the native
+    cell size for a DEM already in the route's UTM zone (copied, not resampled) and to the native
+    cell / :data:`REFINEMENT` otherwise; ``resampling`` is that of :meth:`Terrain.from_file`
+    (module docstring: the working grid).
     """
     (lat_a, lon_a), (lat_b, lon_b) = start_latlon, end_latlon
     for name, lat, lon in (("start", lat_a, lon_a), ("end", lat_b, lon_b)):
@@ -171,7 +213,7 @@ def terrain_for_route(dem: str | Path, crs: object, start_latlon, end_latlon, co
             raise PPCInputError(f"{name} = ({lat}, {lon}) is not a valid LAT LON in degrees")
     if str(dem) == "jacksboro":
         dem = jacksboro_geotiff()
-        resolution_m = 90.0 if resolution_m is None else resolution_m
+        resolution_m = JACKSBORO_RESOLUTION_M if resolution_m is None else resolution_m
     path = Path(dem)
     src_crs, src_bounds, native_m = dem_footprint(path, crs)
     for name, lat, lon in (("start", lat_a, lon_a), ("end", lat_b, lon_b)):
@@ -179,6 +221,8 @@ def terrain_for_route(dem: str | Path, crs: object, start_latlon, end_latlon, co
             raise PPCInputError(f"{name} (lat {lat}, lon {lon}) is outside the DEM {path} "
                                 f"(bounds {tuple(round(b, 5) for b in src_bounds)} in {src_crs})")
     local = utm_crs(0.5 * (lon_a + lon_b), 0.5 * (lat_a + lat_b))
+    if resolution_m is None:
+        resolution_m = native_m if parse_crs(src_crs) == local else native_m / REFINEMENT
     e, n = transform_coords(CRS.from_epsg(4326), local, [lon_a, lon_b], [lat_a, lat_b])
     u = np.array([e[1] - e[0], n[1] - n[0]])
     length = float(np.hypot(*u))
@@ -189,4 +233,4 @@ def terrain_for_route(dem: str | Path, crs: object, start_latlon, end_latlon, co
     bounds = (corners[:, 0].min() - margin, corners[:, 1].min() - margin,
               corners[:, 0].max() + margin, corners[:, 1].max() + margin)
     return Terrain.from_file(path, crs, local_crs=local, bounds_local=bounds,
-                             resolution_m=resolution_m)
+                             resolution_m=resolution_m, resampling=resampling)
