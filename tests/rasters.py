@@ -11,6 +11,8 @@ tests check also runs on a fresh clone.  Two surfaces, both functions of the SOU
 - ``noise``: the plane plus seeded integer noise per cell, for "copied exactly, not resampled".
 - ``ridges``: the plane plus sharp (triangular) ridges across the case's route, each with a saddle
   off the straight line, so that a terrain-following reference has reason to leave the line.
+- ``spikes``: the plane plus single-cell spikes and one-cell-wide ridges (relief at the scale of a
+  cell, which resampling cuts).
 
 Nodata is a block of source cells set to the case's nodata value (present in the data, so that the
 NaN conversion is really exercised).  ``write`` produces a GeoTIFF, an Erdas Imagine (HFA) file or
@@ -136,6 +138,15 @@ class RasterCase:
             height = 150.0 - 120.0 * np.exp(-(((across - saddle) / (0.2 * self.corridor_m)) ** 2))
             z += height * np.maximum(0.0, 1.0 - np.abs(along - frac * length) / (0.06 * length))
         return self.plane(x, y) + z.reshape(np.shape(x))
+
+    def spikes(self, x, y) -> np.ndarray:
+        """The plane plus sharp relief at the scale of one cell (``x, y`` the cell centres): a
+        120 m single-cell spike every 5 cells in both directions (staggered by row) and a one-cell
+        wide 80 m ridge along every 9th column.  Bilinear resampling at the native cell size
+        cuts all of them (their crests fall between working cell centres)."""
+        row, col = (np.rint(v).astype(int) for v in self.pixel(x, y))
+        spike = ((row % 5) == 0) & (((col + 2 * (row // 5)) % 5) == 0)
+        return self.plane(x, y) + 120.0 * spike + 80.0 * ((col % 9) == 4)
 
     def sample(self, z: np.ndarray, x, y) -> np.ndarray:
         """Bilinear height of the stored grid ``z`` (row 0 north) at source coordinates ``x, y``,

@@ -47,8 +47,16 @@ def test_default_run_writes_all_outputs(default_run):
     assert summary["mean_alt_m"] < summary["straight_line_mean_alt_m"]
     with open(out / "reference.csv") as fh:
         rows = list(csv.DictReader(fh))
-    for col in ("t_s", "s_m", "east_m", "north_m", "lat_deg", "lon_deg", "terrain_m", "alt_m"):
+    for col in ("t_s", "s_m", "east_m", "north_m", "lat_deg", "lon_deg", "terrain_m", "alt_m",
+                "load_factor_g"):
         assert col in rows[0]
+    # clearance against the source DEM and the working grid, the commanded load factor's range
+    assert summary["min_agl_source_m"] == summary["min_agl_m"]
+    assert summary["min_agl_working_m"] <= summary["min_agl_source_m"]   # the max grid is above
+    n = np.array([float(r["load_factor_g"]) for r in rows])
+    assert summary["min_load_factor_g"] == pytest.approx(n.min(), abs=1e-6)
+    assert summary["max_load_factor_g"] == pytest.approx(n.max(), abs=1e-6)
+    assert 1.0 - 1.5 - 1e-9 <= n.min() < 0.0 and 3.0 < n.max() <= 1.0 + 3.0 + 1e-9  # limits bind
     assert (float(rows[0]["lat_deg"]), float(rows[0]["lon_deg"])) == pytest.approx(DEFAULT_ROUTE[0])
     assert (float(rows[-1]["lat_deg"]), float(rows[-1]["lon_deg"])) == pytest.approx(DEFAULT_ROUTE[1])
     assert float(rows[-1]["s_m"]) == pytest.approx(summary["length_m"], abs=1e-2)
@@ -94,6 +102,10 @@ def _holed_dem(path):
     ("turn", "turn_rate_deg_s = 45.0 is out of range"),
     ("speed", "speed_kmh = 50.0 is out of range"),
     ("one_end", "give both --start LAT LON and --end LAT LON"),
+    ("pull", "--max-pull-g = 12 is out of range: allowed [0.1, 9]"),
+    ("push", "--max-push-g = 0.5 is out of range: allowed [-5, -0.1]"),
+    ("push_steep", "max_push_g = -0.1 is out of range with max_climb_deg/max_dive_deg up to 40"),
+    ("resampling", "argument --resampling: invalid choice: 'cubic'"),
 ])
 def test_bad_input_exits_2_with_its_message(main, tmp_path, capsys, case, message):
     out = ["--out", str(tmp_path / "out")]
@@ -107,12 +119,20 @@ def test_bad_input_exits_2_with_its_message(main, tmp_path, capsys, case, messag
         "turn": ["--turn-rate-deg-s", "45"],
         "speed": ["--speed-kmh", "50"],
         "one_end": ["--start", "36.6", "-84.3"],
+        "pull": ["--max-pull-g", "12"],
+        "push": ["--max-push-g", "0.5"],
+        "push_steep": ["--max-push-g", "-0.1", "--max-climb-deg", "40"],
+        "resampling": ["--resampling", "cubic"],
     }.get(case)
     if case == "corrupt":
         (tmp_path / "bad.tif").write_bytes(b"not a GeoTIFF at all" * 50)
     if case == "nodata":
         path, start, end = _holed_dem(tmp_path / "holed.tif")
         args = ["--dem", str(path), "--start", *start, "--end", *end]
-    assert main(*args, *out) == 2
+    try:
+        rc = main(*args, *out)
+    except SystemExit as e:          # argparse's own errors (option range, choices)
+        rc = e.code
+    assert rc == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err

@@ -161,6 +161,28 @@ def test_reference_keeps_clearance_over_the_source_raster(reference_run):
     assert agl.min() >= config.clearance_m - 1e-6
 
 
+GEOGRAPHIC = [c for c in CASES if c.crs == "EPSG:4326"]
+
+
+@pytest.mark.parametrize("case", GEOGRAPHIC, ids=[c.name for c in GEOGRAPHIC])
+def test_sharp_relief_keeps_clearance_over_the_source_raster(tmp_path, case):
+    """Cell-sized spikes and ridges on a geographic DEM (the worst case for resampling): AGL >=
+    clearance against the source raster (independent scipy bilinear in lon/lat) at every node and
+    densely between them.  Before the source became the truth this failed by tens of metres
+    (the reference kept its 50 m above a working grid that had cut the spikes)."""
+    config = ReferenceConfig(corridor_m=case.corridor_m)
+    path = case.write(tmp_path / case.name, surface="spikes")
+    terrain = _route_terrain(case, path, config)
+    ref, info = make_reference(terrain, *case.route, config)
+    z = case.grid("spikes")
+    dense = ref.resample(0.002)
+    for r in (ref, dense):
+        x, y = rasterio.warp.transform(terrain.crs, case.crs, r.east_m, r.north_m)
+        agl = r.alt_m - case.sample(z, np.asarray(x), np.asarray(y))
+        assert agl.min() >= config.clearance_m - 1e-6, agl.min()
+    assert info.min_agl_m >= config.clearance_m - 1e-9
+
+
 @pytest.mark.parametrize("where, message", [
     ("middle", r"has no data \(nodata, or outside the DEM\) inside the corridor near lat"),
     ("end", r"end \(lat .*\) is on nodata of the DEM"),
