@@ -12,22 +12,22 @@ than its native cell (30 m for Jacksboro's 3", 83 m cells) with ``resampling="ma
 holds the exact maximum of the source surface over its 2 x 2 working cells, so the working
 surface is >= the source everywhere (:func:`~ppc_flight.terrain.source.support_max_grid`).  A DEM
 already in the route's UTM zone is copied cell for cell (nothing to cut).  The reference itself
-is computed against the source raster, not this grid.  Measured (2 cores, 2026-12-16), over the
-corridor bounding box of the default routes (random points; over-estimate = working - source):
+is computed against the source raster, not this grid.  Measured (2 shared cores, numba warm), over
+the corridor bounding box of the default routes (random points; over-estimate = working - source):
 
-=========================  =========  =======  ==========  ==========================
-DEM, working grid          cells      memory   build time  cut / over-estimate (m)
-=========================  =========  =======  ==========  ==========================
-Jacksboro, 90 m bilinear   318x212    0.5 MB   0.03 s      cut 15.0 / mean 0.0
-Jacksboro, 28 m bilinear   1019x673   5.5 MB   0.07 s      cut 4.7 / mean 0.0
-Jacksboro, 83 m max        318x212    0.5 MB   0.1 s       cut 0 / mean 31.6, p99 62.5
-Jacksboro, 28 m max        1019x673   5.5 MB   0.3 s       cut 0 / mean 10.1, p99 20.3
-Jacksboro, 14 m max        2032x1340  21.8 MB  1.8 s       cut 0 / mean 5.1, p99 10.3
-Zion 3", 83 m bilinear     370x63     0.2 MB   0.01 s      cut 65.0 / mean -0.1
-Zion 3", 28 m bilinear     1093x175   1.5 MB   0.02 s      cut 28.3 / mean 0.0
-Zion 3", 28 m max          1093x175   1.5 MB   0.5 s       cut 0 / mean 11.9, p99 58.2
-Fort Worth 3", 28 m max    891x165    1.2 MB   0.3 s       cut 0 / mean 0.8, p99 2.9
-=========================  =========  =======  ==========  ==========================
+==========================  =========  =======  ==========  ===================================
+DEM, working grid           cells      memory   build time  cut / over-estimate (m)
+==========================  =========  =======  ==========  ===================================
+Jacksboro, 90 m bilinear    318x212    0.5 MB   0.03 s      cut 15.0
+Jacksboro, 28 m bilinear    1019x673   5.5 MB   0.07 s      cut 4.7
+Jacksboro, 90 m max         318x212    0.5 MB   0.09 s      cut 0 / mean 31.6, p99 62.5, max 80
+Jacksboro, 30 m max (dflt)  940x622    4.7 MB   0.8 s       cut 0 / mean 10.9, p99 22.0, max 31
+Jacksboro, 15 m max         1874x1237  18.5 MB  3.1 s       cut 0 / mean 5.5, p99 11.2, max 16
+Zion 3", 83 m bilinear      370x63     0.2 MB   0.01 s      cut 65.0
+Zion 3", 28 m bilinear      1093x175   1.5 MB   0.02 s      cut 28.3
+Zion 3", 28 m max (dflt)    1093x175   1.5 MB   0.25 s      cut 0 / mean 11.9, p99 58, max 120
+Fort Worth 3", 28 m max     891x165    1.2 MB   0.3 s       cut 0 / mean 0.8, p99 2.9, max 6.8
+==========================  =========  =======  ==========  ===================================
 
 Bilinear resampling keeps cutting (GDAL's warper also places points only to 1/8 pixel); the max
 grid's price is a bias of about slope x cell, which a finer grid shrinks at quadratic memory.
