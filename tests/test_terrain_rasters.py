@@ -6,8 +6,8 @@ without ``../shared/dems``; each of them has a counterpart here over the synthet
 geographic int16 / -32768, projected UTM 17S float32 / NaN; GeoTIFF, HFA and netCDF) and over the
 Jacksboro DEM that ships inside matplotlib.  Expected heights come from the closed-form surface at
 the point's source coordinates, found with an independent ``rasterio.warp.transform`` call.  The
-clearance against the source raster is a DESIGN section 7 requirement that geographic DEMs do not
-meet yet (strict xfail, see CUT_PEAKS).
+clearance against the source raster (DESIGN section 7, "the source raster is the truth") is checked
+with an independent sampler of the stored grid.
 """
 
 import numpy as np
@@ -145,23 +145,42 @@ def test_synthetic_dems_give_valid_references(reference_run):
     assert info.dp_cost_m < info.straight_cost_m               # the saddles were worth a detour
 
 
-CUT_PEAKS = pytest.mark.xfail(strict=True, reason=(
-    "DESIGN section 7, 'the source raster is the truth': terrain_for_route reprojects a geographic "
-    "DEM bilinearly at its native cell size, which cuts the ridges' crests (by 7-8 m here), and "
-    "make_reference keeps the clearance above that working grid only: the references pass 42.7 m "
-    "(geo_uint16) and 45.4 m (geo_int16) above the source instead of 50 m"))
-
-
-def test_reference_keeps_clearance_over_the_source_raster(reference_run, request):
-    """AGL >= clearance against the source raster sampled in its own CRS (independent bilinear):
-    exact for a DEM already in the route's UTM zone, the known peak cut for geographic ones."""
+def test_reference_keeps_clearance_over_the_source_raster(reference_run):
+    """AGL >= clearance against the source raster sampled in its own CRS (independent bilinear,
+    scipy on the stored grid) at every node and densely between them, for every case: before the
+    source became the truth, geographic DEMs' references passed 42.7 m (geo_uint16) and 45.4 m
+    (geo_int16) above it, the bilinear working grid having cut the ridges' crests."""
     case, terrain, config, ref, info = reference_run
-    if case.crs == "EPSG:4326":
-        request.applymarker(CUT_PEAKS)
+    x, y = rasterio.warp.transform(terrain.crs, case.crs, ref.east_m, ref.north_m)
+    truth = case.sample(case.grid("ridges"), np.asarray(x), np.asarray(y))
+    np.testing.assert_allclose(ref.terrain_m, truth, rtol=0, atol=1e-6)
+    assert (ref.alt_m - truth).min() >= config.clearance_m - 1e-9
     dense = ref.resample(0.002)
     x, y = rasterio.warp.transform(terrain.crs, case.crs, dense.east_m, dense.north_m)
     agl = dense.alt_m - case.sample(case.grid("ridges"), np.asarray(x), np.asarray(y))
     assert agl.min() >= config.clearance_m - 1e-6
+
+
+GEOGRAPHIC = [c for c in CASES if c.crs == "EPSG:4326"]
+
+
+@pytest.mark.parametrize("case", GEOGRAPHIC, ids=[c.name for c in GEOGRAPHIC])
+def test_sharp_relief_keeps_clearance_over_the_source_raster(tmp_path, case):
+    """Cell-sized spikes and ridges on a geographic DEM (the worst case for resampling): AGL >=
+    clearance against the source raster (independent scipy bilinear in lon/lat) at every node and
+    densely between them.  Before the source became the truth this failed by tens of metres
+    (the reference kept its 50 m above a working grid that had cut the spikes)."""
+    config = ReferenceConfig(corridor_m=case.corridor_m)
+    path = case.write(tmp_path / case.name, surface="spikes")
+    terrain = _route_terrain(case, path, config)
+    ref, info = make_reference(terrain, *case.route, config)
+    z = case.grid("spikes")
+    dense = ref.resample(0.002)
+    for r in (ref, dense):
+        x, y = rasterio.warp.transform(terrain.crs, case.crs, r.east_m, r.north_m)
+        agl = r.alt_m - case.sample(z, np.asarray(x), np.asarray(y))
+        assert agl.min() >= config.clearance_m - 1e-6, agl.min()
+    assert info.min_agl_m >= config.clearance_m - 1e-9
 
 
 @pytest.mark.parametrize("where, message", [
