@@ -2,28 +2,43 @@
 
 With no arguments: matplotlib's embedded Jacksboro DEM, its default route, the stock JSBSim
 ``f16`` and the shipped configuration ``f16_paper.toml`` (L = 8000 / 4000), flying
-``flight.duration_s`` of the route.  Writes into ``--out`` when the flight ends (each file
-atomically):
+``flight.duration_s`` of the route.  Writes into ``--out``:
 
+* ``steps.jsonl``, **while it flies**: a header with the flight's fingerprint (configuration,
+  plant, seed, terrain and reference digests, software versions), then one record per control
+  step (y_k, u_k, the plan u*_k, the ``steps`` row), each flushed to disk before u_k is applied,
+  and an end record (:mod:`ppc_flight.terrain_following.flight_log`);
 * ``summary.json``: status, duration_s, max/rms horizontal and vertical deviation, min_agl_m,
   max_load_factor, compute_s, realtime_factor (planning time / flown time), ... and the settings;
-* ``flight_log.npz``: ``plant_log`` (every JSBSim step, columns ``plant_columns``), ``steps`` (every
-  control step: observation, estimate, control, reference, deviations, planner diagnostics;
-  columns ``step_columns``), ``ref_at_log`` (reference east/north/alt at the plant steps);
-* ``fig5_profile.png`` and ``fig6_map.png`` (the paper's Figures 5 and 6).
+  rewritten atomically every 10 control steps with status ``in_progress``, with ``interrupted``
+  on Ctrl-C, and at the end;
+* at the end, each atomically: ``flight_log.npz``: ``plant_log`` (every JSBSim step, columns
+  ``plant_columns``), ``steps`` (every control step: observation, estimate, control, reference,
+  deviations, planner diagnostics; columns ``step_columns``), ``ref_at_log`` (reference
+  east/north/alt at the plant steps); ``fig5_profile.png`` and ``fig6_map.png`` (the paper's
+  Figures 5 and 6).
+
+**Resume.**  A re-run with the same ``--out`` and the same settings resumes an interrupted (Ctrl-C)
+or killed flight from its last logged step, bit-identically to an uninterrupted flight: the plant
+is re-flown on the logged controls (every observation checked bit for bit), the filter replayed,
+planning goes on.  A finished flight is reported complete (its missing results are rewritten).
+A log of another flight (other settings, seed, route) is an error naming what differs; ``--restart``
+discards it and flies from the start.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 from dataclasses import replace
 
 from ppc_flight.commands.options import add_quiet, integer, number, workers
 from ppc_flight.commands.route_options import add_route_arguments, route_spec
 
 HELP = "F-16 terrain following with PPC over a DEM (JSBSim plant; summary, log, Figures 5-6)"
-INTERRUPTED = "no flight results were written (fly writes them when the flight ends)"
+INTERRUPTED = ("every completed control step is in OUT/steps.jsonl and summary.json is marked "
+               "interrupted; run the same command again to resume")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -45,7 +60,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=integer("--seed", lo=0), default=0,
                         help="seed of plant and controller (and of --dem synthetic; default 0)")
     add_quiet(parser)
-    parser.add_argument("--out", default="out/fly", help="output folder (default out/fly)")
+    parser.add_argument("--out", default="out/fly",
+                        help="output folder (default out/fly); a flight logged there is resumed")
+    parser.add_argument("--restart", action="store_true",
+                        help="discard the step log in --out and fly from the start")
 
 
 def _config(args):
@@ -67,14 +85,17 @@ def _config(args):
     return replace(cfg, planner=planner, model=model, flight=flight)
 
 
-def run(args: argparse.Namespace) -> int:
-    import numpy as np
+#: the results written at the end, beside the step log
+RESULTS = ("summary.json", "flight_log.npz", "fig5_profile.png", "fig6_map.png")
 
-    from ppc_flight.aircraft.jsbsim_plant import LOG_COLUMNS, PlantConfig
+
+def run(args: argparse.Namespace) -> int:
+    from ppc_flight.aircraft.jsbsim_plant import PlantConfig
     from ppc_flight.terrain.route import route_reference
-    from ppc_flight.terrain_following.figures import figure5, figure6
     from ppc_flight.terrain_following.flight import STEP_COLUMNS, fly
-    from ppc_flight.util.io import atomic_file, output_folder, write_json_atomic
+    from ppc_flight.terrain_following.flight_log import (LOG_NAME, FlightInterrupted, FlightLog,
+                                                         flight_fingerprint)
+    from ppc_flight.util.io import output_folder, write_json_atomic
     from ppc_flight.util.validation import to_dict
 
     cfg = _config(args)
@@ -82,12 +103,55 @@ def run(args: argparse.Namespace) -> int:
     out = output_folder(args.out, "--out")
     plant_cfg = PlantConfig(aircraft=args.plant)
     route = route_reference(spec, out, cfg.flight.speed_kmh)
-    flight = fly(cfg, route.terrain, route.reference, plant_cfg, args.seed, progress=not args.quiet)
-    summary = flight.summary()
-    summary.update(plant=args.plant, dem=str(route.dem), start_latlon=list(route.start_latlon),
-                   end_latlon=list(route.end_latlon), seed=args.seed,
-                   reference_duration_s=route.reference.duration_s, config=to_dict(cfg),
-                   reference_config=to_dict(route.config))
+
+    def summary_of(flight) -> dict:
+        summary = flight.summary()
+        summary.update(plant=args.plant, dem=str(route.dem), start_latlon=list(route.start_latlon),
+                       end_latlon=list(route.end_latlon), seed=args.seed,
+                       reference_duration_s=route.reference.duration_s, config=to_dict(cfg),
+                       reference_config=to_dict(route.config))
+        return summary
+
+    log = FlightLog(out, on_checkpoint=lambda f: write_json_atomic(out / "summary.json",
+                                                                     summary_of(f)))
+    log.open(flight_fingerprint(cfg, route.terrain, route.reference, plant_cfg, args.seed,
+                                STEP_COLUMNS), restart=args.restart)
+    if log.complete and all((out / name).exists() for name in RESULTS):
+        end = log.end
+        print(f"fly: the flight in {out} is complete ({end['status']}, {end['control_steps']} "
+              f"control steps); nothing to do (--restart flies it again)")
+        return 0
+    resumed = len(log.taken)
+    if resumed and not args.quiet:
+        print(f"fly: resuming {out}/{LOG_NAME} after {resumed} logged control steps (replaying "
+              "them first)", file=sys.stderr, flush=True)
+    try:
+        flight = fly(cfg, route.terrain, route.reference, plant_cfg, args.seed,
+                     progress=not args.quiet, log=log)
+    except FlightInterrupted as e:
+        write_json_atomic(out / "summary.json", summary_of(e.flight))
+        raise
+    summary = summary_of(flight)
+    write_results(out, flight, summary, route, cfg)
+    note = f" (resumed after {resumed} logged steps)" if resumed else ""
+    print(f"fly: {summary['status']} after {summary['duration_s']:.1f} s{note}; max deviation "
+          f"{summary['max_horizontal_dev_m']:.1f} m horizontal, {summary['max_vertical_dev_m']:.1f} m "
+          f"vertical; min AGL {summary['min_agl_m']:.1f} m; max nz {summary['max_load_factor']:.2f} g; "
+          f"compute {summary['compute_s']:.1f} s (x{summary['realtime_factor']:.1f} real time); "
+          f"wrote {out}/{LOG_NAME}, summary.json, flight_log.npz, fig5_profile.png, fig6_map.png")
+    return 0
+
+
+def write_results(out, flight, summary: dict, route, cfg) -> None:
+    """The end-of-flight results (:data:`RESULTS`), each atomically."""
+    import numpy as np
+
+    from ppc_flight.aircraft.jsbsim_plant import LOG_COLUMNS
+    from ppc_flight.terrain_following.figures import figure5, figure6
+    from ppc_flight.terrain_following.flight import STEP_COLUMNS
+    from ppc_flight.util.io import atomic_file, write_json_atomic
+    from ppc_flight.util.validation import to_dict
+
     write_json_atomic(out / "summary.json", summary)
     with atomic_file(out / "flight_log.npz", "wb") as fh:
         np.savez_compressed(fh, plant_log=flight.plant_log, plant_columns=np.array(LOG_COLUMNS),
@@ -97,9 +161,3 @@ def run(args: argparse.Namespace) -> int:
                             config=json.dumps(to_dict(cfg)))
     figure5(out / "fig5_profile.png", flight, route.reference, route.terrain)
     figure6(out / "fig6_map.png", flight, route.reference, route.terrain, route.config.corridor_m)
-    print(f"fly: {summary['status']} after {summary['duration_s']:.1f} s; max deviation "
-          f"{summary['max_horizontal_dev_m']:.1f} m horizontal, {summary['max_vertical_dev_m']:.1f} m "
-          f"vertical; min AGL {summary['min_agl_m']:.1f} m; max nz {summary['max_load_factor']:.2f} g; "
-          f"compute {summary['compute_s']:.1f} s (x{summary['realtime_factor']:.1f} real time); "
-          f"wrote {out}/summary.json, flight_log.npz, fig5_profile.png, fig6_map.png")
-    return 0

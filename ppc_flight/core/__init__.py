@@ -6,11 +6,12 @@ Nothing here imports a problem (``carhill``, ``aircraft``, ``terrain``, ``terrai
 """
 
 from ppc_flight.core.config import PlannerConfig
-from ppc_flight.core.controller import ControlStep, Controller, Decision, RecedingHorizonController
+from ppc_flight.core.controller import (ControlStep, Controller, Decision, RecedingHorizonController,
+                                        ResumableController, TakenStep)
 from ppc_flight.core.evaluators import InProcessEvaluator, PoolEvaluator
 from ppc_flight.core.filter import (BootstrapProposal, FilterState, ParticleFilter, PredictiveMixture,
                                     PriorMixture)
-from ppc_flight.core.loop import ClosedLoop, Plant, run_closed_loop
+from ppc_flight.core.loop import ClosedLoop, Plant, ReplayMismatch, run_closed_loop, step_streams
 from ppc_flight.core.model import HorizonProblem, StateSpaceModel, log_reward
 from ppc_flight.core.same import ChainState, SameConfig, SameDiagnostics, SamePlanner
 from ppc_flight.core.schedules import ArraySchedule, StepSchedule
@@ -20,7 +21,7 @@ __all__ = [
     "ArraySchedule", "BootstrapProposal", "ChainState", "ClosedLoop", "ControlStep", "Controller",
     "Decision", "FilterState", "HorizonProblem", "InProcessEvaluator", "ParticleFilter", "Plant",
     "PlannerConfig", "PoolEvaluator", "PredictiveMixture", "PriorMixture",
-    "RecedingHorizonController", "SameConfig", "SameDiagnostics", "SamePlanner", "StateSpaceModel",
-    "StepSchedule", "WARM_STARTS", "log_reward", "run_closed_loop", "shift_append_zero",
-    "shift_repeat_last",
+    "RecedingHorizonController", "ReplayMismatch", "ResumableController", "SameConfig",
+    "SameDiagnostics", "SamePlanner", "StateSpaceModel", "StepSchedule", "TakenStep", "WARM_STARTS",
+    "log_reward", "run_closed_loop", "shift_append_zero", "shift_repeat_last", "step_streams",
 ]

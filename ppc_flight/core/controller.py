@@ -7,6 +7,12 @@ nothing on itself: every call returns a record (:class:`Decision`) that the next
     step = controller.start(y0, rng)            # k = 0
     step = controller.step(step, y_k, rng)      # k >= 1; apply step.u to the plant
 
+A :class:`ResumableController` can also rebuild a step an earlier run took (:class:`TakenStep`,
+read back from its log) without planning it again: :meth:`~ResumableController.replay` brings the
+controller's own state forward exactly as the original step did, so that the loop resumes
+bit-identically (:mod:`ppc_flight.core.loop`).  Exactness needs per-step random streams: the
+original step k drew its filter update first from its own stream k, and so does the replay.
+
 :class:`RecedingHorizonController` is PPC.  At every control instant k: observe ``y_k`` ->
 particle-filter update (paper Section 2) -> plan the horizon with SAME (Algorithms 1-3) from a
 warm start -> apply ``u*[0]``.  Other controllers (the MPPI / CEM / NMPC baselines) implement the
@@ -54,10 +60,35 @@ class Controller(Protocol):
 
 
 @dataclass(frozen=True)
+class TakenStep:
+    """A control step an earlier run took: its observation ``y`` ``(ny,)``, the applied control
+    ``u`` ``(nu,)``, the full plan ``plan`` ``(N, nu)`` (the next warm start) and the wall time
+    ``wall_s`` it took then."""
+
+    y: np.ndarray
+    u: np.ndarray
+    plan: np.ndarray
+    wall_s: float
+
+
+@runtime_checkable
+class ResumableController(Controller, Protocol):
+    """A :class:`Controller` that can replay the steps an earlier run took."""
+
+    def replay(self, previous: Decision | None, y: np.ndarray, taken: TakenStep,
+               rng: np.random.Generator) -> Decision:
+        """Step ``taken`` (k = 0 when ``previous`` is None), not planned again: the controller's
+        state carried forward from ``previous`` and ``y`` as the original step did (drawing the
+        same numbers first from ``rng``, the step's own stream), the control and plan ``taken``."""
+
+
+@dataclass(frozen=True)
 class ControlStep:
     """One control instant of PPC: ``k``, the control to apply ``u`` ``(nu,)``, the planned
     trajectory ``plan`` (its ``u`` is ``(N, nu)``), the planner's ``diagnostics``, the filter
-    ``posterior`` at k and the wall time of filtering + planning ``wall_s``."""
+    ``posterior`` at k and the wall time of filtering + planning ``wall_s``.  A replayed step
+    (:meth:`RecedingHorizonController.replay`) has only ``plan.u`` (no replicates) and
+    ``diagnostics`` None."""
 
     k: int
     u: np.ndarray
@@ -130,6 +161,21 @@ class RecedingHorizonController:
         plan, diag = self.later_planner.plan(u_init, y, predictive, posterior, self.later_rho, rng)
         return ControlStep(previous.k + 1, plan.u[0].copy(), plan, diag, posterior,
                            time.perf_counter() - t0)
+
+    def replay(self, previous: ControlStep | None, y: np.ndarray, taken: TakenStep,
+               rng: np.random.Generator) -> ControlStep:
+        """A step already taken: the filter initialised (k = 0) or updated with ``previous.u`` and
+        ``y`` -- the first draws of ``rng``, as in :meth:`start` / :meth:`step` -- and the logged
+        control and plan; no planning.  Its ``wall_s`` is the original step's."""
+        if previous is None:
+            k, posterior = 0, self.filter.initialise(y, rng)
+        else:
+            k, posterior = previous.k + 1, self.filter.update(previous.posterior, previous.u, y, rng)
+        plan_u = np.array(taken.plan, dtype=np.float64)
+        empty = np.empty(0)
+        plan = ChainState(plan_u, empty, empty, empty, empty)
+        return ControlStep(k, np.array(taken.u, dtype=np.float64), plan, None, posterior,
+                           float(taken.wall_s))
 
     def warm_up(self, y0: np.ndarray) -> None:
         """One filter step and a two-iteration plan of each planner on a private random stream:

@@ -14,7 +14,16 @@ status (ground contact, loss of control, ...: recorded, never raised).
 
 ``fly(config, terrain, reference, plant_config, seed)`` returns a :class:`Flight` with the control
 -step records, the plant's full log and :meth:`Flight.summary`.  The same seed gives the same
-flight (the plant and the controller draw from children of ``SeedSequence(seed)``).
+flight: the plant draws from the first child of ``SeedSequence(seed)``, the controller from
+per-step streams of the second (:func:`ppc_flight.core.loop.step_streams`: step k has its own).
+
+**Never lost.**  With ``log`` (a :class:`~ppc_flight.terrain_following.flight_log.FlightLog`)
+every control step is appended to the log before its control is applied, and a log of the same
+flight that is already there is resumed: the plant is re-flown on the logged controls (each
+observation checked bit for bit), the filter replayed on the logged observations, and planning goes
+on from the first step not logged -- the result is bit-identical to an uninterrupted flight.
+Ctrl-C raises :class:`~ppc_flight.terrain_following.flight_log.FlightInterrupted` carrying the
+flight so far (status ``"interrupted"``).
 """
 
 from __future__ import annotations
@@ -30,9 +39,11 @@ from ppc_flight.aircraft.frames import LocalFrame
 from ppc_flight.aircraft.jsbsim_plant import LOG_COLUMNS, F16Plant, InitialCondition, PlantConfig
 from ppc_flight.aircraft.trim import trim_level
 from ppc_flight.core.controller import RecedingHorizonController
-from ppc_flight.core.loop import run_closed_loop
+from ppc_flight.core.loop import run_closed_loop, step_streams
 from ppc_flight.terrain_following.config import TFConfig
 from ppc_flight.terrain_following.filter import ObservedPredictive, OptimalProposal, TFStateSpace
+from ppc_flight.terrain_following.flight_log import FlightInterrupted, FlightLog, flight_fingerprint
+from ppc_flight.util.interrupts import interrupted
 from ppc_flight.terrain_following.problem import (H_ATM, M_PER_FT, NAV, NX_SL, NX_TF, SURFACES,
                                                   T_S, TerrainFollowingProblem, pack_params)
 
@@ -163,12 +174,15 @@ class Flight:
 
 
 def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: int, *,
-        progress: bool = True) -> Flight:
-    """Fly ``reference`` over ``terrain`` with PPC; see the module docstring."""
+        progress: bool = True, log: FlightLog | None = None) -> Flight:
+    """Fly ``reference`` over ``terrain`` with PPC; with ``log``, append every step to it and
+    resume what it already holds (see the module docstring)."""
     t_wall = time.perf_counter()
     m, pc, fc = config.model, config.planner, config.flight
     seeds = np.random.SeedSequence(seed).spawn(2)
-    plant_rng, rng = np.random.default_rng(seeds[0]), np.random.default_rng(seeds[1])
+    plant_rng, streams = np.random.default_rng(seeds[0]), step_streams(seeds[1])
+    taken = (log.open(flight_fingerprint(config, terrain, reference, plant_config, seed,
+                                         STEP_COLUMNS)) if log is not None else [])
     e0, n0 = float(reference.east_m[0]), float(reference.north_m[0])
     frame = LocalFrame(terrain, 0.5 * (e0 + float(reference.east_m[-1])),
                        0.5 * (n0 + float(reference.north_m[-1])), origin_east_m=e0,
@@ -183,11 +197,17 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
     model = TFStateSpace(problem, y0, m.gps_noise_var_ft2)
     end_s = min(fc.duration_s, reference.duration_s - m.horizon * m.control_interval_s)
     n_steps = max(int(math.floor(end_s / m.control_interval_s + 1e-9)), 1)
-    rows = []
-    computed_s = 0.0
+    rows = list(log.rows) if log is not None else []
+    computed_s = float(sum(t.wall_s for t in taken))
+    compile_s = math.nan
+
+    def flight_so_far(status: str, detail: str = "") -> Flight:
+        return _flight(status, detail or aircraft.status_detail, aircraft, rows, reference, e0, n0,
+                       compile_s, time.perf_counter() - t_wall, m.control_interval_s)
 
     def record(step, y, _plant) -> str:
-        """One row of ``Flight.steps`` before the control is applied; the progress text."""
+        """One row of ``Flight.steps`` before the control is applied (and logged); the progress
+        text."""
         nonlocal computed_s
         post, diag = step.posterior, step.diagnostics
         ref = problem.reference_at(y[T_S])
@@ -200,23 +220,44 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
             [y[T_S]], y[:NX_SL], post.mean()[NAV], step.u, ref,
             [dh, dv, post.ess, diag.rho[-1], diag.acceptance_control, diag.acceptance_state,
              diag.log_reward_chain[-1], step.wall_s]]))
+        if log is not None:
+            log.step(step.k, y, step.u, step.plan.u, step.wall_s, rows[-1],
+                     lambda: flight_so_far("in_progress"))
         computed_s += step.wall_s
         return (f"t={y[T_S]:6.2f}s dev h {dh:5.1f} m v {dv:+5.1f} m "
                 f"rtf {computed_s / max(y[T_S] + m.control_interval_s, 1e-9):5.2f}")
 
-    with pc.make_evaluator(problem) as evaluator:
-        controller = RecedingHorizonController.from_config(
-            pc, model, problem, evaluator, initial_controls(config, y0),
-            proposal=OptimalProposal(model),
-            predictive=lambda post, u_prev, y_k: ObservedPredictive(model, post, u_prev, y_k))
-        loop = run_closed_loop(controller, plant, n_steps, rng, y0=y0, on_decision=record,
-                               progress=progress, label="fly")
+    try:
+        with pc.make_evaluator(problem) as evaluator:
+            controller = RecedingHorizonController.from_config(
+                pc, model, problem, evaluator, initial_controls(config, y0),
+                proposal=OptimalProposal(model),
+                predictive=lambda post, u_prev, y_k: ObservedPredictive(model, post, u_prev, y_k))
+            loop = run_closed_loop(controller, plant, n_steps, streams, y0=y0, taken=taken,
+                                   on_decision=record, progress=progress, label="fly")
+    except (KeyboardInterrupt, SystemError) as e:
+        if not interrupted(e) or isinstance(e, FlightInterrupted):
+            raise
+        detail = (f"interrupted after {len(rows)} control steps"
+                  + ("; all are logged and a re-run resumes" if log is not None else ""))
+        raise FlightInterrupted(flight_so_far("interrupted", detail)) from None
+    compile_s = loop.compile_s
+    flight = flight_so_far("ok" if loop.status == "running" else loop.status)
+    if log is not None:
+        log.finish(flight.status, len(rows))
+    return flight
+
+
+def _flight(status: str, detail: str, aircraft: F16Plant, rows: list, reference, e0: float,
+            n0: float, compile_s: float, wall_s: float, control_interval_s: float) -> Flight:
+    """The :class:`Flight` of the control-step ``rows`` so far and the plant's log."""
     log = aircraft.log().data
     t_log = np.clip(log[:, LOG_COLUMNS.index("t_s")], 0.0, reference.duration_s)
     ref_log = np.stack([np.interp(t_log, reference.t_s, reference.east_m),
                         np.interp(t_log, reference.t_s, reference.north_m),
                         np.interp(t_log, reference.t_s, reference.alt_m)], axis=1)
-    status = "ok" if loop.status == "running" else loop.status
-    return Flight(status, aircraft.status_detail, np.array(rows), log, ref_log, e0, n0,
-                  loop.first_s, loop.compute_s, loop.compile_s, time.perf_counter() - t_wall,
-                  m.control_interval_s)
+    steps = np.array(rows, dtype=np.float64).reshape(len(rows), len(STEP_COLUMNS))
+    compute = steps[:, STEP_COLUMNS.index("compute_s")].tolist()
+    return Flight(status, detail, steps, log, ref_log, e0, n0,
+                  compute[0] if compute else math.nan, float(sum(compute)), compile_s, wall_s,
+                  control_interval_s)

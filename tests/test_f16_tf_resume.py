@@ -1,0 +1,174 @@
+"""A flight is never lost (issue 10): ``fly`` logs every control step as it flies; Ctrl-C or SIGKILL
+at a random step leaves a readable log, and a re-run with the same ``--out`` resumes it
+bit-identically to an uninterrupted flight; a log of another flight is refused.
+
+The flights are short (8 control steps over the synthetic DEM, 200 / 300 iterations): each
+subprocess spends most of its time compiling, so the kill lands at a random logged step."""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ppc_flight.cli import main
+from ppc_flight.terrain_following.flight import STEP_COLUMNS
+from ppc_flight.terrain_following.flight_log import LOG_NAME, FlightLog
+
+N_STEPS = 8                                   # 2.56 s of flight
+ARGS = ["fly", "--dem", "synthetic", "--plant", "f16sl", "--duration-s", "2.56",
+        "--iterations-first", "200", "--iterations-later", "300", "--quiet"]
+ROOT = Path(__file__).resolve().parents[1]
+#: summary fields that are timings (or name the output folder), not results
+TIMINGS = {"compute_s", "compute_first_horizon_s", "compile_s", "compute_per_later_horizon_s",
+           "realtime_factor", "realtime_factor_later", "wall_s", "dem"}
+COMPUTE = STEP_COLUMNS.index("compute_s")
+
+
+def _records(out: Path) -> list[dict]:
+    """The step log's records, timing fields aside."""
+    lines = [json.loads(line) for line in (out / LOG_NAME).read_text().splitlines()]
+    for rec in lines:
+        if rec["kind"] == "step":
+            rec.pop("wall_s")
+            rec["row"].pop(COMPUTE)
+    return lines
+
+
+def _assert_same_flight(a: Path, b: Path) -> None:
+    ra, rb = _records(a), _records(b)
+    assert len(ra) == len(rb) == N_STEPS + 2
+    for x, y in zip(ra, rb):
+        assert json.dumps(x) == json.dumps(y), (x.get("kind"), x.get("k"))
+    la, lb = np.load(a / "flight_log.npz"), np.load(b / "flight_log.npz")
+    assert la["plant_log"].tobytes() == lb["plant_log"].tobytes()
+    keep = np.arange(len(STEP_COLUMNS)) != COMPUTE
+    assert la["steps"][:, keep].tobytes() == lb["steps"][:, keep].tobytes()
+    sa, sb = (json.loads((d / "summary.json").read_text()) for d in (a, b))
+    assert {k: v for k, v in sa.items() if k not in TIMINGS} == \
+        {k: v for k, v in sb.items() if k not in TIMINGS}
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("whole")
+    assert main([*ARGS, "--out", str(out)]) == 0
+    return out
+
+
+def _steps_logged(out: Path) -> int:
+    try:
+        data = (out / LOG_NAME).read_bytes()
+    except FileNotFoundError:
+        return 0
+    return max(data.count(b"\n") - 1, 0)
+
+
+def _interrupt_subprocess(out: Path, sig: int, after: int) -> subprocess.CompletedProcess:
+    """Fly in a subprocess and send it ``sig`` once ``after`` steps are logged."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.Popen(
+        [sys.executable, "-c", "import sys; from ppc_flight.cli import main; sys.exit(main())",
+         *ARGS, "--out", str(out)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        deadline = time.time() + 120.0
+        while _steps_logged(out) < after and proc.poll() is None and time.time() < deadline:
+            time.sleep(0.005)
+        proc.send_signal(sig)
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    return subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT], ids=["SIGKILL", "Ctrl-C"])
+def test_interrupted_at_a_random_step_and_resumed_is_the_uninterrupted_flight(
+        uninterrupted, tmp_path, sig):
+    after = random.randint(2, N_STEPS - 3)      # >= 2: the filter replay has an update to do
+    out = tmp_path / "out"
+    proc = _interrupt_subprocess(out, sig, after)
+    note = f"signal {sig} after {after} logged steps"
+    if sig == signal.SIGKILL:
+        assert proc.returncode == -signal.SIGKILL, (note, proc.stderr)
+    else:
+        assert proc.returncode == 130, (note, proc.stderr)
+        err = proc.stderr.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("ppc-flight fly: interrupted;"), err
+        assert "resume" in err[0]
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["status"] == "interrupted", note
+        assert summary["control_steps"] >= after
+    # (b) the partial log is readable: a header and every completed step, no end record
+    log = FlightLog(out)
+    header = json.loads((out / LOG_NAME).read_text().splitlines()[0])
+    taken = log.open(header["fingerprint"])
+    assert after <= len(taken) < N_STEPS and not log.complete, note
+    assert all(t.plan.shape == (16, 4) and t.u.shape == (4,) for t in taken)
+    # (a) resumed: the same flight as the uninterrupted one, bit for bit
+    assert main([*ARGS, "--out", str(out)]) == 0
+    _assert_same_flight(uninterrupted, out)
+
+
+def test_a_log_cut_at_any_step_or_torn_mid_line_resumes_to_the_same_flight(uninterrupted, tmp_path):
+    lines = (uninterrupted / LOG_NAME).read_bytes().split(b"\n")
+    cut = random.randint(2, N_STEPS - 1)           # header + cut steps, then a torn line
+    out = tmp_path / "cut"
+    out.mkdir()
+    torn = lines[cut + 1][: random.randint(1, len(lines[cut + 1]) - 1)]
+    (out / LOG_NAME).write_bytes(b"\n".join(lines[: cut + 1]) + b"\n" + torn)
+    assert main([*ARGS, "--out", str(out)]) == 0, cut
+    _assert_same_flight(uninterrupted, out)
+
+
+def test_a_finished_flight_is_reported_complete_and_missing_results_are_rewritten(
+        uninterrupted, tmp_path, capsys):
+    assert main([*ARGS, "--out", str(uninterrupted)]) == 0
+    assert "is complete" in capsys.readouterr().out
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    (copy / LOG_NAME).write_bytes((uninterrupted / LOG_NAME).read_bytes())
+    assert main([*ARGS, "--out", str(copy)]) == 0          # replays, plans nothing
+    assert (copy / "fig5_profile.png").stat().st_size > 10_000
+    _assert_same_flight(uninterrupted, copy)
+
+
+def test_a_log_of_another_flight_is_refused_naming_what_differs_unless_restart(
+        uninterrupted, tmp_path, capsys):
+    out = tmp_path / "other"
+    out.mkdir()
+    (out / LOG_NAME).write_bytes((uninterrupted / LOG_NAME).read_bytes())
+    capsys.readouterr()
+    assert main([*ARGS, "--iterations-later", "250", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("ppc-flight fly: error:"), err
+    assert "config.planner.iterations_later" in err[0] and "--restart" in err[0]
+    assert "seed" not in err[0]
+    # --restart discards the log and flies the other flight from the start
+    assert main([*ARGS, "--duration-s", "0.64", "--restart", "--out", str(out)]) == 0
+    records = _records(out)
+    assert [r["kind"] for r in records] == ["header", "step", "step", "end"]
+    assert records[0]["fingerprint"]["config"]["flight"]["duration_s"] == 0.64
+
+
+def test_a_replayed_observation_that_differs_from_the_log_is_a_one_line_error(
+        uninterrupted, tmp_path, capsys):
+    lines = (uninterrupted / LOG_NAME).read_text().splitlines()
+    step = json.loads(lines[3])                    # step 2
+    step["y"][11] += 1e-9                          # h, a tiny change
+    out = tmp_path / "tampered"
+    out.mkdir()
+    (out / LOG_NAME).write_text("\n".join([*lines[:3], json.dumps(step)]) + "\n")
+    capsys.readouterr()
+    assert main([*ARGS, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "observation at step 2 differs" in err[0] and "y[11]" in err[0], err
