@@ -7,7 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from ppc_flight.core import Controller, Plant, run_closed_loop
+from ppc_flight.core import (Controller, Plant, ReplayMismatch, TakenStep, run_closed_loop,
+                             step_streams)
 
 
 @dataclass(frozen=True)
@@ -85,3 +86,57 @@ def test_a_given_first_observation_is_not_taken_again():
                     y0=np.array([7.0]))
     assert events[:3] == [("warm_up", 7.0), ("start", 7.0), ("apply", 7.0)]
     assert events.count(("observe", 0.0)) == 0 and ("observe", 7.0) in events
+
+
+class _FilteringController(_ScriptedController):
+    """A resumable controller whose "filter" state is a running sum of draws from each step's
+    stream, and whose control depends on that state and on a second (planning) draw."""
+
+    def start(self, y0, rng):
+        state = rng.random()                              # the filter's draw comes first
+        return _Decision(0, np.array([y0[0] + state + rng.random()]), 0.5, (state, "plan0"))
+
+    def step(self, previous, y, rng):
+        state = previous.diagnostics[0] + rng.random()
+        return _Decision(previous.k + 1, np.array([y[0] + state + rng.random()]), 0.25,
+                         (state, f"plan{previous.k + 1}"))
+
+    def replay(self, previous, y, taken, rng):
+        state = rng.random() + (0.0 if previous is None else previous.diagnostics[0])
+        return _Decision(0 if previous is None else previous.k + 1, taken.u, taken.wall_s,
+                         (state, taken.plan))
+
+
+def _noisy_run(n_steps, taken=(), seed=5):
+    events = []
+    plant = _CountingPlant(events)
+    ctrl = _FilteringController(events)
+    loop = run_closed_loop(ctrl, plant, n_steps, step_streams(np.random.SeedSequence(seed)),
+                           taken=taken)
+    return loop, events
+
+
+def test_replaying_taken_steps_with_per_step_streams_resumes_exactly():
+    whole, events = _noisy_run(6)
+    observed = [np.array([x]) for name, x in events if name == "observe"]
+    for cut in range(0, 6):
+        taken = [TakenStep(observed[k], d.u, d.diagnostics[1], d.wall_s)
+                 for k, d in enumerate(whole.decisions[:cut])]
+        resumed, _ = _noisy_run(6, taken)
+        assert [d.u.tobytes() for d in resumed.decisions] == \
+            [d.u.tobytes() for d in whole.decisions], cut
+        assert resumed.compute_s == whole.compute_s
+    # a taken observation that the plant does not reproduce is a one-line error naming the step
+    taken[3] = TakenStep(observed[3] + 1e-12, whole.decisions[3].u, "plan3", 0.25)
+    with pytest.raises(ReplayMismatch, match="observation at step 3 differs"):
+        _noisy_run(6, taken)
+
+
+def test_replay_needs_per_step_streams_and_a_resumable_controller():
+    taken = [TakenStep(np.array([0.0]), np.array([0.0]), None, 0.0)]
+    with pytest.raises(ValueError, match="per-step streams"):
+        run_closed_loop(_FilteringController([]), _CountingPlant([]), 2, np.random.default_rng(0),
+                        taken=taken)
+    with pytest.raises(TypeError, match="cannot replay"):
+        run_closed_loop(_ScriptedController([]), _CountingPlant([]), 2,
+                        step_streams(np.random.SeedSequence(0)), taken=taken)

@@ -172,3 +172,26 @@ def test_a_replayed_observation_that_differs_from_the_log_is_a_one_line_error(
     assert main([*ARGS, "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "observation at step 2 differs" in err[0] and "y[11]" in err[0], err
+
+
+def test_summary_is_checkpointed_while_flying(uninterrupted, tmp_path, monkeypatch):
+    from ppc_flight.terrain_following import flight, flight_log
+
+    monkeypatch.setattr(flight_log, "CHECKPOINT_EVERY", 3)
+    out = tmp_path / "checkpoints"
+    seen = []
+    apply = flight.TerrainFollowingPlant.apply
+
+    def spying_apply(self, u):
+        path = out / "summary.json"
+        seen.append(json.loads(path.read_text()) if path.exists() else None)
+        return apply(self, u)
+
+    monkeypatch.setattr(flight.TerrainFollowingPlant, "apply", spying_apply)
+    assert main([*ARGS, "--out", str(out)]) == 0
+    assert seen[:2] == [None, None]
+    for k in (2, 5):                 # after steps 0-2 and 0-5 were logged, before u_k is applied
+        assert seen[k]["status"] == "in_progress" and seen[k]["control_steps"] == k + 1, seen[k]
+        assert seen[k]["seed"] == 0 and np.isfinite(seen[k]["max_vertical_dev_m"])
+    assert seen[3]["control_steps"] == 3 and seen[7]["control_steps"] == 6
+    _assert_same_flight(uninterrupted, out)

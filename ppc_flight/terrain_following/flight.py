@@ -111,7 +111,8 @@ REF_COLUMNS = ("ref_east_m", "ref_north_m", "ref_alt_m")
 
 @dataclass(frozen=True)
 class Flight:
-    """A finished flight: ``status`` ('ok' or the plant's terminal status), ``steps``
+    """A finished flight: ``status`` ('ok' or the plant's terminal status; 'in_progress' or
+    'interrupted' for a flight so far, whose ``compile_s`` is NaN), ``steps``
     (n_steps, len(STEP_COLUMNS)), ``plant_log`` (n, len(LOG_COLUMNS)), ``ref_at_log`` (n, 3)
     reference east/north/alt at the plant log's times, the frame origin, the planner's compute
     times (first horizon, all horizons, and ``compile_s`` for compiling its kernels before the

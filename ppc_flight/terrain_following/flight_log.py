@@ -48,6 +48,8 @@ from ppc_flight.util.validation import to_dict
 LOG_NAME = "steps.jsonl"
 #: version of the record layout (part of the fingerprint)
 FORMAT = 1
+#: default steps between checkpoints (:class:`FlightLog`)
+CHECKPOINT_EVERY = 10
 
 
 class FlightInterrupted(KeyboardInterrupt):
@@ -117,14 +119,14 @@ class FlightLog:
     """The step log ``folder/steps.jsonl`` of one flight (module docstring).
 
     ``on_checkpoint(flight_so_far)`` is called every ``checkpoint_every`` steps written by
-    :meth:`step`.  After :meth:`open`: ``taken`` (the logged steps, :class:`TakenStep`), ``rows``
+    :meth:`step` (default :data:`CHECKPOINT_EVERY`).  After :meth:`open`: ``taken`` (the logged steps, :class:`TakenStep`), ``rows``
     (their ``Flight.steps`` rows) and ``complete`` (an end record was written)."""
 
-    def __init__(self, folder: str | Path, *, checkpoint_every: int = 10,
+    def __init__(self, folder: str | Path, *, checkpoint_every: int | None = None,
                  on_checkpoint: Callable[[object], None] | None = None):
         self.path = Path(folder) / LOG_NAME
         self.lines = JsonLines(self.path)
-        self.checkpoint_every = checkpoint_every
+        self.checkpoint_every = checkpoint_every or CHECKPOINT_EVERY
         self.on_checkpoint = on_checkpoint
         self.fingerprint: dict | None = None
         self.taken: list[TakenStep] = []
