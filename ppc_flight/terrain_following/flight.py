@@ -113,15 +113,18 @@ class Flight:
     """A finished flight: ``status`` ('ok' or the plant's terminal status; 'in_progress' or
     'interrupted' for a flight so far, whose ``compile_s`` is NaN), ``steps``
     (n_steps, len(STEP_COLUMNS)), ``plant_log`` (n, len(LOG_COLUMNS)), ``ref_at_log`` (n, 3)
-    reference east/north/alt at the plant log's times, the frame origin, the planner's compute
-    times (first horizon, all horizons, and ``compile_s`` for compiling its kernels before the
-    flight) and the whole wall time (s)."""
+    reference east/north/alt at the plant log's times, ``source_ground_m`` (n,) the source DEM's
+    elevation under the aircraft at the plant log's times (the truth for AGL: bilinear in the
+    source raster's own CRS), the frame origin, the planner's compute times (first horizon, all
+    horizons, and ``compile_s`` for compiling its kernels before the flight) and the whole wall
+    time (s)."""
 
     status: str
     status_detail: str
     steps: np.ndarray
     plant_log: np.ndarray
     ref_at_log: np.ndarray
+    source_ground_m: np.ndarray
     origin_east_m: float
     origin_north_m: float
     compute_first_s: float
@@ -159,7 +162,8 @@ class Flight:
             "max_horizontal_dev_m": float(dh.max()), "max_vertical_dev_m": float(np.abs(dv).max()),
             "rms_horizontal_dev_m": float(np.sqrt(np.mean(dh ** 2))),
             "rms_vertical_dev_m": float(np.sqrt(np.mean(dv ** 2))),
-            "min_agl_m": float(self.column("agl_m").min()),
+            "min_agl_m": float(np.nanmin(self.column("h_ft") * M_PER_FT - self.source_ground_m)),
+            "min_agl_working_m": float(self.column("agl_m").min()),
             "mean_vertical_dev_m": float(np.mean(dv)),
             "max_load_factor": float(self.column("nz_g").max()),
             "min_load_factor": float(self.column("nz_g").min()),
@@ -206,8 +210,8 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
     compile_s = math.nan
 
     def flight_so_far(status: str, detail: str = "") -> Flight:
-        return _flight(status, detail or aircraft.status_detail, aircraft, rows, reference, e0, n0,
-                       compile_s, time.perf_counter() - t_wall, m.control_interval_s)
+        return _flight(status, detail or aircraft.status_detail, aircraft, rows, reference, terrain,
+                       e0, n0, compile_s, time.perf_counter() - t_wall, m.control_interval_s)
 
     def record(step, y, _plant) -> str:
         """One row of ``Flight.steps`` before the control is applied (and logged); the progress
@@ -252,16 +256,19 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
     return flight
 
 
-def _flight(status: str, detail: str, aircraft: F16Plant, rows: list, reference, e0: float,
-            n0: float, compile_s: float, wall_s: float, control_interval_s: float) -> Flight:
+def _flight(status: str, detail: str, aircraft: F16Plant, rows: list, reference, terrain,
+            e0: float, n0: float, compile_s: float, wall_s: float,
+            control_interval_s: float) -> Flight:
     """The :class:`Flight` of the control-step ``rows`` so far and the plant's log."""
     log = aircraft.log().data
     t_log = np.clip(log[:, LOG_COLUMNS.index("t_s")], 0.0, reference.duration_s)
     ref_log = np.stack([np.interp(t_log, reference.t_s, reference.east_m),
                         np.interp(t_log, reference.t_s, reference.north_m),
                         np.interp(t_log, reference.t_s, reference.alt_m)], axis=1)
+    ground = terrain.source_elevation_m(log[:, LOG_COLUMNS.index("pe_ft")] * M_PER_FT + e0,
+                                        log[:, LOG_COLUMNS.index("pn_ft")] * M_PER_FT + n0)
     steps = np.array(rows, dtype=np.float64).reshape(len(rows), len(STEP_COLUMNS))
     compute = steps[:, STEP_COLUMNS.index("compute_s")].tolist()
-    return Flight(status, detail, steps, log, ref_log, e0, n0,
+    return Flight(status, detail, steps, log, ref_log, ground, e0, n0,
                   compute[0] if compute else math.nan, float(sum(compute)), compile_s, wall_s,
                   control_interval_s)
