@@ -5,8 +5,10 @@ default Jacksboro route (about 206 s of flight at 600 km/h) with the shipped con
 
 Any further option is passed to ``ppc-flight fly`` (e.g. ``--dem PATH --start LAT LON --end LAT
 LON``); ``--duration-s`` defaults to the whole route here.  Writes what ``fly`` writes:
-``summary.json``, ``flight_log.npz``, ``fig5_profile.png``, ``fig6_map.png``.  With 4000
-iterations per horizon this takes about 10x the flown time on 2 cores (~35 min).
+``steps.jsonl`` (as it flies; a re-run with the same ``--out`` resumes), ``summary.json``,
+``flight_log.npz``, ``fig5_profile.png``, ``fig6_map.png`` and ``fig_mismatch.png`` (the
+filter's online estimates of the model mismatch).  With 4000 iterations per horizon this takes
+about 3-4x the flown time on 2 cores (~12 min).
 """
 
 from __future__ import annotations
