@@ -10,7 +10,7 @@
   part (a square around it, 15 % margin, cut to the DEM): elevation bands with labelled contours
   (up to 120 DEM cells across), the corridor (dashed: the straight line A-B +- ``corridor_m``),
   the reference (thick, translucent blue; dotted and labelled "reference (not flown)" past the
-  flown time) and the ground track on top of it (thin black, x at the control instants); top
+  flown time) and the ground track on top of it (thin black, x every 5 s); top
   right, the whole route (elevation bands, corridor, reference) with the flown part (red) and the
   zoom window marked, and the elevation colour bar (m) for both maps; bottom, the horizontal
   distance to the reference against time.
@@ -52,6 +52,10 @@ _ZOOM_MIN_M = 300.0
 #: the zoom draws labelled contours over its bands when it spans at most this many DEM cells (a
 #: wider window, e.g. a whole route's, would be all contour lines and double the PNG's size)
 _CONTOUR_MAX_CELLS = 120
+
+
+#: spacing of the aircraft's markers on the map (s): sparse, so the reference stays visible
+MARK_EVERY_S = 5.0
 
 
 def _flown(flight):
@@ -178,11 +182,12 @@ def figure6(path, flight, reference, terrain, corridor_m: float):
     _, e_rest, n_rest, _ = _reference_between(reference, t_end, reference.duration_s)
     zoom.plot(e_rest / 1000.0, n_rest / 1000.0, color="tab:blue", lw=1.0, ls=":", zorder=3,
               label="reference (not flown)")
-    zoom.plot(e_ref / 1000.0, n_ref / 1000.0, color="tab:blue", lw=3.0, alpha=0.7, zorder=3,
+    zoom.plot(e_ref / 1000.0, n_ref / 1000.0, color="tab:blue", lw=4.0, alpha=0.6, zorder=3,
               label="reference")
     zoom.plot(e / 1000.0, n / 1000.0, color="k", lw=0.8, zorder=4)
-    zoom.plot(e[steps] / 1000.0, n[steps] / 1000.0, "kx", ms=4, mew=0.8, zorder=4,
-              label="aircraft (x: control instants)")
+    marks = steps[::max(1, int(round(MARK_EVERY_S / flight.control_interval_s)))]
+    zoom.plot(e[marks] / 1000.0, n[marks] / 1000.0, "kx", ms=5, mew=1.0, zorder=4,
+              label=f"aircraft (x every {MARK_EVERY_S:.0f} s)")
     zoom.set_xlim(window[0] / 1000.0, window[1] / 1000.0)
     zoom.set_ylim(window[2] / 1000.0, window[3] / 1000.0)
     zoom.set_aspect("equal")
