@@ -100,3 +100,35 @@ def test_write_json_atomic_follows_the_umask(tmp_path):
     finally:
         os.umask(old)
     assert stat.S_IMODE((tmp_path / "a.json").stat().st_mode) == 0o664
+
+
+@pytest.mark.parametrize("pool", ["process_pool", "pool_evaluator"])
+def test_a_ctrl_c_while_workers_spawn_is_raised_not_lost(pool, monkeypatch, tiny_car):
+    """A SIGINT that arrives while the parent spawns its workers (SIGINT ignored then, so that the
+    workers inherit the ignoring) is held and raised as KeyboardInterrupt afterwards, and the
+    workers started so far are gone: before, it was discarded and the command ran on."""
+    import multiprocessing as mp
+    from multiprocessing.context import SpawnProcess
+
+    from ppc_flight.carhill.problem import CarHorizon
+    from ppc_flight.core.evaluators import PoolEvaluator
+    from ppc_flight.util.procpool import ProcessPool
+
+    start = SpawnProcess.start
+
+    def start_then_interrupt(self):
+        start(self)
+        os.kill(os.getpid(), signal.SIGINT)     # lands inside the spawn
+
+    monkeypatch.setattr(SpawnProcess, "start", start_then_interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        if pool == "process_pool":
+            ProcessPool(2)
+        else:
+            PoolEvaluator(CarHorizon(tiny_car), 2, capacity=4)
+    deadline = time.monotonic() + 10.0
+    while mp.active_children() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not mp.active_children()
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, set())

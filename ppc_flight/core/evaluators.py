@@ -28,6 +28,7 @@ import numpy as np
 from ppc_flight.core.model import HorizonProblem
 from ppc_flight.core.same_kernels import Chain, ControlWalk, Draws, Scratch, Trace, run_block
 from ppc_flight.errors import ConfigError
+from ppc_flight.util.interrupts import spawning_workers
 
 #: Largest pool (worker processes).
 MAX_WORKERS = 64
@@ -125,13 +126,15 @@ class PoolEvaluator:
                 self._shm[k], self._arr[k] = _shared(shape)
             names = {k: shm.name for k, shm in self._shm.items()}
             ctx = mp.get_context("spawn")
-            for _ in range(self.workers):
-                parent, child = ctx.Pipe()
-                proc = ctx.Process(target=_worker, args=(child, problem, names, shapes), daemon=True)
-                proc.start()
-                child.close()
-                self._conns.append(parent)
-                self._procs.append(proc)
+            with spawning_workers():
+                for _ in range(self.workers):
+                    parent, child = ctx.Pipe()
+                    proc = ctx.Process(target=_worker, args=(child, problem, names, shapes),
+                                       daemon=True)
+                    proc.start()
+                    child.close()
+                    self._conns.append(parent)
+                    self._procs.append(proc)
             for conn, proc in zip(self._conns, self._procs):
                 try:
                     conn.recv()

@@ -12,7 +12,9 @@ set``.  Two remedies:
   outside our control (the command dispatcher treats it as the interrupt it is).
 
 Long compiled work is better run in worker processes (:mod:`ppc_flight.util.procpool`), where the
-parent waits in plain Python and an interrupt ends it at once.
+parent waits in plain Python and an interrupt ends it at once.  :func:`spawning_workers` starts
+such workers with SIGINT ignored (the parent's Ctrl-C is the parent's to handle) without losing a
+Ctrl-C that arrives while they start.
 
 >>> with deferred_interrupts() as checkpoint:
 ...     checkpoint()        # no SIGINT arrived: nothing happens
@@ -23,6 +25,7 @@ from __future__ import annotations
 import contextlib
 import signal
 import threading
+from multiprocessing import resource_tracker
 from typing import Callable, Iterator
 
 
@@ -51,6 +54,30 @@ def deferred_interrupts() -> Iterator[Callable[[], None]]:
     finally:
         signal.signal(signal.SIGINT, signal.default_int_handler)
     checkpoint()
+
+
+@contextlib.contextmanager
+def spawning_workers() -> Iterator[None]:
+    """Spawn worker processes within this block: they start with SIGINT ignored (a disposition
+    that survives exec, so not even their start-up sees a Ctrl-C sent to the process group).  In
+    the parent SIGINT is blocked meanwhile, so one that arrives is held, not discarded, and raised
+    as KeyboardInterrupt as the block ends (Linux never discards a blocked signal, even an
+    ignored one; a process-directed signal goes to a thread that does not block it, so the parent
+    should have no other threads: :mod:`ppc_flight.util.progress` keeps tqdm's monitor thread
+    off).  Outside the main thread it changes nothing."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    # the spawn start method launches multiprocessing's resource tracker on first use, and that
+    # unblocks SIGINT in the parent: launch it before blocking
+    resource_tracker.ensure_running()
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 def interrupted(exc: BaseException) -> bool:

@@ -6,7 +6,8 @@ behind in ``/dev/shm``), nothing here outlives the processes: each worker owns o
 result.  Interrupts are the parent's business:
 
 * workers ignore SIGINT (a terminal's Ctrl-C reaches the whole process group), from their very
-  start: the parent ignores SIGINT while it spawns them, and the disposition is inherited;
+  start (:func:`~ppc_flight.util.interrupts.spawning_workers`: a Ctrl-C during the spawn is
+  raised in the parent afterwards, never lost);
 * leaving the ``with`` block on an exception (KeyboardInterrupt included) terminates the workers;
 * a worker whose parent died (SIGKILL) exits within a second (it polls its parent's pid).
 
@@ -32,6 +33,8 @@ import time
 import traceback
 from multiprocessing.connection import wait
 from typing import Any, Callable, Iterator
+
+from ppc_flight.util.interrupts import spawning_workers
 
 #: the largest pool (``--workers``, ``--pool-workers``)
 MAX_WORKERS = 64
@@ -86,22 +89,18 @@ class ProcessPool:
         self._queue: collections.deque = collections.deque()
         self._procs: dict = {}     # parent end of the pipe -> process
         self._pending: dict = {}   # parent end of the pipe -> tasks sent, not yet answered
-        main = threading.current_thread() is threading.main_thread()
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
         try:
-            for _ in range(workers):
-                parent, child = ctx.Pipe()
-                proc = ctx.Process(target=_serve, args=(child, os.getpid()), daemon=False)
-                proc.start()
-                child.close()
-                self._procs[parent] = proc
-                self._pending[parent] = 0
+            with spawning_workers():
+                for _ in range(workers):
+                    parent, child = ctx.Pipe()
+                    proc = ctx.Process(target=_serve, args=(child, os.getpid()), daemon=False)
+                    proc.start()
+                    child.close()
+                    self._procs[parent] = proc
+                    self._pending[parent] = 0
         except BaseException:
             self.terminate()
             raise
-        finally:
-            if main:
-                signal.signal(signal.SIGINT, previous)
 
     def submit(self, fn: Callable, *args: Any) -> None:
         """Queue ``fn(*args)`` for the next idle worker (``fn`` importable by name, arguments
