@@ -104,31 +104,43 @@ def test_write_json_atomic_follows_the_umask(tmp_path):
 
 @pytest.mark.parametrize("pool", ["process_pool", "pool_evaluator"])
 def test_a_ctrl_c_while_workers_spawn_is_raised_not_lost(pool, monkeypatch, tiny_car):
-    """A SIGINT that arrives while the parent spawns its workers (SIGINT ignored then, so that the
-    workers inherit the ignoring) is held and raised as KeyboardInterrupt afterwards, and the
-    workers started so far are gone: before, it was discarded and the command ran on."""
+    """A SIGINT that arrives while the parent spawns its workers (between two of them) is recorded
+    and raised as KeyboardInterrupt afterwards, and the workers started so far are gone; the
+    workers themselves start with SIGINT ignored.  Before, the parent ignored SIGINT for the whole
+    spawn, and such a Ctrl-C was discarded: the command ran on."""
     import multiprocessing as mp
-    from multiprocessing.context import SpawnProcess
+    from multiprocessing.context import SpawnContext
 
     from ppc_flight.carhill.problem import CarHorizon
     from ppc_flight.core.evaluators import PoolEvaluator
     from ppc_flight.util.procpool import ProcessPool
 
-    start = SpawnProcess.start
+    pipe, calls, ignoring = SpawnContext.Pipe, [], []
 
-    def start_then_interrupt(self):
-        start(self)
-        os.kill(os.getpid(), signal.SIGINT)     # lands inside the spawn
+    def pipe_then_interrupt(self, *args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:                     # after the first worker started
+            ignoring.extend(_ignores_sigint(p.pid) for p in mp.active_children())
+            os.kill(os.getpid(), signal.SIGINT)
+        return pipe(self, *args, **kwargs)
 
-    monkeypatch.setattr(SpawnProcess, "start", start_then_interrupt)
+    monkeypatch.setattr(SpawnContext, "Pipe", pipe_then_interrupt)
     with pytest.raises(KeyboardInterrupt):
         if pool == "process_pool":
-            ProcessPool(2)
+            ProcessPool(3)
         else:
-            PoolEvaluator(CarHorizon(tiny_car), 2, capacity=4)
+            PoolEvaluator(CarHorizon(tiny_car), 3, capacity=4)
+    assert ignoring and all(ignoring)
     deadline = time.monotonic() + 10.0
     while mp.active_children() and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not mp.active_children()
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
-    assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, set())
+
+
+def _ignores_sigint(pid: int) -> bool:
+    """Whether process ``pid`` ignores SIGINT (``SigIgn`` of /proc/PID/status)."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigIgn:"):
+            return bool(int(line.split()[1], 16) & (1 << (signal.SIGINT - 1)))
+    return False

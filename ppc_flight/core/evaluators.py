@@ -126,12 +126,12 @@ class PoolEvaluator:
                 self._shm[k], self._arr[k] = _shared(shape)
             names = {k: shm.name for k, shm in self._shm.items()}
             ctx = mp.get_context("spawn")
-            with spawning_workers():
+            with spawning_workers() as start:
                 for _ in range(self.workers):
                     parent, child = ctx.Pipe()
                     proc = ctx.Process(target=_worker, args=(child, problem, names, shapes),
                                        daemon=True)
-                    proc.start()
+                    start(proc)
                     child.close()
                     self._conns.append(parent)
                     self._procs.append(proc)

@@ -57,27 +57,39 @@ def deferred_interrupts() -> Iterator[Callable[[], None]]:
 
 
 @contextlib.contextmanager
-def spawning_workers() -> Iterator[None]:
-    """Spawn worker processes within this block: they start with SIGINT ignored (a disposition
-    that survives exec, so not even their start-up sees a Ctrl-C sent to the process group).  In
-    the parent SIGINT is blocked meanwhile, so one that arrives is held, not discarded, and raised
-    as KeyboardInterrupt as the block ends (Linux never discards a blocked signal, even an
-    ignored one; a process-directed signal goes to a thread that does not block it, so the parent
-    should have no other threads: :mod:`ppc_flight.util.progress` keeps tqdm's monitor thread
-    off).  Outside the main thread it changes nothing."""
+def spawning_workers() -> Iterator[Callable[[object], None]]:
+    """Spawn worker processes within this block with the yielded ``start(process)``: each starts
+    with SIGINT ignored (a disposition that survives exec, so not even a worker's start-up sees a
+    Ctrl-C sent to the process group), ignored in the parent only across that process's fork and
+    exec.  Elsewhere in the block SIGINT is recorded and raised as KeyboardInterrupt when the block
+    ends, so a Ctrl-C while the workers start is not lost (only one within a fork-exec call itself,
+    a few ms, is discarded: the parent's disposition is what the child inherits, for every
+    thread).  Outside the main thread it changes nothing."""
     if threading.current_thread() is not threading.main_thread():
-        yield
+        yield lambda process: process.start()
         return
-    # the spawn start method launches multiprocessing's resource tracker on first use, and that
-    # unblocks SIGINT in the parent: launch it before blocking
+    # the spawn start method launches multiprocessing's resource tracker on first use: launch it
+    # first, outside the ignoring window
     resource_tracker.ensure_running()
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    pending = []
+
+    def record(signum, frame):
+        pending.append(signum)
+
+    def start(process) -> None:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            process.start()
+        finally:
+            signal.signal(signal.SIGINT, record)
+
+    previous = signal.signal(signal.SIGINT, record)
     try:
-        yield
+        yield start
     finally:
         signal.signal(signal.SIGINT, previous)
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    if pending and previous is signal.default_int_handler:
+        raise KeyboardInterrupt
 
 
 def interrupted(exc: BaseException) -> bool:

@@ -6,8 +6,8 @@ behind in ``/dev/shm``), nothing here outlives the processes: each worker owns o
 result.  Interrupts are the parent's business:
 
 * workers ignore SIGINT (a terminal's Ctrl-C reaches the whole process group), from their very
-  start (:func:`~ppc_flight.util.interrupts.spawning_workers`: a Ctrl-C during the spawn is
-  raised in the parent afterwards, never lost);
+  start (:func:`~ppc_flight.util.interrupts.spawning_workers`: a Ctrl-C while they start is
+  raised in the parent afterwards);
 * leaving the ``with`` block on an exception (KeyboardInterrupt included) terminates the workers;
 * a worker whose parent died (SIGKILL) exits within a second (it polls its parent's pid).
 
@@ -90,11 +90,11 @@ class ProcessPool:
         self._procs: dict = {}     # parent end of the pipe -> process
         self._pending: dict = {}   # parent end of the pipe -> tasks sent, not yet answered
         try:
-            with spawning_workers():
+            with spawning_workers() as start:
                 for _ in range(workers):
                     parent, child = ctx.Pipe()
                     proc = ctx.Process(target=_serve, args=(child, os.getpid()), daemon=False)
-                    proc.start()
+                    start(proc)
                     child.close()
                     self._procs[parent] = proc
                     self._pending[parent] = 0

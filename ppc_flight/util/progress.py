@@ -3,9 +3,7 @@
 :class:`Progress` is the project's small interface to it: ``update(n, info)`` advances the bar and
 shows ``info`` after it; ``initial`` counts work finished before (a resumed run), so that the rate
 and ETA only measure this run.  The clock starts when the bar is made: make it after one-off work
-such as kernel compilation.  tqdm's monitor thread is off (``tqdm.monitor_interval = 0``): the
-parent of worker processes stays single-threaded, which
-:func:`~ppc_flight.util.interrupts.spawning_workers` needs to hold a Ctrl-C.
+such as kernel compilation.
 
 >>> with Progress(3, "demo", enabled=False) as bar:
 ...     bar.update(2, "two done")
@@ -18,8 +16,6 @@ from __future__ import annotations
 import sys
 
 from tqdm import tqdm
-
-tqdm.monitor_interval = 0
 
 
 class Progress:
