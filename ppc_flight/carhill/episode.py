@@ -15,7 +15,8 @@ import numpy as np
 from ppc_flight.carhill.config import CarHillConfig
 from ppc_flight.carhill.plant import CarPlant
 from ppc_flight.carhill.problem import CarHorizon, CarModel
-from ppc_flight.core import FilterState, RecedingHorizonController, SamePlanner, run_closed_loop
+from ppc_flight.core import (ClosedLoop, Controller, FilterState, RecedingHorizonController,
+                             SamePlanner, run_closed_loop)
 
 TRACE_STRIDE = 25  # Figure 2 traces are stored every TRACE_STRIDE iterations
 
@@ -115,11 +116,27 @@ def plan_jitter(decisions: list) -> float | None:
     return float(np.median(jumps)) if jumps else None
 
 
+def seed_streams(seed: int) -> tuple[np.random.Generator, ...]:
+    """The generators of seed ``seed``: (plant, controller, deterministic planner, u0).  Every
+    controller run on a seed meets the same plant: friction draws and observation noise."""
+    return tuple(np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(4))
+
+
+def run_episode(cfg: CarHillConfig, controller: Controller, plant_rng: np.random.Generator,
+                ctrl_rng: np.random.Generator, steps: int | None = None
+                ) -> tuple[CarPlant, ClosedLoop]:
+    """Any ``controller`` on the true car for ``steps`` control steps (default
+    ``experiment.steps``); the plant (its recorded states) and the loop."""
+    plant = CarPlant(CarModel(cfg), plant_rng)
+    loop = run_closed_loop(controller, plant, cfg.experiment.steps if steps is None else steps,
+                           ctrl_rng)
+    return plant, loop
+
+
 def run_seed(cfg: CarHillConfig, seed: int) -> dict:
     """One closed-loop episode of ``experiment.steps`` control steps plus the deterministic
     first-horizon run; returns the JSON-ready record of ``runs.jsonl``."""
-    plant_rng, ctrl_rng, det_rng, u0_rng = (np.random.default_rng(s)
-                                            for s in np.random.SeedSequence(seed).spawn(4))
+    plant_rng, ctrl_rng, det_rng, u0_rng = seed_streams(seed)
     model, problem = CarModel(cfg), CarHorizon(cfg)
     pl = cfg.planner
     with pl.make_evaluator(problem) as evaluator:
@@ -128,9 +145,8 @@ def run_seed(cfg: CarHillConfig, seed: int) -> dict:
         u0_s = time.perf_counter() - t0
         det = deterministic_first_horizon(cfg, u0, det_rng, evaluator)
         controller = RecedingHorizonController.from_config(pl, model, problem, evaluator, u0)
-        plant = CarPlant(model, plant_rng)
         t_episode = time.perf_counter()
-        loop = run_closed_loop(controller, plant, cfg.experiment.steps, ctrl_rng)
+        plant, loop = run_episode(cfg, controller, plant_rng, ctrl_rng)
     episode_s = time.perf_counter() - t_episode - loop.compile_s
     states = np.array(plant.states)
     first = loop.decisions[0]

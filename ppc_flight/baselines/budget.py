@@ -1,0 +1,69 @@
+"""Fitting a controller to a compute budget per control step by a short measured calibration.
+
+Compute per (later) control step is close to affine in a controller's knob ``n`` (SAME iterations,
+MPPI samples, CEM population, IPOPT iterations): ``t(n) = a + b n``.  :func:`calibrate` measures
+``t`` at two sizes with ``measure(n)`` (the median wall time of a few real control steps, e.g. a
+short closed loop on a calibration seed that no experiment uses), fits ``a`` and ``b``, takes
+``n = (budget - a) / b`` and measures once more; if that step is slower than the budget by more
+than ``tolerance``, ``n`` is scaled down by the ratio and measured again (at most ``max_checks``
+times).  Every measurement is kept in the :class:`Calibration`: the budget is what was measured,
+not what was assumed.  A budget below the controller's fixed cost ``a`` gives the smallest knob
+(``below_floor``).
+
+>>> cal = calibrate(lambda n: 1e-3 + 1e-5 * n, budget_s=2e-3, min_units=1, max_units=10**6)
+>>> cal.units, round(cal.measured_s * 1e3, 6)
+(100, 2.0)
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Callable
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """The knob ``units`` chosen for ``budget_s``, the step time ``measured_s`` at it, whether the
+    budget lies below the smallest knob's time (``below_floor``), and every ``(units, seconds)``
+    measured (``points``)."""
+
+    budget_s: float
+    units: int
+    measured_s: float
+    below_floor: bool
+    points: tuple[tuple[int, float], ...]
+
+    def to_json(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_json(cls, d: dict) -> "Calibration":
+        return cls(float(d["budget_s"]), int(d["units"]), float(d["measured_s"]),
+                   bool(d["below_floor"]), tuple((int(n), float(t)) for n, t in d["points"]))
+
+
+def calibrate(measure: Callable[[int], float], budget_s: float, *, min_units: int,
+              max_units: int, probe_units: int | None = None, tolerance: float = 0.15,
+              max_checks: int = 2) -> Calibration:
+    """The largest knob whose measured step time fits ``budget_s`` (module docstring).
+    ``probe_units`` is the first size measured (default ``max(min_units, 16)``)."""
+    n0 = max(min_units, probe_units or 16)
+    n1 = min(max_units, 4 * n0)
+    points = [(n0, measure(n0)), (n1, measure(n1))]
+    (a_n, a_t), (b_n, b_t) = points
+    slope = max((b_t - a_t) / (b_n - a_n), 1e-12) if b_n > a_n else max(a_t / a_n, 1e-12)
+    fixed = max(a_t - slope * a_n, 0.0)
+    units = int((budget_s - fixed) / slope)
+    below = units < min_units
+    units = max(min_units, min(max_units, units))
+    t = measure(units)
+    points.append((units, t))
+    for _ in range(max_checks):
+        if t <= budget_s * (1 + tolerance) or units == min_units:
+            break
+        units = max(min_units, int(units * budget_s / t))
+        t = measure(units)
+        points.append((units, t))
+    return Calibration(float(budget_s), int(units), float(t), bool(below or t > budget_s *
+                                                                   (1 + tolerance)),
+                       tuple(points))

@@ -1,0 +1,84 @@
+"""The cross-entropy method, CEM (Rubinstein 1999; as an MPC planner e.g. Chua et al. 2018), on the
+problem's own reward.
+
+Around the mean ``m`` ``(N, nu)`` (the warm start) with per-entry spread ``s`` (``init_std``)::
+
+    for it = 1..iterations:
+        V_k = clip(m + s * N(0, I), u_low, u_high)      k = 1..population
+        E   = the elite_fraction * population V_k of least J(V_k)   (at least 2)
+        m <- alpha m + (1 - alpha) mean(E);   s <- max(alpha s + (1 - alpha) std(E), std_floor)
+
+``J(u) = -log mean_r r(c_r, u)`` is the expected-reward cost of
+:mod:`ppc_flight.baselines.planner`, on ``replicates`` replicates drawn afresh every iteration;
+``alpha = momentum`` (0: the plain refit).  The plan is the final mean ``m``, clipped to the box.
+The floor ``std_floor`` keeps the search from collapsing before the last iteration.
+
+>>> CEMConfig(elite_fraction=0.0)
+Traceback (most recent call last):
+...
+ppc_flight.errors.ConfigError: elite_fraction = 0.0 is out of range: allowed (0, 1] (fraction of the population refitted to)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ppc_flight.baselines.planner import ExpectedCost, PlanResult, control_box, per_component
+from ppc_flight.core.filter import FilterState
+from ppc_flight.core.model import HorizonProblem
+from ppc_flight.util.validation import param, validate
+
+
+@dataclass(frozen=True)
+class CEMConfig:
+    """CEM's settings (module docstring)."""
+
+    population: int = param(128, lo=2, doc="candidate trajectories per iteration")
+    elite_fraction: float = param(0.1, lo=0.0, hi=1.0, lo_open=True,
+                                  doc="fraction of the population refitted to")
+    iterations: int = param(4, lo=1, doc="refits per plan")
+    replicates: int = param(8, lo=1, doc="R: replicates (x0, v) each candidate is scored on")
+    init_std: tuple[float, ...] = param((1.0,), lo=0.0, lo_open=True,
+                                        doc="initial spread per control component (one for all)")
+    std_floor: float = param(0.05, lo=0.0, doc="floor on the refitted spread")
+    momentum: float = param(0.0, lo=0.0, hi=1.0, hi_open=True,
+                            doc="alpha: weight of the previous mean/spread in each refit")
+
+    def __post_init__(self):
+        validate(self)
+
+    @property
+    def elites(self) -> int:
+        """The number of elites (at least 2, at most the population)."""
+        return min(self.population, max(2, int(round(self.elite_fraction * self.population))))
+
+
+class CEMPlanner:
+    """CEM on ``problem`` (a :class:`~ppc_flight.baselines.planner.Planner`)."""
+
+    def __init__(self, problem: HorizonProblem, config: CEMConfig):
+        self.problem, self.config = problem, config
+        self.init_std = per_component(config.init_std, problem.nu)
+        self.low, self.high = control_box(problem)
+
+    def plan(self, u_init: np.ndarray, posterior: FilterState, y: np.ndarray,
+             rng: np.random.Generator) -> PlanResult:
+        c = self.config
+        mean = np.clip(np.asarray(u_init, dtype=np.float64), self.low, self.high)
+        std = np.broadcast_to(self.init_std, mean.shape).copy()
+        evaluations, elite_costs, spreads = 0, [], []
+        for _ in range(c.iterations):
+            cost_of = ExpectedCost.draw(self.problem, posterior, c.replicates, rng)
+            v = np.clip(mean + std * rng.standard_normal((c.population,) + mean.shape),
+                        self.low, self.high)
+            cost = cost_of(v)
+            evaluations += cost_of.evaluations
+            elite = v[np.argsort(cost, kind="stable")[:c.elites]]
+            mean = c.momentum * mean + (1 - c.momentum) * elite.mean(axis=0)
+            std = np.maximum(c.momentum * std + (1 - c.momentum) * elite.std(axis=0), c.std_floor)
+            elite_costs.append(float(np.sort(cost)[:c.elites].mean()))
+            spreads.append(float(std.mean()))
+        return PlanResult(np.clip(mean, self.low, self.high), evaluations,
+                          {"elite_cost": elite_costs, "std": spreads})
