@@ -25,9 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ppc_flight.baselines.planner import ExpectedCost, PlanResult, control_box, per_component
+from ppc_flight.baselines.planner import ExpectedCost, PlanResult, SamplingPlanner
 from ppc_flight.core.filter import FilterState
-from ppc_flight.core.model import HorizonProblem
 from ppc_flight.util.validation import param, validate
 
 
@@ -55,19 +54,17 @@ class CEMConfig:
         return min(self.population, max(2, int(round(self.elite_fraction * self.population))))
 
 
-class CEMPlanner:
-    """CEM on ``problem`` (a :class:`~ppc_flight.baselines.planner.Planner`)."""
+class CEMPlanner(SamplingPlanner):
+    """CEM on ``problem`` with a :class:`CEMConfig` (a
+    :class:`~ppc_flight.baselines.planner.Planner`)."""
 
-    def __init__(self, problem: HorizonProblem, config: CEMConfig):
-        self.problem, self.config = problem, config
-        self.init_std = per_component(config.init_std, problem.nu)
-        self.low, self.high = control_box(problem)
+    scale_field = "init_std"
 
     def plan(self, u_init: np.ndarray, posterior: FilterState, y: np.ndarray,
              rng: np.random.Generator) -> PlanResult:
         c = self.config
-        mean = np.clip(np.asarray(u_init, dtype=np.float64), self.low, self.high)
-        std = np.broadcast_to(self.init_std, mean.shape).copy()
+        mean = self.clipped(u_init)
+        std = np.broadcast_to(self.scale, mean.shape).copy()
         evaluations, elite_costs, spreads = 0, [], []
         for _ in range(c.iterations):
             cost_of = ExpectedCost.draw(self.problem, posterior, c.replicates, rng)

@@ -30,9 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ppc_flight.baselines.planner import ExpectedCost, PlanResult, control_box, per_component
+from ppc_flight.baselines.planner import ExpectedCost, PlanResult, SamplingPlanner
 from ppc_flight.core.filter import FilterState
-from ppc_flight.core.model import HorizonProblem
 from ppc_flight.util.validation import param, validate
 
 
@@ -68,29 +67,27 @@ def moving_average(du: np.ndarray, width: int) -> np.ndarray:
     return (c[hi] - c[lo]) / (hi - lo)[:, None]
 
 
-class MPPIPlanner:
-    """MPPI on ``problem`` (a :class:`~ppc_flight.baselines.planner.Planner`)."""
+class MPPIPlanner(SamplingPlanner):
+    """MPPI on ``problem`` with a :class:`MPPIConfig` (a
+    :class:`~ppc_flight.baselines.planner.Planner`)."""
 
-    def __init__(self, problem: HorizonProblem, config: MPPIConfig):
-        self.problem, self.config = problem, config
-        self.sigma = per_component(config.sigma, problem.nu)
-        self.low, self.high = control_box(problem)
+    scale_field = "sigma"
 
     def plan(self, u_init: np.ndarray, posterior: FilterState, y: np.ndarray,
              rng: np.random.Generator) -> PlanResult:
         c = self.config
-        u = np.clip(np.asarray(u_init, dtype=np.float64), self.low, self.high)
+        u = self.clipped(u_init)
         evaluations, best_costs, ess = 0, [], []
         for _ in range(c.iterations):
             cost_of = ExpectedCost.draw(self.problem, posterior, c.replicates, rng)
-            eps = rng.standard_normal((c.samples,) + u.shape) * self.sigma
+            eps = rng.standard_normal((c.samples,) + u.shape) * self.scale
             v = np.clip(u + eps, self.low, self.high)
             eps = v - u
             cost = cost_of(v)
             evaluations += cost_of.evaluations
             if c.control_cost:
                 cost = cost + c.control_cost * c.temperature * np.einsum(
-                    "tj,ktj->k", u / self.sigma ** 2, eps)
+                    "tj,ktj->k", u / self.scale ** 2, eps)
             finite = np.isfinite(cost)
             if not finite.any():
                 best_costs.append(np.inf)

@@ -72,6 +72,22 @@ def per_component(values, nu: int) -> np.ndarray:
     return np.broadcast_to(np.asarray(values, dtype=np.float64), (nu,)).copy()
 
 
+class SamplingPlanner:
+    """What the sampling planners (MPPI, CEM) share: ``problem``, ``config``, the exploration std
+    ``scale`` ``(nu,)`` (the config field named by ``scale_field``) and the control box."""
+
+    scale_field = "sigma"
+
+    def __init__(self, problem: HorizonProblem, config: Any):
+        self.problem, self.config = problem, config
+        self.scale = per_component(getattr(config, self.scale_field), problem.nu)
+        self.low, self.high = control_box(problem)
+
+    def clipped(self, u: np.ndarray) -> np.ndarray:
+        """``u`` clipped to the control box (float64)."""
+        return np.clip(np.asarray(u, dtype=np.float64), self.low, self.high)
+
+
 def draw_initial_states(posterior: FilterState, n: int, rng: np.random.Generator) -> np.ndarray:
     """``n`` initial states ``(n, nx)`` drawn from the weighted particles (multinomial)."""
     idx = rng.choice(posterior.weights.shape[0], size=n, p=posterior.weights)

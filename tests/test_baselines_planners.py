@@ -1,0 +1,105 @@
+"""MPPI and CEM against exact answers: on the deterministic linear-quadratic horizon problem of
+``linear_problem`` (no disturbance, a known start) the expected-reward cost is a quadratic in u
+whose minimiser is closed-form (``marginal_map(y, noise=False)``); MPPI's weighted mean must
+approach it, CEM's elites must shrink onto it.  And the budget calibration meets its budget."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from linear_problem import LinearHorizon, marginal_map, posterior_of_x
+
+from ppc_flight.baselines.budget import calibrate
+from ppc_flight.baselines.cem import CEMConfig, CEMPlanner
+from ppc_flight.baselines.mppi import MPPIConfig, MPPIPlanner, moving_average
+from ppc_flight.baselines.planner import ExpectedCost
+from ppc_flight.core.filter import FilterState
+
+Y = np.array([1.5])
+
+
+class NoNoise(LinearHorizon):
+    def sample_disturbances(self, n, rng):
+        return np.zeros((n, self.horizon, 1))
+
+
+def point_posterior() -> FilterState:
+    m, _ = posterior_of_x(Y[0])
+    return FilterState(np.array([[m]]), np.ones(1), 0.0, 1.0)
+
+
+def optimum() -> np.ndarray:
+    return marginal_map(Y[0], noise=False)
+
+
+def test_expected_cost_is_minus_the_log_reward_of_a_deterministic_problem():
+    problem, post = NoNoise(), point_posterior()
+    u = np.random.default_rng(1).normal(size=(5, problem.horizon, 1))
+    cost = ExpectedCost.draw(problem, post, 3, np.random.default_rng(0))(u)
+    x0 = post.particles[0, 0]
+    for k in range(5):
+        x, ref = x0, 0.0
+        for t in range(problem.horizon):
+            x = 1.1 * x + u[k, t, 0]
+            ref += x * x + 0.3 * u[k, t, 0] ** 2
+        assert cost[k] == pytest.approx(ref, rel=1e-12)
+
+
+def test_mppi_weighted_mean_approaches_the_minimiser():
+    problem, post, target = NoNoise(), point_posterior(), optimum()
+    config = MPPIConfig(samples=2000, iterations=40, replicates=1, sigma=(0.3,), temperature=0.05)
+    result = MPPIPlanner(problem, config).plan(np.zeros((problem.horizon, 1)), post, Y,
+                                              np.random.default_rng(0))
+    start_error = np.abs(target).max()
+    assert np.abs(result.u[:, 0] - target).max() < 0.02 * start_error + 0.01
+    assert result.evaluations == 2000 * 40
+    assert result.diagnostics["best_cost"][-1] <= result.diagnostics["best_cost"][0]
+
+
+def test_mppi_smoothing_and_clipping_keep_the_plan_in_the_box():
+    problem = replace(NoNoise(), u_box=0.1)
+    config = MPPIConfig(samples=200, iterations=5, sigma=(1.0,), smoothing=3)
+    u = MPPIPlanner(problem, config).plan(np.zeros((problem.horizon, 1)), point_posterior(), Y,
+                                         np.random.default_rng(0)).u
+    assert np.all(np.abs(u) <= 0.1)
+    assert moving_average(np.ones((4, 1)), 3).ravel().tolist() == [1.0] * 4
+
+
+def test_cem_elites_shrink_onto_the_minimiser():
+    problem, post, target = NoNoise(), point_posterior(), optimum()
+    config = CEMConfig(population=400, elite_fraction=0.1, iterations=30, replicates=1,
+                       init_std=(2.0,), std_floor=1e-4)
+    result = CEMPlanner(problem, config).plan(np.zeros((problem.horizon, 1)), post, Y,
+                                             np.random.default_rng(0))
+    assert np.abs(result.u[:, 0] - target).max() < 0.01
+    spread = result.diagnostics["std"]
+    assert spread[-1] < 0.01 * spread[0]
+
+
+def test_cem_std_floor_holds():
+    config = CEMConfig(population=100, iterations=20, replicates=1, std_floor=0.2)
+    result = CEMPlanner(NoNoise(), config).plan(np.zeros((3, 1)), point_posterior(), Y,
+                                               np.random.default_rng(0))
+    assert min(result.diagnostics["std"]) >= 0.2
+
+
+@pytest.mark.parametrize("fixed, per_unit", [(1e-3, 1e-5), (0.0, 2e-4), (5e-3, 1e-6)])
+def test_calibration_meets_the_budget(fixed, per_unit):
+    calls = []
+
+    def measure(n):
+        calls.append(n)
+        return fixed + per_unit * n * (1 + 0.05 * np.sin(n))   # a little non-linear
+
+    budget = 8e-3
+    cal = calibrate(measure, budget, min_units=2, max_units=10 ** 7)
+    assert cal.measured_s <= budget * 1.15 and not cal.below_floor
+    assert cal.measured_s >= 0.7 * budget          # and uses most of it
+    assert [n for n, _ in cal.points] == calls
+
+
+def test_calibration_flags_a_budget_below_the_fixed_cost():
+    cal = calibrate(lambda n: 1e-2 + 1e-6 * n, 1e-3, min_units=4, max_units=100)
+    assert cal.units == 4 and cal.below_floor
