@@ -60,8 +60,6 @@ class CarHillComparison:
 
     cfg: CarHillConfig
     problem_name: str = "carhill"
-    quality_key: str = "success_rate"
-    quality_label: str = "closed-loop success rate"
 
     def episode(self, name: str, units: int, seed: int, steps: int | None = None) -> dict:
         """Controller ``name`` with ``units`` of its knob on seed ``seed``: the JSON record."""
@@ -99,3 +97,5 @@ class CarHillComparison:
     columns = (("success (95 % CI)", "success_rate", "ci"), ("reached", "reached_goal_rate", ".2f"),
                ("median time to goal s", "median_time_to_goal_s", ".1f"),
                ("mean cost", "mean_cost", ".3g"), ("violations/episode", "mean_violations", ".2f"))
+    quality_key = "success_rate"          # what compare.png plots
+    quality_label = "closed-loop success rate"

@@ -28,9 +28,11 @@ flight so far (status ``"interrupted"``).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -38,7 +40,9 @@ from ppc_flight.aircraft import stevens_lewis as sl
 from ppc_flight.aircraft.frames import LocalFrame
 from ppc_flight.aircraft.jsbsim_plant import LOG_COLUMNS, F16Plant, InitialCondition, PlantConfig
 from ppc_flight.aircraft.trim import trim_level
-from ppc_flight.core.controller import RecedingHorizonController
+from ppc_flight.baselines.registry import Setting
+from ppc_flight.core.controller import Controller, RecedingHorizonController
+from ppc_flight.core.same import SameDiagnostics
 from ppc_flight.core.loop import run_closed_loop, step_streams
 from ppc_flight.terrain_following.config import TFConfig
 from ppc_flight.terrain_following.filter import (OptimalProposal, ReplicateSource, TFFilter,
@@ -181,10 +185,32 @@ class Flight:
         }
 
 
+def _ppc(setting: Setting, stack: contextlib.ExitStack) -> RecedingHorizonController:
+    """PPC with the configuration's settings (the default controller of :func:`fly`)."""
+    evaluator = stack.enter_context(setting.planner.make_evaluator(setting.problem))
+    return RecedingHorizonController.from_config(
+        setting.planner, setting.model, setting.problem, evaluator, setting.u_init,
+        proposal=setting.proposal, replicates=setting.replicates, wrap_filter=setting.wrap_filter)
+
+
+def _planner_columns(step) -> list[float]:
+    """The SAME diagnostics of a step's row (NaN for a controller that is not SAME)."""
+    d = step.diagnostics
+    if not isinstance(d, SameDiagnostics):
+        return [math.nan] * 4
+    return [d.rho[-1], d.acceptance_control, d.acceptance_state, d.log_reward_chain[-1]]
+
+
 def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: int, *,
-        progress: bool = True, log: FlightLog | None = None) -> Flight:
+        progress: bool = True, log: FlightLog | None = None,
+        controller: Callable[[Setting, contextlib.ExitStack], Controller] | None = None) -> Flight:
     """Fly ``reference`` over ``terrain`` with PPC; with ``log``, append every step to it and
-    resume what it already holds (see the module docstring)."""
+    resume what it already holds (see the module docstring).  ``controller(setting, stack)``
+    builds another controller from the flight's :class:`~ppc_flight.baselines.registry.Setting`
+    (the same filter model, proposal and replicate hook as PPC's; e.g.
+    :func:`ppc_flight.baselines.registry.build_controller`); such a flight is not logged."""
+    if controller is not None and log is not None:
+        raise ValueError("only PPC flights are logged (and resumed)")
     t_wall = time.perf_counter()
     m, pc, fc = config.model, config.planner, config.flight
     seeds = np.random.SeedSequence(seed).spawn(2)
@@ -217,7 +243,7 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
         """One row of ``Flight.steps`` before the control is applied (and logged); the progress
         text."""
         nonlocal computed_s
-        post, diag = step.posterior, step.diagnostics
+        post = step.posterior
         ref = problem.reference_at(y[T_S])
         ref_east, ref_north, ref_alt = ref
         true = aircraft.state()
@@ -226,8 +252,7 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
         dv = true[sl.H] * M_PER_FT - ref_alt
         rows.append(np.concatenate([
             [y[T_S]], y[:NX_SL], post.mean()[NAV], *mismatch_moments(post), step.u, ref,
-            [dh, dv, post.ess, diag.rho[-1], diag.acceptance_control, diag.acceptance_state,
-             diag.log_reward_chain[-1], step.wall_s]]))
+            [dh, dv, post.ess], _planner_columns(step), [step.wall_s]]))
         if log is not None:
             log.step(step.k, y, step.u, step.plan.u, step.wall_s, rows[-1],
                      lambda: flight_so_far("in_progress"))
@@ -236,12 +261,13 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
                 f"rtf {computed_s / max(y[T_S] + m.control_interval_s, 1e-9):5.2f}")
 
     try:
-        with pc.make_evaluator(problem) as evaluator:
-            controller = RecedingHorizonController.from_config(
-                pc, model, problem, evaluator, initial_controls(config, y0),
-                proposal=OptimalProposal(model), replicates=ReplicateSource(model),
-                wrap_filter=TFFilter)
-            loop = run_closed_loop(controller, plant, n_steps, streams, y0=y0, taken=taken,
+        setting = Setting("f16", model, problem, pc, initial_controls(config, y0),
+                          tuple(2.0 * np.asarray(pc.later_same.step_size)),
+                          proposal=OptimalProposal(model), replicates=ReplicateSource(model),
+                          wrap_filter=TFFilter)
+        with contextlib.ExitStack() as stack:
+            ctrl = (controller or _ppc)(setting, stack)
+            loop = run_closed_loop(ctrl, plant, n_steps, streams, y0=y0, taken=taken,
                                    on_decision=record, progress=progress, label="fly")
     except (KeyboardInterrupt, SystemError) as e:
         if not interrupted(e) or isinstance(e, FlightInterrupted):
