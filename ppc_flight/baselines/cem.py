@@ -16,7 +16,7 @@ The floor ``std_floor`` keeps the search from collapsing before the last iterati
 >>> CEMConfig(elite_fraction=0.0)
 Traceback (most recent call last):
 ...
-ppc_flight.errors.ConfigError: elite_fraction = 0.0 is out of range: allowed (0, 1] (fraction of the population refitted to)
+ppc_flight.errors.ConfigError: elite_fraction = 0.0 is out of range: allowed (0.0, 1.0] (fraction of the population refitted to)
 """
 
 from __future__ import annotations
