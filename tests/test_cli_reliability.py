@@ -21,6 +21,12 @@ import pytest
 SHM = Path("/dev/shm")
 
 
+def _default_sigint() -> None:
+    """In a child before exec: SIGINT to its default, as a terminal's shell gives it (a test run
+    started in the background inherits SIGINT ignored)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _session_pids(sid: int) -> list[int]:
     """Live (not zombie) processes of session ``sid``."""
     pids = []
@@ -56,7 +62,8 @@ def test_ctrl_c_during_the_dp_phase_exits_130_with_one_line_and_leaks_nothing(tm
     proc = subprocess.Popen(
         [sys.executable, "-m", "ppc_flight.cli", "carhill", "--seeds", "2", "--workers", "2",
          "--out", str(tmp_path / "out")],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        preexec_fn=_default_sigint)
     try:
         first = proc.stderr.readline()
         assert "DP reference" in first, first      # the paper lattice: ~20 s of compiled DP
@@ -125,16 +132,24 @@ def test_a_ctrl_c_while_workers_spawn_is_raised_not_lost(pool, monkeypatch, tiny
         return pipe(self, *args, **kwargs)
 
     monkeypatch.setattr(SpawnContext, "Pipe", pipe_then_interrupt)
-    with pytest.raises(KeyboardInterrupt):
-        if pool == "process_pool":
-            ProcessPool(3)
-        else:
-            PoolEvaluator(CarHorizon(tiny_car), 3, capacity=4)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)   # also when run in the background
+    try:
+        _spawn_interrupted(pool, tiny_car, ProcessPool, PoolEvaluator, CarHorizon)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert ignoring and all(ignoring)
     deadline = time.monotonic() + 10.0
     while mp.active_children() and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not mp.active_children()
+
+
+def _spawn_interrupted(pool, tiny_car, ProcessPool, PoolEvaluator, CarHorizon) -> None:
+    with pytest.raises(KeyboardInterrupt):
+        if pool == "process_pool":
+            ProcessPool(3)
+        else:
+            PoolEvaluator(CarHorizon(tiny_car), 3, capacity=4)
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
