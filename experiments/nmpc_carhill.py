@@ -92,7 +92,8 @@ def main() -> None:
                    "first_plan_from_zeros": next(r for r in fh["rows"] if r["guess"] == "constant"
                                                  and r["label"] == 0.0)["log_reward"],
                    "greedy_guesses": [r["label"] for r in fh["rows"] if r["rel_to_dp"] < -0.05],
-                   "step_ms_median": float(np.median(t)), "step_ms_p95": float(np.percentile(t, 95)),
+                   "step_ms_median": float(np.median(t)),
+                   "step_ms_p95": float(np.percentile(t, 95)),
                    "step_ms_max": float(t.max()),
                    "reached_goal_rate": len(ttg) / len(eps),
                    "success_rate": float(np.mean([e["success"] for e in eps])),

@@ -28,16 +28,34 @@ The state box, per the config's reading (``reward.constraint``; ``reward.box = "
 * ``"none"``: no state constraints.
 
 The control box is a variable bound.  Gradient methods find a local optimum: in the 'hard' car
-from the start, rest at the valley and all-zero guesses end at the greedy "push up" plan, not the
-back-swing.  ``restarts`` adds starts from the box faces (all ``+u_max``, all ``-u_max``) and then
-from uniform random sequences (drawn from ``rng``); the plan is the lowest-cost feasible solution.
+from the start, constant guesses u >= 2.5 (of u_max = 4; all +u_max included) and 1 of 20 uniform
+random guesses end at the greedy "push up" plan (log r -316.8 against -242.4), the others (all
+zeros, u <= 2, the DP plan) at the back-swing (``experiments/nmpc_carhill.py``).  ``restarts``
+adds starts from the box faces (all ``+u_max``, all ``-u_max``) and then from uniform random
+sequences (drawn from ``rng``); the plan is the lowest-cost feasible solution.  With no feasible
+solution (the 'paper' reading when the unclamped true car is already past z = 1, so every plan
+is rejected; or IPOPT's iteration limit) the plan is the start's solution of least violation and
+``diagnostics["feasible"]`` is False.
 
-F-16 (assessed, not built): see the README's "NMPC baseline" paragraph and the numbers below.
-The Stevens-Lewis model's 13 tables become CasADi ``interpolant`` (bspline/linear) nodes; the
-symbolic model is small, but ``linear`` interpolants have piecewise-constant derivatives (IPOPT
-stalls on the kinks) and a horizon of 16 intervals x 16 RK4 steps is 1024 model evaluations per
-NLP function call, each with ~40 table look-ups.  The measured numbers are in
-``F16_ASSESSMENT``.
+F-16 (assessed for 10 minutes, not built).  What stops it, measured on this 2-core machine with a
+probe (``casadi.interpolant`` nodes for all 21 Stevens-Lewis tables of
+:mod:`ppc_flight.aircraft.tables` inside a 13-state surrogate, 16 intervals x 16 RK4 steps, so
+21 x 16 x 16 x 4 = 21 504 look-ups per NLP evaluation; the rigid-body trigonometry not included):
+
+* cost: building the graph 1.4-1.5 s; one objective + gradient 11 ms (``linear``) / 17 ms
+  (``bspline``); one exact Hessian of the single-shooting chain 156 / 270 ms (multiple shooting
+  makes it block-sparse, cheaper by a factor not measured).  At IPOPT's 20-50 iterations that is
+  3-14 s per plan against a 0.32 s control interval (L-BFGS: 100+ iterations of ~15 ms, still
+  1.5 s or more);
+* convergence: ``linear`` interpolants are the book's linear interpolation, but their derivatives
+  jump at every table breakpoint (5 deg of alpha, 12 deg of elevator, 10 deg of beta) and their
+  second derivatives are mostly zero, so Newton and quasi-Newton models are wrong across a cell
+  edge; ``bspline`` is smooth but a different aircraft (cubic fits of the tables, with
+  overshoot), so NMPC would not plan on the same problem;
+* the reward: terrain following scores clearance over a DEM raster, a further (large) 2-D
+  interpolant with the same kink problem, and the off-DEM penalty is discontinuous.
+
+So the comparison on the F-16 runs PPC, MPPI and CEM only.
 """
 
 from __future__ import annotations
@@ -54,8 +72,6 @@ from ppc_flight.util.validation import param, validate
 
 #: IPOPT return statuses counted as a solved NLP.
 SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-
-F16_ASSESSMENT = ""
 
 
 @dataclass(frozen=True)
@@ -175,11 +191,11 @@ class NMPCPlanner:
         lbg, ubg, lbx, ubx = self._lbg, self._ubg, self._lbx, self._ubx
         if not margin:   # the kernel's box itself, without the safety margin
             m = self.config.box_margin
-            lbg, ubg = np.where(np.isfinite(lbg) & (lbg != ubg), lbg - m, lbg), \
-                np.where(np.isfinite(ubg) & (lbg != ubg), ubg + m, ubg)
-            nu = self._n
-            lbx = np.concatenate([lbx[:nu], np.where(np.isfinite(lbx[nu:]), lbx[nu:] - m, lbx[nu:])])
-            ubx = np.concatenate([ubx[:nu], np.where(np.isfinite(ubx[nu:]), ubx[nu:] + m, ubx[nu:])])
+            path = lbg != ubg                              # not the shooting gaps
+            lbg, ubg = np.where(path, lbg - m, lbg), np.where(path, ubg + m, ubg)
+            state = np.arange(lbx.size) >= self._n        # not the controls
+            lbx = np.where(state & np.isfinite(lbx), lbx - m, lbx)
+            ubx = np.where(state & np.isfinite(ubx), ubx + m, ubx)
         over = np.concatenate([lbg - g, g - ubg, lbx - w, w - ubx])
         return float(max(over.max(), 0.0))
 
