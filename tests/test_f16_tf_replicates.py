@@ -107,3 +107,39 @@ def test_inprocess_and_pool_plans_agree(rep):
     np.testing.assert_array_equal(a.log_reward, b.log_reward)
     np.testing.assert_array_equal(da.accepted_control, db.accepted_control)
     assert 0.0 < da.acceptance_control < 1.0
+
+
+@pytest.mark.parametrize("first_changed", [0, 1, 7, 15])
+def test_prefix_reuse_returns_the_numbers_of_a_fresh_rollout(first_changed):
+    """A rollout under u' that agrees with a memo's u on the intervals before ``first_changed``
+    continues from the stored state: exactly the numbers of a fresh computation, and the stored
+    state is really what it continues from."""
+    ps, x0, u_trim = _problems()["structure"]
+    x, v, u = _batch(x0, u_trim, 6, np.random.default_rng(3), ps.horizon)
+    u2 = u.copy()
+    u2[first_changed:, sl.ELEVATOR] += 0.7
+    u2[first_changed:, sl.THROTTLE] = 0.4
+    fresh = log_reward(ps, x, v, u2)
+    memo = ps.new_memo()
+    log_reward(ps, x, v, u, memo)
+    np.testing.assert_array_equal(log_reward(ps, x, v, u2, memo), fresh)
+    if first_changed > 0:
+        memo = ps.new_memo()
+        log_reward(ps, x, v, u, memo)
+        slot = int(np.flatnonzero((memo.u == u).all(axis=(1, 2)))[0])
+        memo.states[slot, first_changed - 1, sl.VT] += 1.0      # a marked stored state shows
+        assert not np.array_equal(log_reward(ps, x, v, u2, memo), fresh)
+
+
+def test_plans_with_and_without_prefix_reuse_are_identical():
+    problems = {}
+    for reuse in (True, False):
+        cfg = small_config(estimate_mismatch=False, reuse_prefix=reuse)
+        problems[reuse] = straight_problem(cfg, hill_terrain(), alt_m=150.0)
+    plans = {reuse: _plan(p, x0, u_trim, InProcessEvaluator(p), 7)
+             for reuse, (p, x0, u_trim) in problems.items()}
+    (a, da), (b, db) = plans[True], plans[False]
+    np.testing.assert_array_equal(a.u, b.u)
+    np.testing.assert_array_equal(a.log_reward, b.log_reward)
+    np.testing.assert_array_equal(da.log_reward_chain, db.log_reward_chain)
+    np.testing.assert_array_equal(da.accepted_control, db.accepted_control)

@@ -80,18 +80,36 @@ class ActuatorConfig:
 
 
 @njit(cache=True)
+def step_constants(dt, tau_s, rate, decay, step_max):
+    """The per-step constants of :func:`actuator_row_step` for a step of ``dt`` s: ``decay``
+    ``exp(-dt / tau)`` (0 where tau = 0) and ``step_max`` ``rate * dt``, each (4,), written."""
+    for j in range(tau_s.shape[0]):
+        decay[j] = np.exp(-dt / tau_s[j]) if tau_s[j] > 0.0 else 0.0
+        step_max[j] = rate[j] * dt
+
+
+@njit(cache=True, inline="always")
+def actuator_row_step(pos, cmd, decay, step_max, lo, hi):
+    """Advance one row of actuator positions ``pos`` (4,) in place under held commands ``cmd``
+    (4,) by one step with the constants of :func:`step_constants`; no allocation (the planner's
+    rollouts call it 16 times per control interval)."""
+    for j in range(pos.shape[0]):
+        lag = cmd[j] + (pos[j] - cmd[j]) * decay[j]
+        move = min(max(lag - pos[j], -step_max[j]), step_max[j])
+        pos[j] = min(max(pos[j] + move, lo[j]), hi[j])
+
+
+@njit(cache=True)
 def actuator_step(pos, cmd, dt, tau_s, rate, lo, hi):
     """Advance the actuator positions ``pos`` (B, 4) by ``dt`` s under held commands ``cmd`` (B, 4).
 
     ``tau_s``, ``rate``, ``lo``, ``hi`` are (4,) (see :class:`ActuatorConfig`); returns a new (B, 4)
     array.  Commands outside ``[lo, hi]`` are followed up to the limit.
     """
-    out = np.empty_like(pos)
-    for j in range(pos.shape[1]):
-        decay = np.exp(-dt / tau_s[j]) if tau_s[j] > 0.0 else 0.0
-        step_max = rate[j] * dt
-        for b in range(pos.shape[0]):
-            lag = cmd[b, j] + (pos[b, j] - cmd[b, j]) * decay
-            move = min(max(lag - pos[b, j], -step_max), step_max)
-            out[b, j] = min(max(pos[b, j] + move, lo[j]), hi[j])
+    decay = np.empty(tau_s.shape[0])
+    step_max = np.empty(tau_s.shape[0])
+    step_constants(dt, tau_s, rate, decay, step_max)
+    out = pos.copy()
+    for b in range(pos.shape[0]):
+        actuator_row_step(out[b], cmd[b], decay, step_max, lo, hi)
     return out

@@ -90,6 +90,9 @@ class TFModelConfig:
                             doc="'structure': one nominal rollout shared by all replicates, "
                                 "positions offset per replicate (atmosphere along the nominal "
                                 "altitude); 'general': one rollout per replicate")
+    reuse_prefix: bool = param(True, doc="structure path: continue a rollout from the stored "
+                                         "state where its controls first differ from a memo's "
+                                         "(changes no number; false for benchmarks)")
     atmosphere: str = param("live", choices=("live", "frozen"),
                             doc="'live': density/Mach at the rolled-out altitude; 'frozen': at "
                                 "the altitude observed at the start of the horizon")

@@ -46,7 +46,12 @@ under the current ``u`` and the control sampler the current replicates under a p
 current ``u`` is always one of the last two controls evaluated.  The kernel therefore keeps the
 nominal rollouts of the last ``MEMO_SLOTS`` = 2 (shared states, ``u``) pairs in its
 :class:`RolloutMemo` (owned by the evaluator: ``problem.new_memo()``; ``params`` is never written)
-and reuses one when both are equal, so an iteration costs one rollout, not two.  A hit returns
+and reuses one when both are equal, so an iteration costs one rollout, not two.  **Prefix
+reuse** (``model.reuse_prefix``): a block proposal changes the controls only from its first
+perturbed interval on, so the memo also keeps each rollout's actuator positions and per-instant
+state penalties, and a rollout under ``u'`` continues from the stored state at the end of the
+longest run of leading intervals where ``u'`` agrees with a stored control: on average about
+half of a rollout (the block's first index is uniform over the horizon).  A hit returns
 exactly the numbers a recomputation would (tested), so the memo never changes a result; a pool
 worker keeps its own.
 
@@ -72,7 +77,7 @@ import numpy as np
 from numba import njit
 
 from ppc_flight.aircraft import stevens_lewis as sl
-from ppc_flight.aircraft.actuators import ActuatorConfig, actuator_step
+from ppc_flight.aircraft.actuators import ActuatorConfig, actuator_row_step, step_constants
 from ppc_flight.terrain_following.config import TFConfig
 from ppc_flight.terrain.sampling import bilinear_elevation
 
@@ -115,13 +120,15 @@ class Actuators(NamedTuple):
 
 class RolloutParams(NamedTuple):
     """The planner's model: RK4 step ``dt_s`` s, ``steps`` per control interval, ``structure``
-    (replicates = 'structure'), ``frozen_atmosphere``, ``g_fps2``, the Stevens-Lewis ``model``
+    (replicates = 'structure'), ``frozen_atmosphere``, ``reuse_prefix`` (the memo's prefix
+    reuse, module docstring), ``g_fps2``, the Stevens-Lewis ``model``
     vector ``(sl.MODEL_SIZE,)`` and the ``actuators`` (the mismatch parameters are in the state)."""
 
     dt_s: float
     steps: int
     structure: bool
     frozen_atmosphere: bool
+    reuse_prefix: bool
     g_fps2: float
     model: np.ndarray
     actuators: Actuators
@@ -202,7 +209,7 @@ def pack_params(config: TFConfig, terrain, ref_east_m: np.ndarray, ref_north_m: 
         rollout=RolloutParams(
             dt_s=float(m.dt_s), steps=int(m.steps_per_control),
             structure=m.replicates == "structure", frozen_atmosphere=m.atmosphere == "frozen",
-            g_fps2=float(sl.G_FPS2),
+            reuse_prefix=bool(m.reuse_prefix), g_fps2=float(sl.G_FPS2),
             model=np.array(sl.model_vector(xcg=m.xcg)),
             actuators=Actuators(actuators.tau_s_array(), actuators.rate_array(),
                                 actuators.lo_array(), actuators.hi_array())),
@@ -250,14 +257,17 @@ class RolloutMemo(NamedTuple):
     """The structure path's memo (module docstring): ``MEMO_SLOTS`` nominal rollouts for a horizon
     of N intervals.  ``clock`` ``(1,)`` int64 the last time stamp handed out; per slot ``s``:
     ``last_use[s]`` (int64, -1 while empty), the shared states ``key[s]`` ``(NX_TF,)`` and control
-    ``u[s]`` ``(N, 4)`` it was computed for, its ``states[s]`` ``(N, NX_SL)`` at the control
-    instants and their summed state penalty ``shared[s]``."""
+    ``u[s]`` ``(N, 4)`` it was computed for, its ``states[s]`` ``(N, NX_SL)`` and actuator
+    ``positions[s]`` ``(N, 4)`` at the control instants, the state penalty ``penalty[s]`` ``(N,)``
+    of each instant and their sum ``shared[s]``."""
 
     clock: np.ndarray
     last_use: np.ndarray
     key: np.ndarray
     u: np.ndarray
     states: np.ndarray
+    positions: np.ndarray
+    penalty: np.ndarray
     shared: np.ndarray
 
 
@@ -266,7 +276,9 @@ def new_memo(horizon: int) -> RolloutMemo:
     return RolloutMemo(clock=np.zeros(1, dtype=np.int64),
                        last_use=np.full(MEMO_SLOTS, -1, dtype=np.int64),
                        key=np.zeros((MEMO_SLOTS, NX_TF)), u=np.zeros((MEMO_SLOTS, horizon, sl.NU)),
-                       states=np.zeros((MEMO_SLOTS, horizon, NX_SL)), shared=np.zeros(MEMO_SLOTS))
+                       states=np.zeros((MEMO_SLOTS, horizon, NX_SL)),
+                       positions=np.zeros((MEMO_SLOTS, horizon, sl.NU)),
+                       penalty=np.zeros((MEMO_SLOTS, horizon)), shared=np.zeros(MEMO_SLOTS))
 
 
 # ----------------------------------------------------------------------------- dynamics
@@ -285,36 +297,46 @@ def load_factor(x, xdot, g):
 
 
 @njit(cache=True)
-def rollout(x_init, v_row, add_noise, u, ro, states, nz, surfaces):
+def rollout(x_init, v_row, add_noise, u, ro, states, nz, surfaces, positions, start):
     """Sample-and-hold rollout of one row ``x_init`` (NX_TF,) under ``u`` (N, 4) with the
     :class:`RolloutParams` ``ro``.
 
     Writes the Stevens-Lewis state at the control instants ``i = 1..N`` into ``states`` (N, NX_SL)
-    (with ``v_row`` (N, 3) added to pn, pe, h at each instant when ``add_noise``), the load factor
-    there into ``nz`` (N,) and the final actuator positions into ``surfaces`` (N_SURFACES,).
+    (with ``v_row`` (N, 3) added to pn, pe, h at each instant when ``add_noise``), the actuator
+    positions there into ``positions`` (N, 4), the load factor into ``nz`` (N,) and the final
+    actuator positions into ``surfaces`` (N_SURFACES,).  ``start`` > 0 continues a rollout whose
+    first ``start`` intervals are already in ``states`` and ``positions`` (those of a control
+    sequence equal to ``u`` on them: prefix reuse); their ``nz`` are not written.  The numbers are
+    the same as from ``start = 0``: the same operations from the same state.
     """
     model, act = ro.model, ro.actuators
     dt, steps, ail, rud = ro.dt_s, ro.steps, x_init[AILERON_POWER], x_init[RUDDER_POWER]
     bias = x_init[BIAS_FIRST:BIAS_FIRST + N_BIAS].copy()
     h_atm = x_init[H_ATM] if ro.frozen_atmosphere else np.nan
-    x = x_init[:NX_SL].copy()
-    pos = np.empty((1, sl.NU))
-    pos[0, sl.THROTTLE] = u[0, sl.THROTTLE]
-    for j in range(N_SURFACES):
-        pos[0, sl.ELEVATOR + j] = x_init[ACT_ELEVATOR + j]
-    cmd = np.empty((1, sl.NU))
+    pos = np.empty(sl.NU)
+    if start == 0:
+        x = x_init[:NX_SL].copy()
+        pos[sl.THROTTLE] = u[0, sl.THROTTLE]
+        for j in range(N_SURFACES):
+            pos[sl.ELEVATOR + j] = x_init[ACT_ELEVATOR + j]
+    else:
+        x = states[start - 1].copy()
+        for j in range(sl.NU):
+            pos[j] = positions[start - 1, j]
+    decay = np.empty(sl.NU)
+    step_max = np.empty(sl.NU)
+    step_constants(dt, act.tau_s, act.rate, decay, step_max)
     ue = np.empty(sl.NU)
     work = np.empty((5, NX_SL))
     xd = np.empty(NX_SL)
-    for i in range(u.shape[0]):
-        for j in range(sl.NU):
-            cmd[0, j] = u[i, j]
+    for i in range(start, u.shape[0]):
+        cmd = u[i]
         for _ in range(steps):
-            pos = actuator_step(pos, cmd, dt, act.tau_s, act.rate, act.lo, act.hi)
-            ue[sl.THROTTLE] = pos[0, sl.THROTTLE]
-            ue[sl.ELEVATOR] = pos[0, sl.ELEVATOR]
-            ue[sl.AILERON] = pos[0, sl.AILERON] * ail
-            ue[sl.RUDDER] = pos[0, sl.RUDDER] * rud
+            actuator_row_step(pos, cmd, decay, step_max, act.lo, act.hi)
+            ue[sl.THROTTLE] = pos[sl.THROTTLE]
+            ue[sl.ELEVATOR] = pos[sl.ELEVATOR]
+            ue[sl.AILERON] = pos[sl.AILERON] * ail
+            ue[sl.RUDDER] = pos[sl.RUDDER] * rud
             sl.rk4_step(x, ue, model, dt, x, work, h_atm, bias)
         if add_noise:
             x[sl.PN] += v_row[i, 0]
@@ -322,10 +344,12 @@ def rollout(x_init, v_row, add_noise, u, ro, states, nz, surfaces):
             x[sl.H] += v_row[i, 2]
         for j in range(NX_SL):
             states[i, j] = x[j]
+        for j in range(sl.NU):
+            positions[i, j] = pos[j]
         sl.xdot_row(x, ue, model, xd, h_atm, bias)
         nz[i] = load_factor(x, xd, ro.g_fps2)
     for j in range(N_SURFACES):
-        surfaces[j] = pos[0, sl.ELEVATOR + j]
+        surfaces[j] = pos[sl.ELEVATOR + j]
 
 
 @njit(cache=True)
@@ -394,32 +418,45 @@ def position_penalty(pn, pe, h, t, params):
 
 
 @njit(cache=True)
-def _memo_slot(xn, u, memo):
-    """The memo slot holding the nominal rollout of shared states ``xn`` under ``u`` (all entries
-    equal), or -1."""
+def _memo_lookup(xn, u, memo, reuse_prefix):
+    """``(slot, prefix)``: the memo slot of shared states ``xn`` whose control agrees with ``u`` on
+    the longest run of leading intervals, and that run's length (N: the whole rollout is there;
+    0 and slot -1: nothing to reuse).  Without ``reuse_prefix`` only a whole match counts."""
     n = u.shape[0]
     if n != memo.u.shape[1]:
-        return -1
+        return -1, 0
+    best, best_len = -1, 0
     for s in range(MEMO_SLOTS):
         if memo.last_use[s] < 0:
             continue
-        same = True
-        for i in range(n):
-            for j in range(sl.NU):
-                if memo.u[s, i, j] != u[i, j]:
-                    same = False
+        same_key = True
         for j in range(NX_TF):
             if memo.key[s, j] != xn[j]:
-                same = False
-        if same:
+                same_key = False
+                break
+        if not same_key:
+            continue
+        length = 0
+        while length < n:
+            row_equal = True
+            for j in range(sl.NU):
+                if memo.u[s, length, j] != u[length, j]:
+                    row_equal = False
+                    break
+            if not row_equal:
+                break
+            length += 1
+        if length == n:
             memo.clock[0] += 1
             memo.last_use[s] = memo.clock[0]
-            return s
-    return -1
+            return s, n
+        if reuse_prefix and length > best_len:
+            best, best_len = s, length
+    return best, best_len
 
 
 @njit(cache=True)
-def _memo_store(xn, u, states, shared, memo):
+def _memo_store(xn, u, states, positions, penalty, shared, memo):
     """Store a nominal rollout in the least recently used memo slot."""
     n = u.shape[0]
     if n != memo.u.shape[1]:
@@ -434,6 +471,8 @@ def _memo_store(xn, u, states, shared, memo):
     memo.u[o] = u
     memo.key[o] = xn
     memo.states[o] = states
+    memo.positions[o] = positions
+    memo.penalty[o] = penalty
 
 
 @njit(cache=True)
@@ -447,20 +486,28 @@ def tf_log_reward(x0, v, u, params, memo, out):
     ro, rw = params.rollout, params.reward
     dtc = ro.dt_s * ro.steps
     states = np.empty((n, NX_SL))
+    positions = np.empty((n, sl.NU))
     nz = np.empty(n)
     surf = np.empty(N_SURFACES)
     if ro.structure:
         xn = _shared_states(x0[0])
-        s = _memo_slot(xn, u, memo)
-        if s >= 0:
+        s, prefix = _memo_lookup(xn, u, memo, ro.reuse_prefix)
+        if prefix == n:
             states[:] = memo.states[s]
             shared = memo.shared[s]
         else:
-            rollout(xn, v[0], False, u, ro, states, nz, surf)
+            penalty = np.empty(n)
+            if prefix > 0:
+                states[:prefix] = memo.states[s, :prefix]
+                positions[:prefix] = memo.positions[s, :prefix]
+                penalty[:prefix] = memo.penalty[s, :prefix]
+            rollout(xn, v[0], False, u, ro, states, nz, surf, positions, prefix)
             shared = 0.0
             for i in range(n):
-                shared += state_penalty(states[i], nz[i], rw)
-            _memo_store(xn, u, states, shared, memo)
+                if i >= prefix:
+                    penalty[i] = state_penalty(states[i], nz[i], rw)
+                shared += penalty[i]
+            _memo_store(xn, u, states, positions, penalty, shared, memo)
         for b in range(nb):
             c = shared
             dn, de, dh = x0[b, sl.PN], x0[b, sl.PE], x0[b, sl.H] - xn[sl.H]
@@ -473,7 +520,7 @@ def tf_log_reward(x0, v, u, params, memo, out):
             out[b] = -c
     else:
         for b in range(nb):
-            rollout(x0[b], v[b], True, u, ro, states, nz, surf)
+            rollout(x0[b], v[b], True, u, ro, states, nz, surf, positions, 0)
             c = 0.0
             for i in range(n):
                 c += state_penalty(states[i], nz[i], rw)
@@ -496,13 +543,14 @@ def predict_batch(x, u, params, per_row, out):
     for j in range(sl.NU):
         u1[0, j] = u[j]
     states = np.empty((1, NX_SL))
+    positions = np.empty((1, sl.NU))
     nz = np.empty(1)
     surf = np.empty(N_SURFACES)
     dtc = ro.dt_s * ro.steps
     v0 = np.zeros((1, 3))
     if ro.structure and not per_row:
         xn = _shared_states(x[0])
-        rollout(xn, v0, False, u1, ro, states, nz, surf)
+        rollout(xn, v0, False, u1, ro, states, nz, surf, positions, 0)
         for b in range(nb):
             for j in range(NX_TF):
                 out[b, j] = x[b, j]
@@ -516,7 +564,7 @@ def predict_batch(x, u, params, per_row, out):
             out[b, T_S] = x[b, T_S] + dtc
     else:
         for b in range(nb):
-            rollout(x[b], v0, False, u1, ro, states, nz, surf)
+            rollout(x[b], v0, False, u1, ro, states, nz, surf, positions, 0)
             for j in range(NX_TF):
                 out[b, j] = x[b, j]
             for j in range(NX_SL):
