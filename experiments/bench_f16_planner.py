@@ -3,6 +3,12 @@ evaluation, in-process vs pool evaluators, and the effect of the structure path'
 approximation.  Writes ``DIR/bench_f16_planner.json``; all ratios come from one run.
 
     python experiments/bench_f16_planner.py --out DIR [--iterations 4000] [--workers 2]
+                                            [--only-realtime]
+
+``realtime`` (issue 11): for each configuration of :data:`REALTIME_CONFIGS` the per-horizon time,
+its speed-up over the baseline and its realtime factor (horizon time / 0.32 s control interval),
+the log-reward the plan reaches (scored by the reference model) and the chain's log-reward at
+each quarter of the iterations.
 
 Setting: the Jacksboro default route, the aircraft trimmed at 600 km/h on the reference start
 (the planner model's own trim), the shipped configuration; one "later" horizon = ``--iterations``
@@ -89,19 +95,76 @@ def _plan(problem, x0, u_trim, evaluator, rho, seed=0):
     return time.perf_counter() - t, state, diag
 
 
+#: the real-time configurations (issue 11), each a set of ``model`` fields over the shipped ones;
+#: the first is the baseline of the speed-up ratios
+REALTIME_CONFIGS = {
+    "baseline": {"reuse_prefix": False, "dt_s": 0.02},
+    "prefix_reuse": {"reuse_prefix": True, "dt_s": 0.02},
+    "prefix_reuse_rk4_0.04s": {"reuse_prefix": True, "dt_s": 0.04},
+}
+
+
+def _realtime(cfg, setup, rho, repeats: int = 3) -> dict:
+    """Per-horizon time (median of ``repeats``) and the log-reward reached by each configuration
+    of :data:`REALTIME_CONFIGS`.  "Reached" is scored exactly: the plan's mean log-reward over
+    400 replicates under the reference model (general path, RK4 at 0.02 s, live atmosphere), so
+    a cheaper model's own optimism does not count; ``model_error`` is the configuration's
+    horizon log-reward minus the reference model's on the same plan and replicates."""
+    x0, u_trim = setup[3], setup[4]
+    reference = _problem(replace(cfg, model=replace(cfg.model, dt_s=0.02)), setup, "general")
+    rng = np.random.default_rng(11)
+    xs = np.tile(x0, (400, 1))
+    xs[:, NAV] += rng.normal(0.0, 2.4, (400, 3))
+    vs = reference.sample_disturbances(400, rng)
+    out = {}
+    for name, fields in REALTIME_CONFIGS.items():
+        c = replace(cfg, model=replace(cfg.model, **fields))
+        problem = _problem(c, setup, "structure")
+        evaluator = InProcessEvaluator(problem)
+        _plan(problem, x0, u_trim, evaluator, rho[:50])          # compile
+        runs = [_plan(problem, x0, u_trim, evaluator, rho) for _ in range(repeats)]
+        walls = sorted(r[0] for r in runs)
+        _, state, diag = runs[0]
+        exact = log_reward(reference, xs, vs, state.u)
+        own = log_reward(_problem(c, setup, "general"), xs, vs, state.u)
+        quarter = rho.size // 4
+        out[name] = {
+            "model": fields, "horizon_s": walls[len(walls) // 2], "horizon_s_all": walls,
+            "log_reward_reached_exact": float(np.mean(exact)),
+            "chain_log_reward_at": {str(i): float(diag.log_reward_chain[i - 1])
+                                    for i in (quarter, 2 * quarter, 3 * quarter, rho.size)},
+            "model_error_mean": float(np.mean(own - exact)),
+            "model_error_abs_max": float(np.max(np.abs(own - exact))),
+            "acceptance_control": float(diag.acceptance_control),
+        }
+    base = out["baseline"]["horizon_s"]
+    for name, r in out.items():
+        r["speedup_vs_baseline"] = base / r["horizon_s"]
+        r["realtime_factor_horizon"] = r["horizon_s"] / cfg.model.control_interval_s
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", required=True)
     ap.add_argument("--iterations", type=int, default=4000)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--only-realtime", action="store_true",
+                    help="only the real-time configurations (issue 11)")
     args = ap.parse_args()
     cfg = load_config()
+    # planning cost does not depend on the filter: plan with the mismatch at its prior mean
+    cfg = replace(cfg, mismatch=replace(cfg.mismatch, estimate=False))
     setup = _setup(cfg)
     x0, u_trim = setup[3], setup[4]
     rho = cfg.planner.later_schedule.rho_sequence(args.iterations)
     result = {"iterations": args.iterations, "rho_max": int(rho.max()), "workers": args.workers,
               "cpu_count": os.cpu_count(), "load_average": list(os.getloadavg()),
               "kernel_ms": {}, "horizon_s": {}}
+    result["realtime"] = _realtime(cfg, setup, rho)
+    if args.only_realtime:
+        _write(args.out, result)
+        return
     problems = {rep: _problem(cfg, setup, rep) for rep in ("structure", "general")}
     for rep, problem in problems.items():
         for r in (1, 4, 8):
@@ -142,7 +205,11 @@ def main() -> None:
                                             ).max(axis=0).tolist(),
         "acceptance_control": {k: float(d.acceptance_control) for k, (_, d) in plans.items()},
     }
-    out = Path(args.out)
+    _write(args.out, result)
+
+
+def _write(folder: str, result: dict) -> None:
+    out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
     (out / "bench_f16_planner.json").write_text(json.dumps(result, indent=2))
     print(json.dumps(result, indent=2))
