@@ -143,3 +143,18 @@ def test_plans_with_and_without_prefix_reuse_are_identical():
     np.testing.assert_array_equal(a.log_reward, b.log_reward)
     np.testing.assert_array_equal(da.log_reward_chain, db.log_reward_chain)
     np.testing.assert_array_equal(da.accepted_control, db.accepted_control)
+
+
+def test_rk4_at_0_04_s_stays_close_to_0_02_s_on_a_fixed_horizon_problem():
+    """The cheaper integration step (model.dt_s = 0.04, 8 RK4 steps per interval) changes the
+    arithmetic: on a fixed, hard manoeuvring problem (log-rewards ~ -2e4) its horizon log-reward
+    stays within 2 % of the 0.02 s model's (measured: 0.76 %); on a planned Jacksboro horizon
+    experiments/bench_f16_planner.py measures 0.09 mean, 0.76 max absolute error on log-rewards
+    ~ -20."""
+    fine, x0, u_trim = _problems()["structure"]
+    coarse = straight_problem(small_config(dt_s=0.04), hill_terrain(), alt_m=150.0)[0]
+    x, v, u = _batch(x0, u_trim, 16, np.random.default_rng(5), fine.horizon)
+    lf, lc = log_reward(fine, x, v, u), log_reward(coarse, x, v, u)
+    assert np.all(np.isfinite(lf)) and np.ptp(lf) > 1.0
+    assert not np.array_equal(lf, lc)
+    np.testing.assert_allclose(lc, lf, rtol=0.02)
