@@ -17,7 +17,9 @@ nmpc      IPOPT iterations per start  the same (``ppc_flight.baselines.nmpc``, c
 ========  ==========================  =====================================================
 
 Compute per step is (close to) linear in the knob, so a budget is met by a short measured
-calibration (:mod:`ppc_flight.baselines.budget`), never assumed.  ``nmpc`` lives in a module of its
+calibration (:mod:`ppc_flight.baselines.budget`), never assumed.  NMPC is the exception: IPOPT
+stops when it converges, so its budget only caps the iterations (at most
+:data:`NMPC_MAX_ITERATIONS`), and its measured compute per step is what the table reports.  ``nmpc`` lives in a module of its
 own that needs ``casadi``; where either is missing, asking for it is a one-line
 :class:`~ppc_flight.errors.PPCInputError`.
 """
@@ -137,11 +139,17 @@ def _build_nmpc(s: Setting, units: int, stack: contextlib.ExitStack) -> Controll
     return _baseline(s, planner, planner)
 
 
+#: the largest IPOPT iteration cap a budget may buy (IPOPT's own default is 3000)
+NMPC_MAX_ITERATIONS = 500
+
 CONTROLLERS: dict[str, ControllerSpec] = {
     "ppc": ControllerSpec("ppc", "SAME iterations", 2, 1_000_000, _build_ppc),
     "mppi": ControllerSpec("mppi", "samples", 2, 1_000_000, _build_mppi),
     "cem": ControllerSpec("cem", "population", 4, 1_000_000, _build_cem),
-    "nmpc": ControllerSpec("nmpc", "IPOPT iterations", 1, 100_000, _build_nmpc),
+    # IPOPT stops when it converges, so its step time hardly grows with the iteration cap until
+    # the cap binds (near the hill top, where the friction's sign(zdot) is not smooth); the cap
+    # is bounded so that a flat calibration cannot pick an unbounded one
+    "nmpc": ControllerSpec("nmpc", "IPOPT iterations", 1, NMPC_MAX_ITERATIONS, _build_nmpc),
 }
 
 

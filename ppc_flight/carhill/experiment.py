@@ -72,13 +72,15 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> list[float] | No
 
     >>> [round(v, 3) for v in wilson_interval(19, 20)]
     [0.764, 0.991]
+    >>> wilson_interval(0, 20)[0]
+    0.0
     """
     if n == 0:
         return None
     p, z2 = successes / n, z * z
     centre = (p + z2 / (2 * n)) / (1 + z2 / n)
     half = z * np.sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / (1 + z2 / n)
-    return [float(centre - half), float(centre + half)]
+    return [max(0.0, float(centre - half)), min(1.0, float(centre + half))]  # round-off at 0 and 1
 
 
 def summarise(cfg: CarHillConfig, records: list[dict], ref: dict) -> dict:
