@@ -27,6 +27,7 @@ COMMANDS = {
     "bench": "ppc_flight.commands.bench",
     "compare": "ppc_flight.commands.compare",
     "terrain-ref": "ppc_flight.commands.terrain_ref",
+    "sweep": "ppc_flight.commands.sweep",
 }
 
 

@@ -93,8 +93,8 @@ def ppc_config(config: PlannerConfig, iterations: int) -> PlannerConfig:
                    first_schedule=_scaled(config.first_schedule, first / config.iterations_first))
 
 
-def _build_ppc(s: Setting, units: int, stack: contextlib.ExitStack) -> Controller:
-    config = ppc_config(s.planner, units)
+def _build_ppc(s: Setting, units: int | None, stack: contextlib.ExitStack) -> Controller:
+    config = s.planner if units is None else ppc_config(s.planner, units)
     evaluator = stack.enter_context(config.make_evaluator(s.problem))
     return RecedingHorizonController.from_config(config, s.model, s.problem, evaluator, s.u_init,
                                                  proposal=s.proposal, replicates=s.replicates,
@@ -164,8 +164,13 @@ def check_available(names: list[str], problem_name: str) -> None:
         nmpc_module()
 
 
-def build_controller(name: str, setting: Setting, units: int,
+def build_controller(name: str, setting: Setting, units: int | None,
                      stack: contextlib.ExitStack) -> Controller:
-    """Controller ``name`` on ``setting`` with ``units`` of its knob (clipped to its range)."""
+    """Controller ``name`` on ``setting`` with ``units`` of its knob (clipped to its range);
+    ``units`` None: PPC exactly as ``setting.planner`` configures it (``"ppc"`` only)."""
     spec = CONTROLLERS[name]
+    if units is None:
+        if name != "ppc":
+            raise PPCInputError(f"controller {name!r} needs a knob ({spec.knob})")
+        return spec.build(setting, None, stack)
     return spec.build(setting, int(np.clip(units, spec.min_units, spec.max_units)), stack)

@@ -61,8 +61,9 @@ class CarHillComparison:
     cfg: CarHillConfig
     problem_name: str = "carhill"
 
-    def episode(self, name: str, units: int, seed: int, steps: int | None = None) -> dict:
-        """Controller ``name`` with ``units`` of its knob on seed ``seed``: the JSON record."""
+    def episode(self, name: str, units: int | None, seed: int, steps: int | None = None) -> dict:
+        """Controller ``name`` with ``units`` of its knob on seed ``seed`` (None: PPC as the
+        config says): the JSON record."""
         plant_rng, ctrl_rng, _, _ = seed_streams(seed)
         with contextlib.ExitStack() as stack:
             controller = build_controller(name, setting(self.cfg), units, stack)

@@ -1,0 +1,1 @@
+"""``ppc-flight sweep``: configurations x seeds x controllers as Dask tasks (spec, runner, results)."""

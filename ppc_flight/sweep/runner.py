@@ -1,0 +1,143 @@
+"""Running a sweep's tasks on a Dask cluster, one record file per finished task.
+
+:func:`run_task` is what a worker runs: the car-hill episode of
+:meth:`ppc_flight.carhill.compare.CarHillComparison.episode` (the seed's streams of
+:func:`~ppc_flight.carhill.episode.seed_streams`, so a record depends on the task only, never on
+the worker, the scheduler or the order).  :func:`run_sweep` submits every task whose record
+``DIR/tasks/<id>.json`` is missing, and writes each record atomically from the client as its task
+completes (:func:`distributed.as_completed`): a killed client or worker loses only the tasks in
+flight, a re-run recomputes nothing else, and a lost worker's tasks are retried by Dask.  Records
+travel back to the client, so the workers share no folder with it.
+
+Schedulers: ``"local"`` (a :class:`distributed.LocalCluster` of ``workers`` processes,
+``threads_per_worker`` threads each; single-threaded by default, numba kernels compiled per worker
+from the on-disk cache), ``"tcp://HOST:PORT"`` (a running ``dask scheduler``) or the path of a
+scheduler file (``dask scheduler --scheduler-file FILE.json``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.util
+import logging
+import socket
+import sys
+import time
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+
+from ppc_flight.errors import PPCInputError
+from ppc_flight.sweep.spec import SweepSpec, Task
+from ppc_flight.util.io import write_json_atomic
+from ppc_flight.util.progress import Progress
+
+#: what a record holds besides the task's outcome: differs between runs of the same task
+TIMING_KEYS = ("step_ms", "compile_s", "wall_s", "worker")
+CONNECT_TIMEOUT_S = 20
+
+
+def _worker_name() -> str:
+    try:
+        from distributed import get_worker
+        w = get_worker()
+        return str(w.name) if w.name is not None else w.address
+    except (ImportError, ValueError):
+        return f"{socket.gethostname()}:local"
+
+
+def run_task(task: Task) -> dict:
+    """The task's JSON record: its id, point, seed, controller and knob, the episode's record
+    (states, controls, success, time to goal, cost, violations, per-step compute) and the wall
+    time and worker."""
+    from ppc_flight.carhill.compare import CarHillComparison
+
+    t0 = time.perf_counter()
+    episode = CarHillComparison(task.cfg).episode(task.controller, task.knob, task.seed)
+    record = {"id": task.id, "point": dict(task.point), "seed": task.seed,
+              "controller": task.controller, "knob": task.knob}
+    record.update(episode)
+    record["wall_s"] = time.perf_counter() - t0
+    record["worker"] = _worker_name()
+    return record
+
+
+def task_path(out: Path, task: Task) -> Path:
+    return out / "tasks" / f"{task.id}.json"
+
+
+@contextlib.contextmanager
+def dask_client(scheduler: str, workers: int, threads_per_worker: int) -> Iterator:
+    """A :class:`distributed.Client` of ``scheduler`` (module docstring); closed on exit."""
+    from distributed import Client, LocalCluster
+
+    if scheduler == "local":
+        dashboard = ":0" if importlib.util.find_spec("bokeh") else None
+        with LocalCluster(n_workers=workers, threads_per_worker=threads_per_worker,
+                          processes=True, dashboard_address=dashboard,
+                          silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+            yield client
+        return
+    kwargs = ({"address": scheduler} if scheduler.startswith("tcp://")
+              else {"scheduler_file": scheduler})
+    try:
+        client = Client(timeout=CONNECT_TIMEOUT_S, **kwargs)
+    except (OSError, TimeoutError) as e:
+        raise PPCInputError(f"--scheduler {scheduler}: cannot connect "
+                            f"({' '.join(str(e).split()) or type(e).__name__})") from None
+    with client:
+        yield client
+
+
+def dashboard_line(client) -> str:
+    services = client.scheduler_info().get("services", {})
+    if "dashboard" in services:
+        return f"Dask dashboard: {client.dashboard_link}"
+    return "Dask dashboard: not available (pip install bokeh to get one)"
+
+
+def pending(spec: SweepSpec, out: Path) -> tuple[list[Task], list[Task]]:
+    """(every task, the tasks without a record in ``out/tasks``)."""
+    tasks = spec.tasks()
+    return tasks, [t for t in tasks if not task_path(out, t).exists()]
+
+
+def run_sweep(spec: SweepSpec, out: Path, *, scheduler: str = "local", workers: int = 2,
+              threads_per_worker: int = 1, progress: bool = True) -> dict:
+    """Run the missing tasks of ``spec`` into ``out/tasks``; returns counts
+    ``{"total", "skipped", "ran", "failed", "wall_s"}`` (failed tasks leave no record, so a
+    re-run retries them)."""
+    (out / "tasks").mkdir(parents=True, exist_ok=True)
+    tasks, todo = pending(spec, out)
+    counts = {"total": len(tasks), "skipped": len(tasks) - len(todo), "ran": 0, "failed": 0,
+              "wall_s": 0.0}
+    if not todo:
+        return counts
+    from distributed import as_completed
+
+    t0 = time.perf_counter()
+    with dask_client(scheduler, workers, threads_per_worker) as client:
+        print(dashboard_line(client), file=sys.stderr)
+        futures = {client.submit(run_task, t, key=f"ppc-task-{t.id}", pure=False): t for t in todo}
+        with Progress(len(tasks), "sweep tasks", enabled=progress,
+                      initial=counts["skipped"]) as bar:
+            for future in as_completed(futures):
+                task = futures.pop(future)
+                if future.status != "finished":
+                    counts["failed"] += 1
+                    print(f"task {task.id} ({task.controller}, seed {task.seed}, "
+                          f"{dict(task.point)}) failed: {future.exception()!r}", file=sys.stderr)
+                    continue
+                record = future.result()
+                write_json_atomic(task_path(out, task), record)
+                counts["ran"] += 1
+                bar.update(1, f"{record['worker']} {record['wall_s']:.1f}s")
+                future.release()
+    counts["wall_s"] = time.perf_counter() - t0
+    return counts
+
+
+def median_later_step_ms(record: dict) -> float | None:
+    later = record["step_ms"][1:]
+    return float(np.median(later)) if later else None

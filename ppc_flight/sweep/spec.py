@@ -1,0 +1,230 @@
+"""The sweep spec (TOML) and its expansion into tasks, one per (grid point, seed, controller).
+
+A spec::
+
+    problem = "carhill"              # only car-hill so far ("f16": a one-line "not yet" error)
+    config = "paper"                 # 'paper', 'hard' or a TOML file (relative to the spec)
+    seeds = 10                       # seeds 0..9, or a list [0, 3, 7]
+    controllers = ["ppc", "mppi"]    # from the registry (ppc_flight.baselines.registry)
+    knob = { mppi = 2000 }           # fixed knob per controller (or one integer for all);
+                                     # ppc without a knob runs as its config says
+    [base.experiment]                # overrides of the base config (its own tables)
+    steps = 20
+    [grid]                           # parameter path -> values (cartesian product)
+    "planner.later_schedule.every" = [20, 40]
+    [[points]]                       # optional explicit points, added after the product
+    "planner.particles" = 10
+
+Every path and value is checked against the config dataclasses
+(:func:`ppc_flight.util.validation.from_mapping`) while the spec is expanded, before anything runs:
+an unknown path or a bad value is a one-line :class:`~ppc_flight.errors.PPCInputError`.
+
+A task's id is a hash of everything that determines its record: the problem, the full config of
+its point, the seed, the controller and its knob; a record file named by it is valid whatever the
+scheduler, the worker count or the order of the tasks.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ppc_flight.baselines.registry import CONTROLLERS, check_available
+from ppc_flight.carhill.config import CarHillConfig, load_config
+from ppc_flight.errors import ConfigError, PPCInputError
+from ppc_flight.util.validation import from_mapping, to_dict, tomllib
+
+KEYS = ("problem", "config", "seeds", "controllers", "knob", "base", "grid", "points")
+MAX_SEEDS = 100_000
+MAX_TASKS = 1_000_000
+
+
+@dataclass(frozen=True)
+class Task:
+    """One episode: ``point`` (path -> value) of the grid, the point's full ``cfg``, the seed,
+    the controller and its knob (None: PPC as configured)."""
+
+    id: str
+    point: tuple[tuple[str, Any], ...]
+    cfg: CarHillConfig
+    seed: int
+    controller: str
+    knob: int | None
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    problem: str
+    base: dict
+    paths: tuple[str, ...]          # the swept paths, grid first, in the spec's order
+    points: tuple[dict, ...]
+    seeds: tuple[int, ...]
+    controllers: tuple[str, ...]
+    knobs: dict
+
+    def tasks(self) -> list[Task]:
+        """Every (point, seed, controller), points outermost; each point's config validated."""
+        out, seen = [], set()
+        for point in self.points:
+            cfg = point_config(self.base, point)
+            for seed in self.seeds:
+                for name in self.controllers:
+                    knob = self.knobs.get(name)
+                    tid = task_id(self.problem, cfg, seed, name, knob)
+                    if tid not in seen:     # a point repeated by [[points]] runs once
+                        seen.add(tid)
+                        out.append(Task(tid, tuple(point.items()), cfg, seed, name, knob))
+        return out
+
+
+def task_id(problem: str, cfg: CarHillConfig, seed: int, controller: str, knob: int | None) -> str:
+    """16 hex digits of SHA-256 over the task's problem, full config, seed, controller and knob."""
+    text = json.dumps({"problem": problem, "config": to_dict(cfg), "seed": seed,
+                       "controller": controller, "knob": knob}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def set_path(tree: dict, path: str, value: Any) -> None:
+    """``tree[a][b][c] = value`` for ``path = "a.b.c"``; a path that leaves the tables of the
+    config is a ConfigError naming it."""
+    parts = path.split(".")
+    node = tree
+    for i, part in enumerate(parts[:-1]):
+        child = node.get(part) if isinstance(node, dict) else None
+        if not isinstance(child, dict):
+            what = ".".join(parts[:i + 1])
+            raise ConfigError(f"unknown parameter path {path!r}: {what!r} is not a table of the "
+                              f"config" + ("" if part in node else " (no such field)"))
+        node = child
+    if not isinstance(node, dict) or parts[-1] not in node:
+        raise ConfigError(f"unknown parameter path {path!r}")
+    node[parts[-1]] = value
+
+
+def point_config(base: dict, point: dict) -> CarHillConfig:
+    tree = copy.deepcopy(base)
+    for path, value in point.items():
+        set_path(tree, path, value)
+    where = ", ".join(f"{p} = {v!r}" for p, v in point.items()) or "the base config"
+    try:
+        return from_mapping(CarHillConfig, tree)
+    except ConfigError as e:
+        raise ConfigError(f"{e} (at grid point {where})") from None
+
+
+def _merge(root: dict, overrides: dict, prefix: str = "") -> None:
+    """``overrides`` (nested tables, as the config's TOML) set into ``root``, path by path."""
+    for key, value in overrides.items():
+        if isinstance(value, dict):
+            _merge(root, value, prefix + key + ".")
+        else:
+            set_path(root, prefix + key, value)
+
+
+def _seeds(value: Any) -> tuple[int, ...]:
+    if isinstance(value, int) and not isinstance(value, bool):
+        if not 1 <= value <= MAX_SEEDS:
+            raise PPCInputError(f"seeds = {value} is out of range: allowed [1, {MAX_SEEDS}]")
+        return tuple(range(value))
+    if (isinstance(value, list) and value and len(set(value)) == len(value)
+            and all(isinstance(s, int) and not isinstance(s, bool) and 0 <= s < 2**32 for s in value)):
+        return tuple(value)
+    raise PPCInputError(f"seeds = {value!r}: give a count or a list of distinct integers >= 0")
+
+
+def _knobs(value: Any, controllers: tuple[str, ...]) -> dict:
+    if value is None:
+        knobs = {}
+    elif isinstance(value, int) and not isinstance(value, bool):
+        knobs = {name: value for name in controllers}
+    elif isinstance(value, dict):
+        knobs = dict(value)
+    else:
+        raise PPCInputError(f"knob = {value!r}: give an integer or a table controller -> integer")
+    for name, units in knobs.items():
+        spec = CONTROLLERS.get(name)
+        if name not in controllers:
+            raise PPCInputError(f"knob.{name}: not one of the spec's controllers "
+                                f"{', '.join(controllers)}")
+        if (isinstance(units, bool) or not isinstance(units, int)
+                or not spec.min_units <= units <= spec.max_units):
+            raise PPCInputError(f"knob.{name} = {units!r} is out of range: allowed integer "
+                                f"[{spec.min_units}, {spec.max_units}] ({spec.knob})")
+    missing = [n for n in controllers if n != "ppc" and n not in knobs]
+    if missing:
+        raise PPCInputError(f"knob: controller {', '.join(missing)} needs a fixed knob "
+                            f"(e.g. knob = {{ {missing[0]} = 2000 }}); only ppc runs without one")
+    return knobs
+
+
+def _grid(grid: Any) -> tuple[tuple[str, ...], list[dict]]:
+    if not isinstance(grid, dict):
+        raise PPCInputError(f"grid must be a table path -> list of values, got {grid!r}")
+    for path, values in grid.items():
+        if not isinstance(values, list) or not values:
+            raise PPCInputError(f"grid.{path!r} = {values!r} must be a non-empty list of values")
+    paths = tuple(grid)
+    return paths, [dict(zip(paths, combo)) for combo in itertools.product(*grid.values())]
+
+
+def parse_spec(data: dict, folder: Path) -> SweepSpec:
+    """The spec from its TOML table ``data``; ``folder`` resolves a relative ``config`` path."""
+    unknown = sorted(set(data) - set(KEYS))
+    if unknown:
+        raise PPCInputError(f"unknown spec key{'s' if len(unknown) > 1 else ''} "
+                            f"{', '.join(unknown)}; allowed: {', '.join(KEYS)}")
+    problem = data.get("problem", "carhill")
+    if problem == "f16":
+        raise PPCInputError("problem = 'f16': not yet supported by sweep (car-hill only so far); "
+                            "use 'ppc-flight fly' or 'ppc-flight compare --problem f16'")
+    if problem != "carhill":
+        raise PPCInputError(f"problem = {problem!r} is not allowed: choose 'carhill'")
+    config = data.get("config", "paper")
+    if not isinstance(config, str):
+        raise PPCInputError(f"config = {config!r} must be 'paper', 'hard' or a TOML file")
+    if config not in ("paper", "hard") and not Path(config).is_absolute():
+        config = str(folder / config)
+    base = to_dict(load_config(config))
+    overrides = data.get("base", {})
+    if not isinstance(overrides, dict):
+        raise PPCInputError(f"base must be a table of config overrides, got {overrides!r}")
+    _merge(base, overrides)
+    point_config(base, {})                  # the base itself must be valid
+    paths, points = _grid(data.get("grid", {}))
+    extra = data.get("points", [])
+    if not isinstance(extra, list) or not all(isinstance(p, dict) and p for p in extra):
+        raise PPCInputError("points must be an array of tables [[points]] path = value")
+    for p in extra:
+        paths += tuple(k for k in p if k not in paths)
+    points = points + [dict(p) for p in extra]
+    controllers = data.get("controllers", ["ppc"])
+    if (not isinstance(controllers, list) or not controllers
+            or not all(isinstance(c, str) for c in controllers)
+            or len(set(controllers)) != len(controllers)):
+        raise PPCInputError(f"controllers = {controllers!r}: give a list of distinct names")
+    check_available(controllers, problem)
+    controllers = tuple(controllers)
+    spec = SweepSpec(problem, base, paths, tuple(points), _seeds(data.get("seeds", 1)),
+                     controllers, _knobs(data.get("knob"), controllers))
+    n = len(spec.points) * len(spec.seeds) * len(controllers)
+    if n > MAX_TASKS:
+        raise PPCInputError(f"the spec expands to {n} tasks; at most {MAX_TASKS}")
+    return spec
+
+
+def load_spec(path: str | Path) -> SweepSpec:
+    """The spec in the TOML file ``path``; a missing or malformed file is a one-line error."""
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except (FileNotFoundError, IsADirectoryError):
+        raise PPCInputError(f"SPEC = {str(path)!r}: no such file") from None
+    except tomllib.TOMLDecodeError as e:
+        raise PPCInputError(f"SPEC = {str(path)!r} is not valid TOML: {e}") from None
+    return parse_spec(data, path.parent)
