@@ -87,3 +87,40 @@ def test_rerun_recomputes_nothing_and_deleted_records_alone(runs):
     assert {n: t for n, t in after.items() if n not in gone} == {
         n: t for n, t in before.items() if n not in gone}
     assert all(after[n] != before[n] for n in gone) and outcome(folder) == records
+
+
+def test_a_killed_client_resumes_without_recomputing_finished_tasks(runs):
+    """SIGKILL the sweep's client once some records exist; the re-run keeps every record it finds
+    (files untouched) and completes the rest, with the uninterrupted run's outcome."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    spec, tmp, _ = runs
+    out = tmp / "killed"
+    text = SPEC.replace("seeds = 2", "seeds = 6")
+    (tmp / "spec6.toml").write_text(text)
+    proc = subprocess.Popen([sys.executable, "-m", "ppc_flight.cli", "sweep", str(tmp / "spec6.toml"),
+                             "--out", str(out), "--workers", "1", "--quiet"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    deadline = time.monotonic() + 120.0
+    while time.monotonic() < deadline and proc.poll() is None:
+        if (out / "tasks").is_dir() and len(list((out / "tasks").glob("*.json"))) >= 2:
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = stamps(out)
+    assert 2 <= len(before) < 12
+    assert main(["sweep", str(tmp / "spec6.toml"), "--out", str(out), "--workers", "1",
+                 "--quiet"]) == 0
+    after = stamps(out)
+    assert len(after) == 12
+    assert {k: after[k] for k in before} == before          # finished tasks not recomputed
+    uninterrupted = tmp / "whole"
+    assert main(["sweep", str(tmp / "spec6.toml"), "--out", str(uninterrupted), "--workers", "2",
+                 "--quiet"]) == 0
+    assert outcome(out) == outcome(uninterrupted)
