@@ -54,7 +54,9 @@ def test_id_changes_with_seed_config_controller_and_knob():
     ({"controllers": ["lqr"]}, "'lqr'"),
     ({"knob": {"ppc": 0}}, "knob.ppc = 0 is out of range"),
     ({"seeds": 0}, "seeds = 0 is out of range"),
-    ({"problem": "f16"}, "not yet"),
+    ({"problem": "f16"}, "config = 'hard' is a car-hill config"),
+    ({"problem": "f16", "config": "paper", "base": {}, "routes": 3}, "routes must be an array"),
+    ({"problem": "wing"}, "problem = 'wing' is not allowed"),
     ({"grids": {}}, "unknown spec key grids"),
 ])
 def test_bad_spec_is_one_input_error(kw, needle):
@@ -66,7 +68,7 @@ def test_bad_spec_is_one_input_error(kw, needle):
 @pytest.mark.parametrize("text, extra, needles", [
     ('[grid]\n"planner.nope" = [1, 2]\n', [], ["unknown parameter path 'planner.nope'"]),
     ('[grid]\n"planner.particles" = [10, 0]\n', [], ["planner.particles = 0", "out of range"]),
-    ('problem = "f16"\n', [], ["problem = 'f16'", "not yet"]),
+    ('problem = "f16"\n[[routes]]\ncorridor_m = -1.0\n', [], ["routes[0].corridor_m = -1.0"]),
     ('seeds = 2\n', ["--scheduler", "udp://x"], ["--scheduler = 'udp://x'"]),
     ('seeds = 2\n', ["--scheduler", "tcp://127.0.0.1:8786", "--workers", "2"],
      ["--workers is for --scheduler local"]),

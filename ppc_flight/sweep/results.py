@@ -2,8 +2,10 @@
 ``summary.csv`` (over seeds, per grid point and controller: mean and 95 % interval) and
 ``sweep.png`` (each metric against each swept parameter).
 
-Intervals: Wilson's for the rates (success, reached); Student's t for the means (cost, time to
-goal over the episodes that reached it, compute per step); None below two values.
+Intervals: Wilson's for the rates (car-hill: success, reached; F-16: flights with status ok);
+Student's t for the means (car-hill: cost, time to goal over the episodes that reached it; F-16:
+the deviations, min AGL and max load factor; both: compute per step); None below two values.
+F-16 rows and summaries carry the route flown (``route``).
 """
 
 from __future__ import annotations
@@ -19,14 +21,47 @@ from ppc_flight.sweep.runner import median_later_step_ms, task_path
 from ppc_flight.sweep.spec import SweepSpec
 from ppc_flight.util.io import atomic_file, read_json, write_figure_atomic
 
-METRICS = ("success", "reached", "time_to_goal_s", "cost", "violations", "trapped_in_valley",
-           "step_ms", "first_step_ms", "compile_s", "wall_s", "worker")
-RATES = ("success", "reached")
-MEANS = ("time_to_goal_s", "cost", "step_ms")
+def _carhill_metrics(r: dict) -> dict:
+    return {"success": bool(r["success"]), "reached": r["time_to_goal_s"] is not None,
+            "time_to_goal_s": r["time_to_goal_s"], "cost": r["cost"],
+            "violations": r["violations"], "trapped_in_valley": r["trapped_in_valley"]}
+
+
+_F16_METRICS = ("max_horizontal_dev_m", "max_vertical_dev_m", "rms_horizontal_dev_m",
+                "rms_vertical_dev_m", "min_agl_m", "max_load_factor")
+
+
+def _f16_metrics(r: dict) -> dict:
+    return {"ok": r["status"] == "ok", "status": r["status"],
+            **{k: r[k] for k in _F16_METRICS}}
+
+
+#: problem -> (a record's metrics, the rates and the means summarised over seeds, the plotted
+#: summary columns with their axis labels)
+TABLES = {
+    "carhill": (_carhill_metrics, ("success", "reached"), ("time_to_goal_s", "cost", "step_ms"),
+                (("success_rate", "success rate"), ("cost_mean", "closed-loop cost"),
+                 ("step_ms_mean", "compute per step, ms"))),
+    "f16": (_f16_metrics, ("ok",), _F16_METRICS + ("step_ms",),
+            (("ok_rate", "ok rate"), ("rms_vertical_dev_m_mean", "rms vertical deviation, m"),
+             ("max_horizontal_dev_m_mean", "max horizontal deviation, m"),
+             ("step_ms_mean", "compute per step, ms"))),
+}
+
+
+def route_label(route: dict | None) -> str:
+    """A route's short label for tables: its DEM file name and end points."""
+    if not route:
+        return ""
+    dem = Path(str(route["dem"])).name
+    ends = (f" {tuple(route['start_latlon'])}->{tuple(route['end_latlon'])}"
+            if route.get("start_latlon") else "")
+    return dem + ends
 
 
 def rows(spec: SweepSpec, out: Path) -> list[dict]:
     """One flat row per task with a record, in the spec's task order."""
+    metrics = TABLES[spec.problem][0]
     table = []
     for task in spec.tasks():
         path = task_path(out, task)
@@ -35,12 +70,12 @@ def rows(spec: SweepSpec, out: Path) -> list[dict]:
         r = read_json(path)
         row = {"task_id": task.id, "controller": task.controller,
                "knob": "" if task.knob is None else task.knob, "seed": task.seed}
+        if spec.problem == "f16":
+            row["route"] = route_label(r.get("route"))
         point = dict(task.point)
         row.update({p: point.get(p, "") for p in spec.paths})
-        row.update({"success": bool(r["success"]), "reached": r["time_to_goal_s"] is not None,
-                    "time_to_goal_s": r["time_to_goal_s"], "cost": r["cost"],
-                    "violations": r["violations"], "trapped_in_valley": r["trapped_in_valley"],
-                    "step_ms": median_later_step_ms(r), "first_step_ms": r["step_ms"][0],
+        row.update(metrics(r))
+        row.update({"step_ms": median_later_step_ms(r), "first_step_ms": r["step_ms"][0],
                     "compile_s": r["compile_s"], "wall_s": r["wall_s"], "worker": r["worker"]})
         table.append(row)
     return table
@@ -60,19 +95,21 @@ def t_interval(values: list[float]) -> tuple[float | None, float | None, float |
 
 
 def summarize(spec: SweepSpec, table: list[dict]) -> list[dict]:
+    _, rates, means, _ = TABLES[spec.problem]
+    keys = ("route",) * (spec.problem == "f16") + spec.paths
     groups: dict[tuple, list[dict]] = {}
     for row in table:
-        groups.setdefault(tuple(row[p] for p in spec.paths) + (row["controller"],), []).append(row)
+        groups.setdefault(tuple(row[p] for p in keys) + (row["controller"],), []).append(row)
     out = []
     for key, members in groups.items():
-        s = dict(zip(spec.paths, key[:-1]))
+        s = dict(zip(keys, key[:-1]))
         s.update({"controller": key[-1], "knob": members[0]["knob"], "seeds": len(members)})
-        for name in RATES:
+        for name in rates:
             wins = sum(bool(r[name]) for r in members)
             lo, hi = wilson_interval(wins, len(members))
             s.update({f"{name}_rate": wins / len(members), f"{name}_rate_lo": lo,
                       f"{name}_rate_hi": hi})
-        for name in MEANS:
+        for name in means:
             mean, lo, hi = t_interval([r[name] for r in members if r[name] is not None])
             s.update({f"{name}_mean": mean, f"{name}_lo": lo, f"{name}_hi": hi})
         out.append(s)
@@ -95,8 +132,7 @@ def plot(spec: SweepSpec, summary: list[dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    metrics = (("success_rate", "success rate"), ("cost_mean", "closed-loop cost"),
-               ("step_ms_mean", "compute per step, ms"))
+    metrics = TABLES[spec.problem][3]
     paths = spec.paths or ("controller",)
     fig, axes = plt.subplots(len(metrics), len(paths), squeeze=False,
                              figsize=(4.2 * len(paths), 2.8 * len(metrics)))
@@ -107,11 +143,14 @@ def plot(spec: SweepSpec, summary: list[dict], path: Path) -> None:
         lines: dict[str, list[dict]] = {}
         for s in summary:
             other = ", ".join(f"{q}={s[q]}" for q in spec.paths if q != p and s[q] != "")
+            if len(spec.routes) > 1:
+                other = ", ".join(filter(None, (s["route"], other)))
             label = s["controller"] + (f" ({other})" if other else "")
             lines.setdefault(label, []).append(s)
         for i, (key, title) in enumerate(metrics):
             ax = axes[i][j]
-            lo_key, hi_key = key.replace("_mean", "") + "_lo", key.replace("_mean", "") + "_hi"
+            stem = key[:-len("_mean")] if key.endswith("_mean") else key
+            lo_key, hi_key = stem + "_lo", stem + "_hi"
             for label, members in lines.items():
                 members = sorted(members, key=lambda s: xs[s[p]])
                 x = [xs[s[p]] for s in members]

@@ -29,6 +29,7 @@ from typing import Iterator
 import numpy as np
 
 from ppc_flight.errors import PPCInputError
+from ppc_flight.util.validation import to_dict
 from ppc_flight.sweep.spec import SweepSpec, Task
 from ppc_flight.util.io import write_json_atomic
 from ppc_flight.util.progress import Progress
@@ -51,12 +52,18 @@ def run_task(task: Task) -> dict:
     """The task's JSON record: its id, point, seed, controller and knob, the episode's record
     (states, controls, success, time to goal, cost, violations, per-step compute) and the wall
     time and worker."""
-    from ppc_flight.carhill.compare import CarHillComparison
-
     t0 = time.perf_counter()
-    episode = CarHillComparison(task.cfg).episode(task.controller, task.knob, task.seed)
+    if task.route is None:
+        from ppc_flight.carhill.compare import CarHillComparison
+        comparison = CarHillComparison(task.cfg)
+    else:
+        from ppc_flight.terrain_following.compare import F16Comparison
+        comparison = F16Comparison(task.cfg, route=task.route)
+    episode = comparison.episode(task.controller, task.knob, task.seed)
     record = {"id": task.id, "point": dict(task.point), "seed": task.seed,
               "controller": task.controller, "knob": task.knob}
+    if task.route is not None:
+        record["route"] = to_dict(task.route)
     record.update(episode)
     record["wall_s"] = time.perf_counter() - t0
     record["worker"] = _worker_name()

@@ -2,8 +2,9 @@
 
 A spec::
 
-    problem = "carhill"              # only car-hill so far ("f16": a one-line "not yet" error)
-    config = "paper"                 # 'paper', 'hard' or a TOML file (relative to the spec)
+    problem = "carhill"              # or "f16" (terrain following with the stock JSBSim f16)
+    config = "paper"                 # car-hill: 'paper', 'hard' or a TOML file (relative to the
+                                     # spec); f16: 'paper' (the shipped f16_paper.toml) or a TOML file
     seeds = 10                       # seeds 0..9, or a list [0, 3, 7]
     controllers = ["ppc", "mppi"]    # from the registry (ppc_flight.baselines.registry)
     knob = { mppi = 2000 }           # fixed knob per controller (or one integer for all);
@@ -14,8 +15,12 @@ A spec::
     "planner.later_schedule.every" = [20, 40]
     [[points]]                       # optional explicit points, added after the product
     "planner.particles" = 10
+    [[routes]]                       # f16 only: the routes flown (default: Jacksboro's default);
+    dem = "jacksboro"                # the fields of RouteSpec (a DEM path relative to the spec)
+    start_latlon = [36.57, -84.22]
 
-Every path and value is checked against the config dataclasses
+For the F-16 the flight time is the config's ``flight.duration_s`` (grid it to sweep durations);
+every task flies each route.  Every path and value is checked against the config dataclasses
 (:func:`ppc_flight.util.validation.from_mapping`) while the spec is expanded, before anything runs:
 an unknown path or a bad value is a one-line :class:`~ppc_flight.errors.PPCInputError`.
 
@@ -35,26 +40,43 @@ from pathlib import Path
 from typing import Any
 
 from ppc_flight.baselines.registry import CONTROLLERS, check_available
-from ppc_flight.carhill.config import CarHillConfig, load_config
+from ppc_flight.carhill import config as carhill_config
 from ppc_flight.errors import ConfigError, PPCInputError
+from ppc_flight.terrain.route import RouteSpec
+from ppc_flight.terrain_following import config as tf_config
 from ppc_flight.util.validation import from_mapping, to_dict, tomllib
 
-KEYS = ("problem", "config", "seeds", "controllers", "knob", "base", "grid", "points")
+KEYS = ("problem", "config", "seeds", "controllers", "knob", "base", "grid", "points", "routes")
+#: problem -> (its config class, its loader of 'paper'/'hard'/TOML)
+PROBLEMS = {
+    "carhill": (carhill_config.CarHillConfig, carhill_config.load_config),
+    "f16": (tf_config.TFConfig, lambda name: _load_f16(name)),
+}
+
+
+def _load_f16(name: str):
+    """The F-16 base config: 'paper' (the shipped one) or a TOML file."""
+    if name == "hard":
+        raise PPCInputError("config = 'hard' is a car-hill config: for problem = 'f16' give "
+                            "'paper' (the shipped f16_paper.toml) or a TOML file")
+    return tf_config.load_config(None if name == "paper" else name)
 MAX_SEEDS = 100_000
 MAX_TASKS = 1_000_000
 
 
 @dataclass(frozen=True)
 class Task:
-    """One episode: ``point`` (path -> value) of the grid, the point's full ``cfg``, the seed,
-    the controller and its knob (None: PPC as configured)."""
+    """One episode: ``point`` (path -> value) of the grid, the point's full ``cfg`` (a
+    CarHillConfig or a TFConfig), the seed, the controller and its knob (None: PPC as configured),
+    and for the F-16 the ``route`` flown (None for car-hill)."""
 
     id: str
     point: tuple[tuple[str, Any], ...]
-    cfg: CarHillConfig
+    cfg: Any
     seed: int
     controller: str
     knob: int | None
+    route: RouteSpec | None = None
 
 
 @dataclass(frozen=True)
@@ -66,26 +88,35 @@ class SweepSpec:
     seeds: tuple[int, ...]
     controllers: tuple[str, ...]
     knobs: dict
+    routes: tuple = (None,)         # f16: the RouteSpecs flown; car-hill: (None,)
 
     def tasks(self) -> list[Task]:
-        """Every (point, seed, controller), points outermost; each point's config validated."""
+        """Every (point, route, seed, controller), points outermost; each point's config
+        validated."""
         out, seen = [], set()
         for point in self.points:
-            cfg = point_config(self.base, point)
-            for seed in self.seeds:
-                for name in self.controllers:
-                    knob = self.knobs.get(name)
-                    tid = task_id(self.problem, cfg, seed, name, knob)
-                    if tid not in seen:     # a point repeated by [[points]] runs once
-                        seen.add(tid)
-                        out.append(Task(tid, tuple(point.items()), cfg, seed, name, knob))
+            cfg = point_config(self.base, point, PROBLEMS[self.problem][0])
+            for route in self.routes:
+                for seed in self.seeds:
+                    for name in self.controllers:
+                        knob = self.knobs.get(name)
+                        tid = task_id(self.problem, cfg, seed, name, knob, route)
+                        if tid not in seen:     # a point repeated by [[points]] runs once
+                            seen.add(tid)
+                            out.append(Task(tid, tuple(point.items()), cfg, seed, name, knob,
+                                            route))
         return out
 
 
-def task_id(problem: str, cfg: CarHillConfig, seed: int, controller: str, knob: int | None) -> str:
-    """16 hex digits of SHA-256 over the task's problem, full config, seed, controller and knob."""
-    text = json.dumps({"problem": problem, "config": to_dict(cfg), "seed": seed,
-                       "controller": controller, "knob": knob}, sort_keys=True)
+def task_id(problem: str, cfg: Any, seed: int, controller: str, knob: int | None,
+            route: RouteSpec | None = None) -> str:
+    """16 hex digits of SHA-256 over the task's problem, full config, seed, controller, knob
+    (and route, for the F-16)."""
+    what = {"problem": problem, "config": to_dict(cfg), "seed": seed, "controller": controller,
+            "knob": knob}
+    if route is not None:
+        what["route"] = to_dict(route)
+    text = json.dumps(what, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -106,13 +137,14 @@ def set_path(tree: dict, path: str, value: Any) -> None:
     node[parts[-1]] = value
 
 
-def point_config(base: dict, point: dict) -> CarHillConfig:
+def point_config(base: dict, point: dict, cls: type) -> Any:
+    """The config ``cls`` of ``base`` with the ``point``'s values set (validated)."""
     tree = copy.deepcopy(base)
     for path, value in point.items():
         set_path(tree, path, value)
     where = ", ".join(f"{p} = {v!r}" for p, v in point.items()) or "the base config"
     try:
-        return from_mapping(CarHillConfig, tree)
+        return from_mapping(cls, tree)
     except ConfigError as e:
         raise ConfigError(f"{e} (at grid point {where})") from None
 
@@ -162,6 +194,33 @@ def _knobs(value: Any, controllers: tuple[str, ...]) -> dict:
     return knobs
 
 
+def _routes(value: Any, problem: str, folder: Path) -> tuple:
+    """The spec's ``[[routes]]`` as RouteSpecs (f16; default: the Jacksboro default route), a DEM
+    path relative to the spec resolved; car-hill: ``(None,)`` (and no routes allowed)."""
+    if problem != "f16":
+        if value is not None:
+            raise PPCInputError("routes: only for problem = 'f16'")
+        return (None,)
+    if value is None:
+        return (RouteSpec(),)
+    if not isinstance(value, list) or not value or not all(isinstance(r, dict) for r in value):
+        raise PPCInputError("routes must be an array of tables [[routes]] with RouteSpec fields")
+    out = []
+    for i, r in enumerate(value):
+        r = dict(r)
+        dem = r.get("dem", "jacksboro")
+        if dem not in ("jacksboro", "synthetic") and not Path(dem).is_absolute():
+            r["dem"] = str(folder / dem)
+        for key in ("start_latlon", "end_latlon"):
+            if isinstance(r.get(key), list):
+                r[key] = tuple(r[key])
+        try:
+            out.append(from_mapping(RouteSpec, r, prefix=f"routes[{i}]."))
+        except ConfigError as e:
+            raise PPCInputError(str(e)) from None
+    return tuple(out)
+
+
 def _grid(grid: Any) -> tuple[tuple[str, ...], list[dict]]:
     if not isinstance(grid, dict):
         raise PPCInputError(f"grid must be a table path -> list of values, got {grid!r}")
@@ -179,22 +238,21 @@ def parse_spec(data: dict, folder: Path) -> SweepSpec:
         raise PPCInputError(f"unknown spec key{'s' if len(unknown) > 1 else ''} "
                             f"{', '.join(unknown)}; allowed: {', '.join(KEYS)}")
     problem = data.get("problem", "carhill")
-    if problem == "f16":
-        raise PPCInputError("problem = 'f16': not yet supported by sweep (car-hill only so far); "
-                            "use 'ppc-flight fly' or 'ppc-flight compare --problem f16'")
-    if problem != "carhill":
-        raise PPCInputError(f"problem = {problem!r} is not allowed: choose 'carhill'")
+    if problem not in PROBLEMS:
+        raise PPCInputError(f"problem = {problem!r} is not allowed: choose 'carhill' or 'f16'")
+    cls, load = PROBLEMS[problem]
     config = data.get("config", "paper")
     if not isinstance(config, str):
         raise PPCInputError(f"config = {config!r} must be 'paper', 'hard' or a TOML file")
     if config not in ("paper", "hard") and not Path(config).is_absolute():
         config = str(folder / config)
-    base = to_dict(load_config(config))
+    base = to_dict(load(config))
     overrides = data.get("base", {})
     if not isinstance(overrides, dict):
         raise PPCInputError(f"base must be a table of config overrides, got {overrides!r}")
     _merge(base, overrides)
-    point_config(base, {})                  # the base itself must be valid
+    point_config(base, {}, cls)             # the base itself must be valid
+    routes = _routes(data.get("routes"), problem, folder)
     paths, points = _grid(data.get("grid", {}))
     extra = data.get("points", [])
     if not isinstance(extra, list) or not all(isinstance(p, dict) and p for p in extra):
@@ -210,8 +268,8 @@ def parse_spec(data: dict, folder: Path) -> SweepSpec:
     check_available(controllers, problem)
     controllers = tuple(controllers)
     spec = SweepSpec(problem, base, paths, tuple(points), _seeds(data.get("seeds", 1)),
-                     controllers, _knobs(data.get("knob"), controllers))
-    n = len(spec.points) * len(spec.seeds) * len(controllers)
+                     controllers, _knobs(data.get("knob"), controllers), routes)
+    n = len(spec.points) * len(spec.routes) * len(spec.seeds) * len(controllers)
     if n > MAX_TASKS:
         raise PPCInputError(f"the spec expands to {n} tasks; at most {MAX_TASKS}")
     return spec

@@ -2,8 +2,8 @@
 
 Each episode is :func:`ppc_flight.terrain_following.flight.fly` (the same JSBSim plant, the same
 turbulence and GPS noise for a seed, the same particle filter with its optimal proposal and
-replicate hook) over the default Jacksboro route (``ppc-flight fly``'s default, reference computed
-once per worker), with the controller built by :func:`ppc_flight.baselines.registry.
+replicate hook) over ``route`` (default: the Jacksboro default route of ``ppc-flight fly``;
+reference computed once per worker and route), with the controller built by :func:`ppc_flight.baselines.registry.
 build_controller`.  Metrics of a flight: ``status`` (``"ok"`` or the plant's terminal status),
 max / rms horizontal and vertical deviation from the reference (m), min AGL over the source DEM (m),
 max load factor (g).  The quality plotted is the rms vertical deviation.
@@ -35,10 +35,10 @@ _METRICS = ("max_horizontal_dev_m", "max_vertical_dev_m", "rms_horizontal_dev_m"
             "rms_vertical_dev_m", "min_agl_m", "max_load_factor")
 
 
-@functools.lru_cache(maxsize=2)
-def _route(speed_kmh: float):
+@functools.lru_cache(maxsize=4)
+def _route(route: RouteSpec, speed_kmh: float):
     with tempfile.TemporaryDirectory() as tmp:
-        return route_reference(RouteSpec(), tmp, speed_kmh)
+        return route_reference(route, tmp, speed_kmh)
 
 
 @dataclass(frozen=True)
@@ -48,12 +48,13 @@ class F16Comparison:
     cfg: TFConfig
     name: str = "jacksboro"
     problem_name: str = "f16"
+    route: RouteSpec = RouteSpec()
 
     def fingerprint(self) -> dict:
-        return {"config": to_dict(self.cfg), "route": to_dict(RouteSpec()), "plant": "f16"}
+        return {"config": to_dict(self.cfg), "route": to_dict(self.route), "plant": "f16"}
 
     def _fly(self, name: str, units: int, seed: int, cfg: TFConfig) -> dict:
-        route = _route(cfg.flight.speed_kmh)
+        route = _route(self.route, cfg.flight.speed_kmh)
         flight = fly(cfg, route.terrain, route.reference, PlantConfig(), seed, progress=False,
                      controller=lambda setting, stack: build_controller(name, setting, units,
                                                                         stack))
