@@ -11,16 +11,13 @@ from ppc_flight.cli import main
 from ppc_flight.errors import PPCInputError
 from ppc_flight.sweep.runner import run_sweep
 from ppc_flight.sweep.spec import load_spec, parse_spec
+from sweep_cases import tiny_spec
 
-SPEC = """
+SPEC = tiny_spec("""
 problem = "f16"
 seeds = 1
 controllers = ["ppc"]
-[base.planner]
-iterations_first = 60
-iterations_later = 30
-first_schedule = { hold = 30, every = 30 }
-later_schedule = { hold = 15, every = 15 }
+""", 60, 30, """
 [base.flight]
 duration_s = 0.64
 [grid]
@@ -28,7 +25,7 @@ duration_s = 0.64
 [[routes]]
 dem = "synthetic"
 corridor_m = 1000.0
-"""
+""")
 
 
 def test_routes_and_durations_expand_and_are_validated(tmp_path):

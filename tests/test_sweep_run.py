@@ -11,22 +11,19 @@ import pytest
 from ppc_flight.cli import main
 from ppc_flight.sweep.runner import TIMING_KEYS, run_sweep
 from ppc_flight.sweep.spec import load_spec
+from sweep_cases import tiny_spec
 
-SPEC = """
+SPEC = tiny_spec("""
 problem = "carhill"
 config = "hard"
 seeds = 2
 controllers = ["ppc"]
-[base.planner]
-iterations_first = 300
-iterations_later = 40
-first_schedule = { hold = 150, every = 50 }
-later_schedule = { hold = 20, every = 10 }
+""", 300, 40, """
 [base.experiment]
 steps = 3
 [grid]
 "planner.later_schedule.every" = [10, 20]
-"""
+""")
 
 
 def outcome(folder: Path) -> dict:
