@@ -35,7 +35,7 @@ from typing import Any, Callable, Protocol, runtime_checkable
 import numpy as np
 
 from ppc_flight.core.config import PlannerConfig
-from ppc_flight.core.controller import ReplicateHook
+from ppc_flight.core.controller import ReplicateHook, particle_filter_for
 from ppc_flight.core.filter import FilterState, ParticleFilter, Proposal
 from ppc_flight.core.model import HorizonProblem, StateSpaceModel
 from ppc_flight.core.warmstart import WARM_STARTS
@@ -177,10 +177,7 @@ class PlannerController:
                     ) -> "PlannerController":
         """The filter of ``config`` over ``model`` (``proposal``, ``wrap_filter`` as for PPC) and
         ``planners``, warm-started as ``config.warm_start`` says."""
-        pf = ParticleFilter(model, config.particles, resampling=config.resampling,
-                            proposal=proposal)
-        if wrap_filter is not None:
-            pf = wrap_filter(pf)
+        pf = particle_filter_for(config, model, proposal=proposal, wrap_filter=wrap_filter)
         return cls(pf, planners, WARM_STARTS[config.warm_start], u_init, replicates=replicates)
 
     def _start_posterior(self, previous, posterior, u_prev, y) -> FilterState:

@@ -98,6 +98,16 @@ class ControlStep:
     wall_s: float
 
 
+def particle_filter_for(config: PlannerConfig, model: StateSpaceModel, *,
+                        proposal: Proposal | None = None,
+                        wrap_filter: Callable[[ParticleFilter], Any] | None = None):
+    """The particle filter of ``config`` (particles, resampling) over ``model`` with the importance
+    density ``proposal`` (default: bootstrap), wrapped by ``wrap_filter`` if given: the filter PPC
+    and every baseline controller run."""
+    pf = ParticleFilter(model, config.particles, resampling=config.resampling, proposal=proposal)
+    return pf if wrap_filter is None else wrap_filter(pf)
+
+
 #: ``replicates(previous, posterior, u_prev, y) -> (posterior to start from, sampler of (12))``
 ReplicateHook = Callable[[FilterState | None, FilterState, np.ndarray | None, np.ndarray],
                          tuple[FilterState, Any]]
@@ -154,10 +164,7 @@ class RecedingHorizonController:
         is the filter's importance density (default: bootstrap); ``wrap_filter`` turns the particle
         filter into the one the controller runs (same ``initialise``/``update``/``predictive``/
         ``model``; e.g. one that also estimates parameters marginally)."""
-        pf = ParticleFilter(model, config.particles, resampling=config.resampling,
-                            proposal=proposal)
-        if wrap_filter is not None:
-            pf = wrap_filter(pf)
+        pf = particle_filter_for(config, model, proposal=proposal, wrap_filter=wrap_filter)
         planners = (SamePlanner(problem, model, config.same, evaluator),
                     SamePlanner(problem, model, config.later_same, evaluator))
         return cls(pf, planners, config.rho_first(), config.rho_later(),

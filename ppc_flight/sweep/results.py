@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import math
 from pathlib import Path
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -36,16 +37,26 @@ def _f16_metrics(r: dict) -> dict:
             **{k: r[k] for k in _F16_METRICS}}
 
 
-#: problem -> (a record's metrics, the rates and the means summarised over seeds, the plotted
-#: summary columns with their axis labels)
+class ProblemTable(NamedTuple):
+    """What a problem's records give: ``metrics(record)`` the row's metric columns, the ``rates``
+    and ``means`` summarised over seeds, and the ``plotted`` summary columns with axis labels."""
+
+    metrics: Callable[[dict], dict]
+    rates: tuple[str, ...]
+    means: tuple[str, ...]
+    plotted: tuple[tuple[str, str], ...]
+
+
 TABLES = {
-    "carhill": (_carhill_metrics, ("success", "reached"), ("time_to_goal_s", "cost", "step_ms"),
-                (("success_rate", "success rate"), ("cost_mean", "closed-loop cost"),
-                 ("step_ms_mean", "compute per step, ms"))),
-    "f16": (_f16_metrics, ("ok",), _F16_METRICS + ("step_ms",),
-            (("ok_rate", "ok rate"), ("rms_vertical_dev_m_mean", "rms vertical deviation, m"),
-             ("max_horizontal_dev_m_mean", "max horizontal deviation, m"),
-             ("step_ms_mean", "compute per step, ms"))),
+    "carhill": ProblemTable(_carhill_metrics, ("success", "reached"),
+                            ("time_to_goal_s", "cost", "step_ms"),
+                            (("success_rate", "success rate"), ("cost_mean", "closed-loop cost"),
+                             ("step_ms_mean", "compute per step, ms"))),
+    "f16": ProblemTable(_f16_metrics, ("ok",), _F16_METRICS + ("step_ms",),
+                        (("ok_rate", "ok rate"),
+                         ("rms_vertical_dev_m_mean", "rms vertical deviation, m"),
+                         ("max_horizontal_dev_m_mean", "max horizontal deviation, m"),
+                         ("step_ms_mean", "compute per step, ms"))),
 }
 
 
@@ -61,7 +72,7 @@ def route_label(route: dict | None) -> str:
 
 def rows(spec: SweepSpec, out: Path) -> list[dict]:
     """One flat row per task with a record, in the spec's task order."""
-    metrics = TABLES[spec.problem][0]
+    metrics = TABLES[spec.problem].metrics
     table = []
     for task in spec.tasks():
         path = task_path(out, task)
@@ -95,7 +106,8 @@ def t_interval(values: list[float]) -> tuple[float | None, float | None, float |
 
 
 def summarize(spec: SweepSpec, table: list[dict]) -> list[dict]:
-    _, rates, means, _ = TABLES[spec.problem]
+    table_of = TABLES[spec.problem]
+    rates, means = table_of.rates, table_of.means
     keys = ("route",) * (spec.problem == "f16") + spec.paths
     groups: dict[tuple, list[dict]] = {}
     for row in table:
@@ -132,7 +144,7 @@ def plot(spec: SweepSpec, summary: list[dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    metrics = TABLES[spec.problem][3]
+    metrics = TABLES[spec.problem].plotted
     paths = spec.paths or ("controller",)
     fig, axes = plt.subplots(len(metrics), len(paths), squeeze=False,
                              figsize=(4.2 * len(paths), 2.8 * len(metrics)))

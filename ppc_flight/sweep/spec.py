@@ -47,19 +47,19 @@ from ppc_flight.terrain_following import config as tf_config
 from ppc_flight.util.validation import from_mapping, to_dict, tomllib
 
 KEYS = ("problem", "config", "seeds", "controllers", "knob", "base", "grid", "points", "routes")
-#: problem -> (its config class, its loader of 'paper'/'hard'/TOML)
-PROBLEMS = {
-    "carhill": (carhill_config.CarHillConfig, carhill_config.load_config),
-    "f16": (tf_config.TFConfig, lambda name: _load_f16(name)),
-}
-
-
 def _load_f16(name: str):
     """The F-16 base config: 'paper' (the shipped one) or a TOML file."""
     if name == "hard":
         raise PPCInputError("config = 'hard' is a car-hill config: for problem = 'f16' give "
                             "'paper' (the shipped f16_paper.toml) or a TOML file")
     return tf_config.load_config(None if name == "paper" else name)
+
+
+#: problem -> (its config class, its loader of 'paper'/'hard'/TOML)
+PROBLEMS = {
+    "carhill": (carhill_config.CarHillConfig, carhill_config.load_config),
+    "f16": (tf_config.TFConfig, _load_f16),
+}
 MAX_SEEDS = 100_000
 MAX_TASKS = 1_000_000
 

@@ -55,7 +55,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ppc_flight.aircraft import stevens_lewis as sl
-from ppc_flight.core.filter import FilterState, ParticleFilter
+from ppc_flight.core.filter import FilterState, ParticleFilter, PriorMixture
 from ppc_flight.core.resampling import multinomial
 from ppc_flight.terrain_following.config import TFMismatchConfig
 from ppc_flight.terrain_following.problem import (MISMATCH, NAV, NX_TF, TerrainFollowingProblem,
@@ -335,8 +335,6 @@ class ReplicateSource:
 
     def __call__(self, previous: TFFilterState | None, posterior: TFFilterState,
                  u_prev: np.ndarray | None, y: np.ndarray):
-        from ppc_flight.core.filter import PriorMixture
-
         shared = posterior.mismatch_mean if self.model.shared_mismatch else None
         if previous is None:
             predictive = PriorMixture(self.model)
