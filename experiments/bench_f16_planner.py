@@ -95,12 +95,13 @@ def _plan(problem, x0, u_trim, evaluator, rho, seed=0):
     return time.perf_counter() - t, state, diag
 
 
-#: the real-time configurations (issue 11), each a set of ``model`` fields over the shipped ones;
-#: the first is the baseline of the speed-up ratios
+#: the real-time configurations (issue 11), each a set of ``model`` fields over the shipped ones
+#: and the evaluator's helper threads; the first is the baseline of the speed-up ratios
 REALTIME_CONFIGS = {
-    "baseline": {"reuse_prefix": False, "dt_s": 0.02},
-    "prefix_reuse": {"reuse_prefix": True, "dt_s": 0.02},
-    "prefix_reuse_rk4_0.04s": {"reuse_prefix": True, "dt_s": 0.04},
+    "baseline": ({"reuse_prefix": False, "dt_s": 0.02}, 0),
+    "prefix_reuse": ({"reuse_prefix": True, "dt_s": 0.02}, 0),
+    "prefix_reuse_helper_thread": ({"reuse_prefix": True, "dt_s": 0.02}, 1),
+    "prefix_reuse_rk4_0.04s": ({"reuse_prefix": True, "dt_s": 0.04}, 0),
 }
 
 
@@ -117,10 +118,10 @@ def _realtime(cfg, setup, rho, repeats: int = 3) -> dict:
     xs[:, NAV] += rng.normal(0.0, 2.4, (400, 3))
     vs = reference.sample_disturbances(400, rng)
     out = {}
-    for name, fields in REALTIME_CONFIGS.items():
+    for name, (fields, helpers) in REALTIME_CONFIGS.items():
         c = replace(cfg, model=replace(cfg.model, **fields))
         problem = _problem(c, setup, "structure")
-        evaluator = InProcessEvaluator(problem)
+        evaluator = InProcessEvaluator(problem, helpers)
         _plan(problem, x0, u_trim, evaluator, rho[:50])          # compile
         runs = [_plan(problem, x0, u_trim, evaluator, rho) for _ in range(repeats)]
         walls = sorted(r[0] for r in runs)
@@ -129,7 +130,8 @@ def _realtime(cfg, setup, rho, repeats: int = 3) -> dict:
         own = log_reward(_problem(c, setup, "general"), xs, vs, state.u)
         quarter = rho.size // 4
         out[name] = {
-            "model": fields, "horizon_s": walls[len(walls) // 2], "horizon_s_all": walls,
+            "model": fields, "helper_threads": helpers, "horizon_s": walls[len(walls) // 2],
+            "horizon_s_all": walls,
             "log_reward_reached_exact": float(np.mean(exact)),
             "chain_log_reward_at": {str(i): float(diag.log_reward_chain[i - 1])
                                     for i in (quarter, 2 * quarter, 3 * quarter, rho.size)},

@@ -12,7 +12,7 @@ from scipy import stats
 from linear_problem import (LAM, M_PRED, S_PRED, SV, A, Gaussian1D, LinearHorizon, LinearModel,
                             Q, linear_kernel, marginal_map, posterior_of_x)
 from ppc_flight.core import FilterState, InProcessEvaluator, SameConfig, SamePlanner, StepSchedule
-from ppc_flight.core.model import no_memo
+from ppc_flight.core.model import no_anticipation, no_memo
 from ppc_flight.core.same_kernels import Chain, ControlWalk, Draws, Scratch, Trace, run_block
 
 Y = np.array([1.2])
@@ -58,7 +58,7 @@ def _iterate(chain, rng, n_iter, proposal_x, proposal_ll, u_low, u_high, step, p
     rho, n = int(chain.rho_cur[0]), chain.u.shape[1]
     walk = ControlWalk(step, u_low, u_high, reflect, False)
     trace = Trace.zeros(1)
-    scratch = Scratch(np.empty(rho), np.empty((n, 1)))
+    scratch = Scratch(np.empty(rho), np.empty((n, 1)), np.empty((0, n, 1)))
     for _ in range(n_iter):
         px = proposal_x(rng, rho)[None]
         pv = SV * rng.standard_normal((1, rho, n, 1))
@@ -67,7 +67,7 @@ def _iterate(chain, rng, n_iter, proposal_x, proposal_ll, u_low, u_high, step, p
                       chain.x0, chain.v, chain.ll, px, pv, pll, np.log(rng.random((1, rho))),
                       rng.standard_normal((1, 1, n, 1)), np.log(rng.random((1, 1))),
                       np.zeros(1, dtype=np.int64), np.zeros(1))
-        run_block(linear_kernel, p, no_memo(), walk, chain, draws, trace, scratch)
+        run_block(linear_kernel, no_anticipation, p, no_memo(), walk, chain, draws, trace, scratch)
         yield chain.u[0].copy(), chain.x0[0].copy(), chain.v[0].copy()
 
 
@@ -162,7 +162,7 @@ def test_figure2_statistic_is_taken_under_the_control_after_the_move():
     chain = _single_chain(n, rho, np.zeros((n, 1)), rng.standard_normal((rho, 1)),
                           SV * rng.standard_normal((rho, n, 1)), p)
     walk = ControlWalk(np.full(1, 0.4), np.full(1, -50.0), np.full(1, 50.0), False, True)
-    trace, scratch = Trace.zeros(1), Scratch(np.empty(rho), np.empty((n, 1)))
+    trace, scratch = Trace.zeros(1), Scratch(np.empty(rho), np.empty((n, 1)), np.empty((0, n, 1)))
     moved = 0
     for _ in range(200):
         u_before = chain.u[0].copy()
@@ -172,7 +172,7 @@ def test_figure2_statistic_is_taken_under_the_control_after_the_move():
                       chain.x0, chain.v, chain.ll, px, pv, LinearModel().log_likelihood(Y, px[0])[None],
                       np.log(rng.random((1, rho))), rng.standard_normal((1, 1, n, 1)),
                       np.log(rng.random((1, 1))), np.zeros(1, dtype=np.int64), np.zeros(1))
-        run_block(linear_kernel, p, no_memo(), walk, chain, draws, trace, scratch)
+        run_block(linear_kernel, no_anticipation, p, no_memo(), walk, chain, draws, trace, scratch)
         expected = np.empty(rho)
         linear_kernel(px[0], pv[0], chain.u[0], p, no_memo(), expected)
         assert trace.proposed[0] == sum(expected.tolist()) / rho

@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from ppc_flight.cli import main
+from ppc_flight.core.config import without_compute_only
 from ppc_flight.terrain_following.flight import STEP_COLUMNS
 from ppc_flight.terrain_following.flight_log import LOG_NAME, FlightLog
 
@@ -53,6 +54,8 @@ def _assert_same_flight(a: Path, b: Path) -> None:
     keep = np.arange(len(STEP_COLUMNS)) != COMPUTE
     assert la["steps"][:, keep].tobytes() == lb["steps"][:, keep].tobytes()
     sa, sb = (json.loads((d / "summary.json").read_text()) for d in (a, b))
+    for summary in (sa, sb):        # the settings that only choose where plans are computed
+        summary["config"] = without_compute_only(summary["config"])
     assert {k: v for k, v in sa.items() if k not in TIMINGS} == \
         {k: v for k, v in sb.items() if k not in TIMINGS}
 
@@ -127,6 +130,17 @@ def test_a_log_cut_at_any_step_or_torn_mid_line_resumes_to_the_same_flight(unint
     torn = lines[cut + 1][: random.randint(1, len(lines[cut + 1]) - 1)]
     (out / LOG_NAME).write_bytes(b"\n".join(lines[: cut + 1]) + b"\n" + torn)
     assert main([*ARGS, "--out", str(out)]) == 0, cut
+    _assert_same_flight(uninterrupted, out)
+
+
+def test_resumed_without_helper_threads_is_the_same_flight(uninterrupted, tmp_path):
+    """The flight was planned with the shipped helper thread; its second half without: a
+    compute-only setting, so the log is accepted and the flight is bit-identical."""
+    lines = (uninterrupted / LOG_NAME).read_bytes().split(b"\n")
+    out = tmp_path / "no-helpers"
+    out.mkdir()
+    (out / LOG_NAME).write_bytes(b"\n".join(lines[: 1 + N_STEPS // 2]) + b"\n")
+    assert main([*ARGS, "--helper-threads", "0", "--out", str(out)]) == 0
     _assert_same_flight(uninterrupted, out)
 
 

@@ -54,8 +54,8 @@ def test_one_and_two_workers_give_the_same_records(runs):
     assert one == {**one, "total": 4, "ran": 4, "skipped": 0, "failed": 0}
     a, b = outcome(tmp / "one"), outcome(tmp / "two")
     assert sorted(a) == sorted(t.id for t in spec.tasks()) and a == b
-    record = next(iter(a.values()))
-    assert len(record["states"]) == 4 and record["point"] == {"planner.later_schedule.every": 10}
+    assert all(len(r["states"]) == 4 for r in a.values())
+    assert sorted(r["point"]["planner.later_schedule.every"] for r in a.values()) == [10, 10, 20, 20]
     workers = {json.loads(p.read_text())["worker"] for p in (tmp / "two" / "tasks").glob("*.json")}
     assert workers and workers <= {"0", "1"}
 
@@ -121,3 +121,20 @@ def test_a_killed_client_resumes_without_recomputing_finished_tasks(runs):
     assert main(["sweep", str(tmp / "spec6.toml"), "--out", str(uninterrupted), "--workers", "2",
                  "--quiet"]) == 0
     assert outcome(out) == outcome(uninterrupted)
+
+
+def test_helper_threads_get_only_the_cores_the_workers_leave_free(runs):
+    """A compute-only setting: it never changes a task's id, and the local cluster caps it."""
+    from dataclasses import replace
+
+    from ppc_flight.sweep.runner import share_cores
+    from ppc_flight.sweep.spec import task_id
+
+    spec = runs[0]
+    task = spec.tasks()[0]
+    more = replace(task.cfg, planner=replace(task.cfg.planner, helper_threads=3))
+    assert task_id("carhill", more, task.seed, task.controller, task.knob) == task.id
+    task = replace(task, cfg=more)
+    assert share_cores(task, 2, 1, cores=2).cfg.planner.helper_threads == 0
+    assert share_cores(task, 1, 1, cores=4).cfg.planner.helper_threads == 3
+    assert share_cores(task, 2, 1, cores=6).cfg.planner.helper_threads == 2

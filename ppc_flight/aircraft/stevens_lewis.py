@@ -266,8 +266,8 @@ def xdot_row(x, u, model, out, h_atm=np.nan, bias=None):
     ``udot`` (body-x specific force, ft/s^2: thrust minus drag), ``bias[1] + bias[2] alpha`` to
     ``-wdot`` (upward body-z specific force, ft/s^2, and its slope per rad of alpha: lift),
     ``bias[3] + bias[4] alpha`` to ``qdot`` (pitching acceleration rad/s^2 and its slope per rad
-    of alpha: pitch stiffness), the engine's power rate is multiplied by ``exp(bias[5])`` (spool
-    speed) and ``bias[6] p`` is added to ``pdot`` (roll damping, 1/s); the forces enter VTdot,
+    of alpha: pitch stiffness), the engine's power rate is multiplied by ``bias[5]`` (spool
+    speed factor) and ``bias[6] p`` is added to ``pdot`` (roll damping, 1/s); the forces enter VTdot,
     alphadot, betadot through the force equations.
     Callable from other numba kernels."""
     vt = x[VT]
@@ -294,7 +294,7 @@ def xdot_row(x, u, model, out, h_atm=np.nan, bias=None):
     mach, qbar = air_data(vt, alt)
     out[POW] = power_rate(x[POW], tgear(u[THROTTLE]))
     if bias is not None:
-        out[POW] *= math.exp(bias[5])
+        out[POW] *= bias[5]
     thr = thrust(x[POW], alt, mach, model)
 
     # aerodynamic coefficients: one alpha cell for every table

@@ -95,6 +95,8 @@ def ppc_config(config: PlannerConfig, iterations: int) -> PlannerConfig:
 
 def _build_ppc(s: Setting, units: int | None, stack: contextlib.ExitStack) -> Controller:
     config = s.planner if units is None else ppc_config(s.planner, units)
+    # one core per controller: the baselines plan on one thread, so PPC runs no helper threads
+    config = replace(config, helper_threads=0)
     evaluator = stack.enter_context(config.make_evaluator(s.problem))
     return RecedingHorizonController.from_config(config, s.model, s.problem, evaluator, s.u_init,
                                                  proposal=s.proposal, replicates=s.replicates,

@@ -35,6 +35,7 @@ import sys
 from dataclasses import replace
 
 from ppc_flight.commands.options import add_quiet, integer, number, workers
+from ppc_flight.core.evaluators import MAX_HELPER_THREADS
 from ppc_flight.commands.route_options import add_route_arguments, route_spec
 
 HELP = "F-16 terrain following with PPC over a DEM (JSBSim plant; summary, log, Figures 5-6)"
@@ -61,6 +62,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "calibration (default: configuration, 'estimate')")
     parser.add_argument("--workers", type=workers("--workers"), default=1,
                         help="1: in-process evaluation (default); W > 1: a pool of W processes")
+    parser.add_argument("--helper-threads", type=integer("--helper-threads", 0, MAX_HELPER_THREADS),
+                        default=None,
+                        help="threads computing the chain's next proposals ahead, in-process "
+                             "(default: configuration, 1; 0: off); the flight is the same for any "
+                             "number")
     parser.add_argument("--seed", type=integer("--seed", lo=0), default=0,
                         help="seed of plant and controller (and of --dem synthetic; default 0)")
     add_quiet(parser)
@@ -82,6 +88,8 @@ def _config(args):
         planner = replace(planner, iterations_later=args.iterations_later)
     if args.workers > 1:
         planner = replace(planner, evaluator="pool", pool_workers=args.workers)
+    if args.helper_threads is not None:
+        planner = replace(planner, helper_threads=args.helper_threads)
     if args.replicates is not None:
         model = replace(model, replicates=args.replicates)
     if args.duration_s is not None:

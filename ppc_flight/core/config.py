@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ppc_flight.core.evaluators import InProcessEvaluator, PoolEvaluator
+from ppc_flight.core.evaluators import MAX_HELPER_THREADS, InProcessEvaluator, PoolEvaluator
 from ppc_flight.core.same import SameConfig
 from ppc_flight.core.schedules import StepSchedule
 from ppc_flight.core.warmstart import WARM_STARTS
@@ -32,6 +32,21 @@ BYTES_PER_PARTICLE = 1024
 
 #: the largest pool of evaluator processes (each holds its own interpreter and compiled kernels)
 MAX_WORKERS = 64
+
+
+#: the :class:`PlannerConfig` fields that choose where the plans are computed, never the plans (the
+#: evaluators are bit-identical for any of their values, tested): a resumed flight or sweep task
+#: may change them
+COMPUTE_ONLY_FIELDS = ("evaluator", "pool_workers", "helper_threads")
+
+
+def without_compute_only(settings: dict) -> dict:
+    """A copy of the settings dict of a configuration with a ``planner`` table (``to_dict``),
+    less :data:`COMPUTE_ONLY_FIELDS`: what determines the results."""
+    out = dict(settings)
+    if isinstance(out.get("planner"), dict):
+        out["planner"] = {k: v for k, v in out["planner"].items() if k not in COMPUTE_ONLY_FIELDS}
+    return out
 
 
 @dataclass(frozen=True)
@@ -55,6 +70,10 @@ class PlannerConfig:
     same_later: SameConfig | None = None
     evaluator: str = param("inprocess", choices=("inprocess", "pool"))
     pool_workers: int = param(2, lo=1, hi=MAX_WORKERS, doc="processes of the pool evaluator")
+    helper_threads: int = param(1, lo=0, hi=MAX_HELPER_THREADS,
+                                doc="threads of the in-process evaluator that compute the chain's "
+                                    "next proposals ahead (problems with an anticipation kernel: "
+                                    "the F-16 structure path); the plan is the same for any number")
 
     def __post_init__(self):
         validate(self)
@@ -85,4 +104,4 @@ class PlannerConfig:
         """The configured replicate evaluator for ``problem`` (a context manager; close it)."""
         if self.evaluator == "pool":
             return PoolEvaluator(problem, self.pool_workers, self.capacity())
-        return InProcessEvaluator(problem)
+        return InProcessEvaluator(problem, self.helper_threads)

@@ -12,7 +12,10 @@ the in-process evaluator one, every pool worker its own, so the problem itself i
 
 Both execute the same :func:`~ppc_flight.core.same_kernels.run_block` source on the same pre-drawn
 random numbers, and each replicate row is computed by the same compiled kernel, so both give
-bit-identical chains for the same seed (tested).  The benchmark (``ppc-flight bench``) measures
+bit-identical chains for the same seed (tested).  The in-process evaluator of a problem with an
+:class:`~ppc_flight.core.model.Anticipation` also runs ``helper_threads`` helper threads beside
+each block, which compute what the chain will ask for next on the other cores; the chain is the
+same with any number of helpers (tested).  The benchmark (``ppc-flight bench``) measures
 which is faster for a problem: the pool pays a synchronisation per evaluation, which only a heavy
 rollout amortises.
 """
@@ -21,11 +24,14 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import signal
+import threading
+from contextlib import contextmanager
 from multiprocessing import shared_memory
 
 import numpy as np
 
-from ppc_flight.core.model import HorizonProblem
+from ppc_flight.core import taskboard
+from ppc_flight.core.model import HorizonProblem, no_anticipation
 from ppc_flight.core.same_kernels import Chain, ControlWalk, Draws, Scratch, Trace, run_block
 from ppc_flight.errors import ConfigError
 from ppc_flight.util.interrupts import spawning_workers
@@ -34,13 +40,31 @@ from ppc_flight.util.interrupts import spawning_workers
 MAX_WORKERS = 64
 
 
-class InProcessEvaluator:
-    """Blocks of SAME iterations in one compiled call (no inter-process traffic)."""
+#: Most helper threads of the in-process evaluator.
+MAX_HELPER_THREADS = 8
 
-    def __init__(self, problem: HorizonProblem):
+
+class InProcessEvaluator:
+    """Blocks of SAME iterations in one compiled call (no inter-process traffic).
+
+    ``helper_threads`` (0 to :data:`MAX_HELPER_THREADS`) threads run the problem's
+    :class:`~ppc_flight.core.model.Anticipation` helper beside each block, if the problem offers
+    one (:attr:`anticipation_depth` > 0 then); the results do not depend on their number.
+    """
+
+    def __init__(self, problem: HorizonProblem, helper_threads: int = 0):
+        if isinstance(helper_threads, bool) or not isinstance(helper_threads, (int, np.integer)) \
+                or not 0 <= helper_threads <= MAX_HELPER_THREADS:
+            raise ConfigError(f"helper_threads = {helper_threads!r} is out of range: allowed "
+                              f"[0, {MAX_HELPER_THREADS}]")
         self.problem = problem
         self._params = problem.params
         self._memo = problem.new_memo()
+        offer = getattr(problem, "anticipation", None)
+        self._anticipation = offer() if helper_threads and offer is not None else None
+        self.helper_threads = int(helper_threads) if self._anticipation is not None else 0
+        #: the most guesses :func:`run_block` hands the anticipation kernel (0: none)
+        self.anticipation_depth = self._anticipation.depth if self._anticipation else 0
 
     def evaluate(self, x0, v, u, out) -> None:
         """``out[b] = log r((x0[b], v[b]), u)``."""
@@ -48,8 +72,33 @@ class InProcessEvaluator:
 
     def run_block(self, walk: ControlWalk, chain: Chain, draws: Draws, trace: Trace,
                   scratch: Scratch) -> None:
-        """One block of iterations (:func:`~ppc_flight.core.same_kernels.run_block`), compiled."""
-        run_block(self.problem.kernel, self._params, self._memo, walk, chain, draws, trace, scratch)
+        """One block of iterations (:func:`~ppc_flight.core.same_kernels.run_block`), compiled,
+        with the helper threads running beside it."""
+        if self._anticipation is None:
+            run_block(self.problem.kernel, no_anticipation, self._params, self._memo, walk, chain,
+                      draws, trace, scratch)
+            return
+        with self._helpers():
+            run_block(self.problem.kernel, self._anticipation.kernel, self._params, self._memo,
+                      walk, chain, draws, trace, scratch)
+
+    @contextmanager
+    def _helpers(self):
+        """Helper threads for the duration of a block; they return when the block ends (their
+        tasks left open are computed by whoever asks for them next)."""
+        board = self._anticipation.board(self._memo)
+        taskboard.set_stop(board, False)
+        threads = [threading.Thread(target=self._anticipation.helper, args=(self._params, self._memo),
+                                    name=f"ppc-helper-{i}", daemon=True)
+                   for i in range(self.helper_threads)]
+        for t in threads:
+            t.start()
+        try:
+            yield
+        finally:
+            taskboard.set_stop(board, True)
+            for t in threads:
+                t.join()
 
     def close(self) -> None:
         """Nothing to release; present for symmetry with :class:`PoolEvaluator`."""
@@ -173,6 +222,9 @@ class PoolEvaluator:
             raise RuntimeError(f"replicate evaluation failed in a worker: {errors[0]}")
         out[:] = a["out"][:n]
 
+    #: the pool runs no helper threads
+    anticipation_depth = 0
+
     def _as_kernel(self, x0, v, u, params, memo, out) -> None:
         """:meth:`evaluate` with the kernel's signature, for ``run_block.py_func`` (``params`` and
         ``memo`` are the workers' own)."""
@@ -181,7 +233,7 @@ class PoolEvaluator:
     def run_block(self, walk: ControlWalk, chain: Chain, draws: Draws, trace: Trace,
                   scratch: Scratch) -> None:
         """One block of iterations, interpreted, every evaluation split over the workers."""
-        run_block.py_func(self._as_kernel, None, None, walk, chain, draws, trace, scratch)
+        run_block.py_func(self._as_kernel, None, None, None, walk, chain, draws, trace, scratch)
 
     def close(self) -> None:
         """Stop the workers and release the shared memory; a second call does nothing."""

@@ -22,13 +22,18 @@ writes into ``params``.  ``memo`` is scratch space the kernel may keep results i
 (``problem.new_memo()``; :func:`no_memo` for a problem that keeps none); it belongs to whoever
 calls the kernel (each evaluator, each pool worker has its own), and a kernel must return exactly
 what it would return with a fresh memo.  A state constraint handled by rejection writes ``-inf``.
+
+A problem whose kernel can use a second core may also offer :meth:`HorizonProblem.anticipation`
+(:class:`Anticipation`): helper threads that compute, into the memo, what the kernel will be
+asked for next (:mod:`ppc_flight.core.taskboard`).
 """
 
 from __future__ import annotations
 
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, Callable, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
+from numba import njit
 
 
 @runtime_checkable
@@ -76,6 +81,34 @@ class HorizonProblem(Protocol):
 
     def new_memo(self) -> Any:
         """A fresh, empty ``memo`` for the kernel (:func:`no_memo` if it keeps none)."""
+
+    # optional: ``def anticipation(self) -> Anticipation | None`` (module docstring)
+
+
+class Anticipation(NamedTuple):
+    """A problem's helper-thread protocol (:class:`~ppc_flight.core.evaluators.InProcessEvaluator`).
+
+    ``kernel(x0, v, u, guesses, n_guesses, params, memo)`` (njit) is called by
+    :func:`~ppc_flight.core.same_kernels.run_block` before each control evaluation of a single
+    chain resting at ``u`` (N, nu) with replicates ``x0`` (B, nx), ``v`` (B, N, nv):
+    ``guesses[:n_guesses]`` (G, N, nu) are the controls the chain will evaluate next, earliest
+    first, if no proposal is accepted meanwhile (the first is the one about to be evaluated).  It
+    may post them to the memo's :class:`~ppc_flight.core.taskboard.TaskBoard`
+    (``board(memo)``), whose tasks ``helper(params, memo)`` (njit, ``nogil``) computes on each
+    helper thread until the board's stop flag is set.  The log-reward kernel then uses a finished
+    task instead of computing it, so the results are exactly those without helpers.  ``depth``
+    is G, the most guesses one call receives.
+    """
+
+    kernel: Any
+    helper: Any
+    board: Callable[[Any], Any]
+    depth: int
+
+
+@njit(cache=True)
+def no_anticipation(x0, v, u, guesses, n_guesses, params, memo):
+    """The :attr:`Anticipation.kernel` of a problem without helpers: does nothing."""
 
 
 def no_memo() -> np.ndarray:

@@ -161,6 +161,9 @@ class Evaluator(Protocol):
     """Runs blocks of SAME iterations of its problem (with its own memo); see
     :mod:`ppc_flight.core.evaluators` and :func:`~ppc_flight.core.same_kernels.run_block`."""
 
+    #: how many guesses of the coming controls the evaluator takes (``Scratch.guesses``; 0: none)
+    anticipation_depth: int
+
     def run_block(self, walk: ControlWalk, chain: Chain, draws: Draws, trace: Trace,
                   scratch: Scratch) -> None: ...
 
@@ -224,7 +227,9 @@ class SamePlanner:
         init_v = p.sample_disturbances(n_chains * capacity, rng).reshape(chain.v.shape)
         init_ll = self.model.log_likelihood(y, init_x.reshape(-1, p.nx)).reshape(chain.lr.shape)
         trace = Trace.zeros(n_iter)
-        scratch = Scratch(lr=np.empty(capacity), u=np.empty((p.horizon, p.nu)))
+        depth = getattr(self.evaluator, "anticipation_depth", 0)
+        scratch = Scratch(lr=np.empty(capacity), u=np.empty((p.horizon, p.nu)),
+                          guesses=np.empty((depth, p.horizon, p.nu)))
         average = (rho == rho[-1]) if cfg.estimate == "final_mean" else np.zeros(n_iter, np.bool_)
 
         start = 0

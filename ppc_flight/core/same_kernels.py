@@ -133,10 +133,12 @@ class Trace(NamedTuple):
 
 class Scratch(NamedTuple):
     """Work space of :func:`run_block`: ``lr`` ``(R,)`` log-rewards of proposals, ``u``
-    ``(N, nu)`` the proposed control trajectory."""
+    ``(N, nu)`` the proposed control trajectory, ``guesses`` ``(G, N, nu)`` the controls handed
+    to the problem's anticipation kernel (G = 0: none)."""
 
     lr: np.ndarray
     u: np.ndarray
+    guesses: np.ndarray
 
 
 @njit(cache=True)
@@ -222,14 +224,34 @@ def _swap_rows(a, i):
     a[i + 1] = tmp
 
 
-@njit(cache=False)
-def run_block(evaluate, params, memo, walk, chain, draws, trace, scratch):
+@njit(cache=True)
+def _guess_next(u, eps, l, walk, guesses):
+    """The controls a single chain resting at ``u`` evaluates from iteration ``l`` on while it
+    rejects: the proposals ``u + step * eps[l + k]`` inside the control box (the others are
+    never evaluated), ``k < G``, within the block (``eps`` ``(L, N, nu)``), into ``guesses``
+    ``(G, N, nu)``; returns how many.  (Adding the next proposal after an acceptance as well was
+    measured slower: 1.29x instead of 1.34x over no helper on the bench's later horizon.)"""
+    n = 0
+    for k in range(guesses.shape[0]):
+        if l + k >= eps.shape[0]:
+            break
+        if propose_control(u, eps[l + k], walk, guesses[n]):
+            n += 1
+    return n
+
+
+@njit(cache=False, nogil=True)
+def run_block(evaluate, anticipate, params, memo, walk, chain, draws, trace, scratch):
     """Run SAME iterations ``l = 0..L-1`` of one block (Algorithm 1, lines 3-6) in place.
 
     ``chain`` (:class:`Chain`) is mutated; ``draws`` (:class:`Draws`) are the block's schedule and
     randomness; the cold chain's diagnostics go to ``trace`` (:class:`Trace`, length L);
     ``walk`` is the :class:`ControlWalk`; ``scratch`` a :class:`Scratch`.  ``evaluate(x0, v, u,
-    params, memo, out)`` is the log-reward kernel (:mod:`ppc_flight.core.model`).
+    params, memo, out)`` is the log-reward kernel (:mod:`ppc_flight.core.model`);
+    ``anticipate(x0, v, u, guesses, n_guesses, params, memo)`` the problem's anticipation kernel
+    (:class:`~ppc_flight.core.model.Anticipation`), told before each control evaluation of a
+    single chain what comes next (with ``scratch.guesses`` of size 0 it is never called).
+    Released from the GIL, so that helper threads run beside it.
     """
     u, x0, v, lr, ll, rho_cur = chain.u, chain.x0, chain.v, chain.lr, chain.ll, chain.rho_cur
     u_sum = chain.u_sum
@@ -253,6 +275,9 @@ def run_block(evaluate, params, memo, walk, chain, draws, trace, scratch):
                                draws.log_u_state[c, o:o + r],
                                x0[c, :r], v[c, :r], lr[c, :r], ll[c, :r])
             accepted = False
+            if n_chains == 1 and scratch.guesses.shape[0] > 0:
+                n_guesses = _guess_next(u[0], draws.eps[0], l, walk, scratch.guesses)
+                anticipate(x0[0, :r], v[0, :r], u[0], scratch.guesses, n_guesses, params, memo)
             if propose_control(u[c], draws.eps[c, l], walk, scratch.u):
                 lq = scratch.lr[:r]
                 evaluate(x0[c, :r], v[c, :r], scratch.u, params, memo, lq)

@@ -12,7 +12,10 @@ travel back to the client, so the workers share no folder with it.
 Schedulers: ``"local"`` (a :class:`distributed.LocalCluster` of ``workers`` processes,
 ``threads_per_worker`` threads each; single-threaded by default, numba kernels compiled per worker
 from the on-disk cache), ``"tcp://HOST:PORT"`` (a running ``dask scheduler``) or the path of a
-scheduler file (``dask scheduler --scheduler-file FILE.json``).
+scheduler file (``dask scheduler --scheduler-file FILE.json``).  On the local cluster the F-16
+planner's helper threads (``planner.helper_threads``) get only the cores the worker processes
+leave free (:func:`share_cores`: none for 2 workers on 2 cores), so a sweep never
+oversubscribes the machine; the records are the same for any number of helpers.
 """
 
 from __future__ import annotations
@@ -20,9 +23,11 @@ from __future__ import annotations
 import contextlib
 import importlib.util
 import logging
+import os
 import socket
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Iterator
 
@@ -68,6 +73,17 @@ def run_task(task: Task) -> dict:
     record["wall_s"] = time.perf_counter() - t0
     record["worker"] = _worker_name()
     return record
+
+
+def share_cores(task: Task, workers: int, threads_per_worker: int,
+                cores: int | None = None) -> Task:
+    """``task`` with at most the helper threads per worker that the local cluster's ``workers``
+    processes of ``threads_per_worker`` threads leave free of the machine's ``cores``."""
+    planner = task.cfg.planner
+    spare = max((cores or os.cpu_count() or 1) - workers * threads_per_worker, 0) // workers
+    if planner.helper_threads <= spare:
+        return task
+    return replace(task, cfg=replace(task.cfg, planner=replace(planner, helper_threads=spare)))
 
 
 def task_path(out: Path, task: Task) -> Path:
@@ -126,6 +142,8 @@ def run_sweep(spec: SweepSpec, out: Path, *, scheduler: str = "local", workers: 
     t0 = time.perf_counter()
     with dask_client(scheduler, workers, threads_per_worker) as client:
         print(dashboard_line(client), file=sys.stderr)
+        if scheduler == "local":
+            todo = [share_cores(t, workers, threads_per_worker) for t in todo]
         futures = {client.submit(run_task, t, key=f"ppc-task-{t.id}", pure=False): t for t in todo}
         with Progress(len(tasks), "sweep tasks", enabled=progress,
                       initial=counts["skipped"]) as bar:

@@ -41,6 +41,7 @@ from typing import Any
 
 from ppc_flight.baselines.registry import CONTROLLERS, check_available
 from ppc_flight.carhill import config as carhill_config
+from ppc_flight.core.config import without_compute_only
 from ppc_flight.errors import ConfigError, PPCInputError
 from ppc_flight.terrain.route import RouteSpec
 from ppc_flight.terrain_following import config as tf_config
@@ -110,9 +111,11 @@ class SweepSpec:
 
 def task_id(problem: str, cfg: Any, seed: int, controller: str, knob: int | None,
             route: RouteSpec | None = None) -> str:
-    """16 hex digits of SHA-256 over the task's problem, full config, seed, controller, knob
-    (and route, for the F-16)."""
-    what = {"problem": problem, "config": to_dict(cfg), "seed": seed, "controller": controller,
+    """16 hex digits of SHA-256 over the task's problem, config (less the planner's
+    compute-only fields: :func:`~ppc_flight.core.config.without_compute_only`), seed, controller,
+    knob (and route, for the F-16)."""
+    what = {"problem": problem, "config": without_compute_only(to_dict(cfg)), "seed": seed,
+            "controller": controller,
             "knob": knob}
     if route is not None:
         what["route"] = to_dict(route)

@@ -13,9 +13,10 @@ on reading)::
 Floats are written with Python's shortest round-trip repr, so every number reads back bit for bit.
 
 **Fingerprint.**  The header holds everything that determines the flight
-(:func:`flight_fingerprint`): the full configuration, the plant configuration, the seed, SHA-256
-digests of the terrain grid and of the reference trajectory, the step-record columns and the
-numpy / numba / jsbsim versions.  :meth:`FlightLog.open` with another fingerprint is a one-line
+(:func:`flight_fingerprint`): the configuration (less the planner's
+:data:`~ppc_flight.core.config.COMPUTE_ONLY_FIELDS`, which change where the plans are computed but
+not the plans), the plant configuration, the seed, SHA-256 digests of the terrain grid and of the
+reference trajectory, the step-record columns and the numpy / numba / jsbsim versions.  :meth:`FlightLog.open` with another fingerprint is a one-line
 :class:`~ppc_flight.errors.PPCInputError` naming what differs (``restart=True`` discards the log).
 
 **Resuming** (:func:`ppc_flight.terrain_following.flight.fly` with a ``log``): the logged steps
@@ -39,6 +40,7 @@ from typing import Callable
 
 import numpy as np
 
+from ppc_flight.core.config import without_compute_only
 from ppc_flight.core.controller import TakenStep
 from ppc_flight.errors import PPCInputError
 from ppc_flight.util.io import JsonLines, atomic_file
@@ -92,7 +94,8 @@ def flight_fingerprint(config, terrain, reference, plant_config, seed: int,
     import jsbsim
     import numba
 
-    return {"format": FORMAT, "config": to_dict(config), "plant": to_dict(plant_config),
+    return {"format": FORMAT, "config": without_compute_only(to_dict(config)),
+            "plant": to_dict(plant_config),
             "seed": int(seed), "terrain": terrain_digest(terrain),
             "reference": reference_digest(reference), "step_columns": list(step_columns),
             "software": {"numpy": np.__version__, "numba": numba.__version__,

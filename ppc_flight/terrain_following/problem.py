@@ -55,6 +55,17 @@ half of a rollout (the block's first index is uniform over the horizon).  A hit 
 exactly the numbers a recomputation would (tested), so the memo never changes a result; a pool
 worker keeps its own.
 
+**Anticipation** (issue 11, :class:`~ppc_flight.core.model.Anticipation`): while the chain rests
+at ``u``, the controls of its coming iterations are known (the proposals from ``u`` of the
+pre-drawn increments).  :func:`tf_anticipate` posts the nominal rollouts of the next ones as
+tasks on the memo's :class:`~ppc_flight.core.taskboard.TaskBoard` (each with its inputs and the
+rest's rollout over the leading intervals it shares); helper threads (:func:`tf_helper`) compute
+them earliest first, interval by interval, and give up a task as soon as an accepted proposal
+makes it moot.  On a miss, :func:`tf_log_reward` takes a finished task, computes an open one
+itself, or, while a helper is on it, works on the next open task and pauses that (to be resumed
+by any thread) the moment the helper is done.  Each task is computed by the same operations as
+the planner's own rollout, so a plan is bit-identical with any number of helpers (tested).
+
 With ``model.atmosphere = "frozen"`` both use the atmosphere at ``x[H_ATM]`` for the whole horizon,
 and then they agree to round-off (tested).
 
@@ -78,6 +89,9 @@ from numba import njit
 
 from ppc_flight.aircraft import stevens_lewis as sl
 from ppc_flight.aircraft.actuators import ActuatorConfig, actuator_row_step, step_constants
+from ppc_flight.core import taskboard
+from ppc_flight.core.model import Anticipation
+from ppc_flight.core.taskboard import HELPER, MAIN, TASKS, TaskBoard, new_board
 from ppc_flight.terrain_following.config import TFConfig
 from ppc_flight.terrain.sampling import bilinear_elevation
 
@@ -253,13 +267,35 @@ def mismatch_prior_mean(config: TFConfig, aircraft: str) -> np.ndarray:
     return mean
 
 
+class Anticipated(NamedTuple):
+    """Nominal rollouts computed ahead of the planner (module docstring, *Anticipation*): the
+    :class:`~ppc_flight.core.taskboard.TaskBoard` ``board`` of T tasks and, per task ``t``, its
+    inputs, the shared states ``key[t]`` ``(NX_TF,)`` and control ``control[t]`` ``(N, 4)``; its
+    ``prefix[t]`` leading intervals copied from the resting chain's rollout and its ``progress[t]``
+    (int64, the next interval to compute: a task may be paused and resumed by another thread); its
+    results as in :class:`RolloutMemo` (``states`` ``(T, N, NX_SL)``, ``positions`` ``(T, N, 4)``,
+    ``penalty`` ``(T, N)``, ``shared`` ``(T,)``) and the load factors ``nz`` ``(T, N)``."""
+
+    board: TaskBoard
+    key: np.ndarray
+    control: np.ndarray
+    prefix: np.ndarray
+    progress: np.ndarray
+    states: np.ndarray
+    positions: np.ndarray
+    nz: np.ndarray
+    penalty: np.ndarray
+    shared: np.ndarray
+
+
 class RolloutMemo(NamedTuple):
     """The structure path's memo (module docstring): ``MEMO_SLOTS`` nominal rollouts for a horizon
     of N intervals.  ``clock`` ``(1,)`` int64 the last time stamp handed out; per slot ``s``:
     ``last_use[s]`` (int64, -1 while empty), the shared states ``key[s]`` ``(NX_TF,)`` and control
     ``u[s]`` ``(N, 4)`` it was computed for, its ``states[s]`` ``(N, NX_SL)`` and actuator
     ``positions[s]`` ``(N, 4)`` at the control instants, the state penalty ``penalty[s]`` ``(N,)``
-    of each instant and their sum ``shared[s]``."""
+    of each instant and their sum ``shared[s]``; ``anticipated`` the rollouts helper threads
+    compute ahead (:class:`Anticipated`)."""
 
     clock: np.ndarray
     last_use: np.ndarray
@@ -269,16 +305,24 @@ class RolloutMemo(NamedTuple):
     positions: np.ndarray
     penalty: np.ndarray
     shared: np.ndarray
+    anticipated: Anticipated
 
 
 def new_memo(horizon: int) -> RolloutMemo:
     """An empty :class:`RolloutMemo` for ``horizon`` control intervals."""
+    tasks = TASKS
+    anticipated = Anticipated(
+        board=new_board(tasks), key=np.zeros((tasks, NX_TF)), control=np.zeros((tasks, horizon, sl.NU)),
+        prefix=np.zeros(tasks, dtype=np.int64), progress=np.zeros(tasks, dtype=np.int64),
+        states=np.zeros((tasks, horizon, NX_SL)), positions=np.zeros((tasks, horizon, sl.NU)),
+        nz=np.zeros((tasks, horizon)), penalty=np.zeros((tasks, horizon)), shared=np.zeros(tasks))
     return RolloutMemo(clock=np.zeros(1, dtype=np.int64),
                        last_use=np.full(MEMO_SLOTS, -1, dtype=np.int64),
                        key=np.zeros((MEMO_SLOTS, NX_TF)), u=np.zeros((MEMO_SLOTS, horizon, sl.NU)),
                        states=np.zeros((MEMO_SLOTS, horizon, NX_SL)),
                        positions=np.zeros((MEMO_SLOTS, horizon, sl.NU)),
-                       penalty=np.zeros((MEMO_SLOTS, horizon)), shared=np.zeros(MEMO_SLOTS))
+                       penalty=np.zeros((MEMO_SLOTS, horizon)), shared=np.zeros(MEMO_SLOTS),
+                       anticipated=anticipated)
 
 
 # ----------------------------------------------------------------------------- dynamics
@@ -299,19 +343,30 @@ def load_factor(x, xdot, g):
 @njit(cache=True)
 def rollout(x_init, v_row, add_noise, u, ro, states, nz, surfaces, positions, start):
     """Sample-and-hold rollout of one row ``x_init`` (NX_TF,) under ``u`` (N, 4) with the
-    :class:`RolloutParams` ``ro``.
+    :class:`RolloutParams` ``ro``: :func:`rollout_intervals` from ``start`` to the horizon's end."""
+    rollout_intervals(x_init, v_row, add_noise, u, ro, states, nz, surfaces, positions, start,
+                      u.shape[0])
+
+
+@njit(cache=True)
+def rollout_intervals(x_init, v_row, add_noise, u, ro, states, nz, surfaces, positions, start,
+                      stop):
+    """Intervals ``start .. stop - 1`` of the sample-and-hold rollout of one row ``x_init``
+    (NX_TF,) under ``u`` (N, 4) with the :class:`RolloutParams` ``ro``.
 
     Writes the Stevens-Lewis state at the control instants ``i = 1..N`` into ``states`` (N, NX_SL)
     (with ``v_row`` (N, 3) added to pn, pe, h at each instant when ``add_noise``), the actuator
     positions there into ``positions`` (N, 4), the load factor into ``nz`` (N,) and the final
     actuator positions into ``surfaces`` (N_SURFACES,).  ``start`` > 0 continues a rollout whose
     first ``start`` intervals are already in ``states`` and ``positions`` (those of a control
-    sequence equal to ``u`` on them: prefix reuse); their ``nz`` are not written.  The numbers are
-    the same as from ``start = 0``: the same operations from the same state.
+    sequence equal to ``u`` on them: prefix reuse, or the intervals before ``start`` of this very
+    rollout); their ``nz`` are not written.  The numbers are the same as from ``start = 0``: the
+    same operations from the same state.  ``surfaces`` are those at ``stop``.
     """
     model, act = ro.model, ro.actuators
     dt, steps, ail, rud = ro.dt_s, ro.steps, x_init[AILERON_POWER], x_init[RUDDER_POWER]
     bias = x_init[BIAS_FIRST:BIAS_FIRST + N_BIAS].copy()
+    bias[SPOOL_RATE - BIAS_FIRST] = math.exp(bias[SPOOL_RATE - BIAS_FIRST])
     h_atm = x_init[H_ATM] if ro.frozen_atmosphere else np.nan
     pos = np.empty(sl.NU)
     if start == 0:
@@ -329,7 +384,7 @@ def rollout(x_init, v_row, add_noise, u, ro, states, nz, surfaces, positions, st
     ue = np.empty(sl.NU)
     work = np.empty((5, NX_SL))
     xd = np.empty(NX_SL)
-    for i in range(start, u.shape[0]):
+    for i in range(start, stop):
         cmd = u[i]
         for _ in range(steps):
             actuator_row_step(pos, cmd, decay, step_max, act.lo, act.hi)
@@ -379,6 +434,18 @@ def state_penalty(s, nz, rw):
     c += _hinge(s[sl.ALPHA] - rw.alpha_max_rad, sc) + _hinge(rw.alpha_min_rad - s[sl.ALPHA], sc)
     c += _hinge(abs(s[sl.BETA]) - rw.max_sideslip_rad, sc)
     return c
+
+
+@njit(cache=True)
+def shared_penalty(states, nz, rw, penalty, start):
+    """The structure path's shared term: :func:`state_penalty` of instants ``start .. N - 1``
+    into ``penalty`` (N,) (the earlier ones are already there) and the sum over all N, in order."""
+    shared = 0.0
+    for i in range(states.shape[0]):
+        if i >= start:
+            penalty[i] = state_penalty(states[i], nz[i], rw)
+        shared += penalty[i]
+    return shared
 
 
 @njit(cache=True)
@@ -475,6 +542,190 @@ def _memo_store(xn, u, states, positions, penalty, shared, memo):
     memo.penalty[o] = penalty
 
 
+# ----------------------------------------------------------------------------- anticipation
+#: how long the planner's thread waits for a helper's rollout before computing it itself (spin
+#: iterations, a few ms: a helper descheduled by the system never stalls the planner)
+SPIN_LIMIT = 200_000
+
+
+@njit(cache=True)
+def _same_rows(a, b, n_rows):
+    """Whether the first ``n_rows`` rows of two 2-D arrays are equal."""
+    for i in range(n_rows):
+        for j in range(a.shape[1]):
+            if a[i, j] != b[i, j]:
+                return False
+    return True
+
+
+@njit(cache=True)
+def _leading_agreement(a, b):
+    """The number of leading rows on which the (N, nu) controls ``a`` and ``b`` agree."""
+    n = 0
+    while n < a.shape[0] and _same_rows(a[n:n + 1], b[n:n + 1], 1):
+        n += 1
+    return n
+
+
+@njit(cache=True)
+def _memo_find(xn, u, memo):
+    """The memo slot holding the whole rollout of shared states ``xn`` under ``u``, or -1 (the
+    memo's use clock is left as it is)."""
+    for s in range(MEMO_SLOTS):
+        if memo.last_use[s] >= 0 and _same_rows(memo.key[s:s + 1], xn.reshape(1, -1), 1) and \
+                _same_rows(memo.u[s], u, u.shape[0]):
+            return s
+    return -1
+
+
+@njit(cache=True)
+def _find_task(a, xn, u):
+    """The slot of the live task (not EMPTY or cancelled) for shared states ``xn`` and control
+    ``u``, or -1.  Publisher only."""
+    board = a.board
+    for t in range(board.status.shape[0]):
+        status = taskboard.status_of(board, t)
+        if status == taskboard.EMPTY or status == taskboard.CANCEL:
+            continue
+        if _same_rows(a.key[t:t + 1], xn.reshape(1, -1), 1) and \
+                _same_rows(a.control[t], u, u.shape[0]):
+            return t
+    return -1
+
+
+#: how :func:`_advance` ended
+COMPLETED, PAUSED, ABANDONED = 0, 1, 2
+
+
+@njit(cache=True)
+def _advance(t, params, a, claimant, awaited):
+    """Compute task ``t`` of the :class:`Anticipated` ``a`` from its ``progress`` on: intervals of
+    the nominal rollout of ``key[t]`` under ``control[t]`` (:func:`rollout_intervals`, the same
+    numbers as one :func:`rollout`), then the shared penalty of :func:`tf_log_reward`.  Between
+    intervals a helper stops if the task was withdrawn (ABANDONED) and the planner's thread, when
+    it computes ahead while waiting for task ``awaited``, stops once that one is no longer being
+    computed (PAUSED: the progress is kept).  Returns COMPLETED, PAUSED or ABANDONED."""
+    board = a.board
+    u = a.control[t]
+    n = u.shape[0]
+    surf = np.empty(N_SURFACES)
+    v0 = np.zeros((n, 3))
+    for i in range(a.progress[t], n):
+        if claimant == HELPER and taskboard.cancelled(board, t):
+            return ABANDONED
+        if awaited >= 0 and taskboard.status_of(board, awaited) != HELPER:
+            return PAUSED
+        rollout_intervals(a.key[t], v0, False, u, params.rollout, a.states[t], a.nz[t], surf,
+                          a.positions[t], i, i + 1)
+        a.progress[t] = i + 1
+    a.shared[t] = shared_penalty(a.states[t], a.nz[t], params.reward, a.penalty[t], a.prefix[t])
+    return COMPLETED
+
+
+@njit(cache=True)
+def _take_anticipated(xn, u, params, a):
+    """Planner's thread, on a memo miss: the slot of the :class:`Anticipated` ``a`` holding the
+    finished rollout of ``(xn, u)``, or -1 (not anticipated: compute it as usual).  An open task
+    is computed here; while a helper computes it, the planner's thread works on the next open
+    task (an iteration further on) and pauses that as soon as the helper is done."""
+    board = a.board
+    t = _find_task(a, xn, u)
+    if t < 0:
+        return -1
+    spins = 0
+    while True:
+        status = taskboard.status_of(board, t)
+        if status == taskboard.DONE:
+            return t
+        if status == taskboard.OPEN:
+            if taskboard.claim(board, t, MAIN):
+                _advance(t, params, a, MAIN, -1)
+                taskboard.finish(board, t, MAIN)
+                return t
+        elif status == HELPER:
+            other = taskboard.claim_next(board, MAIN)
+            if other >= 0:
+                if _advance(other, params, a, MAIN, t) == COMPLETED:
+                    taskboard.finish(board, other, MAIN)
+                else:
+                    taskboard.release(board, other, MAIN, True)
+            else:
+                spins += 1
+                if spins > SPIN_LIMIT:
+                    return -1
+        else:
+            return -1
+
+
+@njit(cache=True)
+def tf_anticipate(x0, v, u, guesses, n_guesses, params, memo):
+    """The :class:`~ppc_flight.core.model.Anticipation` kernel: the chain rests at ``u`` (N, 4)
+    with replicates ``x0`` (B, NX_TF), ``v``; ``guesses[:n_guesses]`` (G, N, 4) are the controls
+    it evaluates next while it rejects, the first one now (structure path).  Withdraws every
+    task no guess asks for, then posts the nominal rollouts of the later guesses that are not on
+    the board yet, each starting from the rest's rollout (in the memo) over the leading intervals
+    where its control agrees with ``u``."""
+    if not params.rollout.structure or x0.shape[0] == 0:
+        return
+    a = memo.anticipated
+    board = a.board
+    xn = _shared_states(x0[0])
+    n = u.shape[0]
+    for t in range(board.status.shape[0]):
+        status = taskboard.status_of(board, t)
+        if status == taskboard.EMPTY or status == taskboard.CANCEL:
+            continue
+        wanted = _same_rows(a.key[t:t + 1], xn.reshape(1, -1), 1)
+        if wanted:
+            wanted = False
+            for k in range(n_guesses):
+                if _same_rows(a.control[t], guesses[k], n):
+                    wanted = True
+                    break
+        if not wanted:
+            taskboard.withdraw(board, t)
+    if n_guesses < 2:
+        return
+    rest = _memo_find(xn, u, memo)
+    if rest < 0:
+        return
+    for k in range(1, n_guesses):
+        if _find_task(a, xn, guesses[k]) >= 0:
+            continue
+        t = taskboard.empty_slot(board)
+        if t < 0:
+            return
+        a.key[t] = xn
+        a.control[t] = guesses[k]
+        prefix = _leading_agreement(guesses[k], u) if params.rollout.reuse_prefix else 0
+        for i in range(prefix):
+            a.states[t, i] = memo.states[rest, i]
+            a.positions[t, i] = memo.positions[rest, i]
+            a.penalty[t, i] = memo.penalty[rest, i]
+        a.prefix[t] = prefix
+        a.progress[t] = prefix
+        taskboard.publish(board, t)
+
+
+@njit(cache=True, nogil=True)
+def tf_helper(params, memo):
+    """A helper thread's loop (:class:`~ppc_flight.core.model.Anticipation`): compute open tasks,
+    earliest first, until the board's stop flag is set."""
+    a = memo.anticipated
+    board = a.board
+    while not taskboard.stop_requested(board):
+        t = taskboard.claim_next(board, HELPER)
+        if t >= 0:
+            if _advance(t, params, a, HELPER, -1) == COMPLETED:
+                taskboard.finish(board, t, HELPER)
+            else:
+                taskboard.release(board, t, HELPER, False)
+
+
+def _board_of(memo: RolloutMemo) -> TaskBoard:
+    return memo.anticipated.board
+
+
 @njit(cache=True)
 def tf_log_reward(x0, v, u, params, memo, out):
     """``out[b] = log r((x0[b], v[b]), u)``: ``x0`` (B, NX_TF), ``v`` (B, N, 3), ``u`` (N, 4),
@@ -497,16 +748,20 @@ def tf_log_reward(x0, v, u, params, memo, out):
             shared = memo.shared[s]
         else:
             penalty = np.empty(n)
-            if prefix > 0:
-                states[:prefix] = memo.states[s, :prefix]
-                positions[:prefix] = memo.positions[s, :prefix]
-                penalty[:prefix] = memo.penalty[s, :prefix]
-            rollout(xn, v[0], False, u, ro, states, nz, surf, positions, prefix)
-            shared = 0.0
-            for i in range(n):
-                if i >= prefix:
-                    penalty[i] = state_penalty(states[i], nz[i], rw)
-                shared += penalty[i]
+            a = memo.anticipated
+            t = _take_anticipated(xn, u, params, a)
+            if t >= 0:
+                states[:] = a.states[t]
+                positions[:] = a.positions[t]
+                penalty[:] = a.penalty[t]
+                shared = a.shared[t]
+            else:
+                if prefix > 0:
+                    states[:prefix] = memo.states[s, :prefix]
+                    positions[:prefix] = memo.positions[s, :prefix]
+                    penalty[:prefix] = memo.penalty[s, :prefix]
+                rollout(xn, v[0], False, u, ro, states, nz, surf, positions, prefix)
+                shared = shared_penalty(states, nz, rw, penalty, prefix)
             _memo_store(xn, u, states, positions, penalty, shared, memo)
         for b in range(nb):
             c = shared
@@ -597,6 +852,14 @@ class TerrainFollowingProblem:
     def new_memo(self) -> RolloutMemo:
         """An empty memo for the kernel (each evaluator and pool worker owns one)."""
         return new_memo(self.horizon)
+
+    def anticipation(self) -> Anticipation | None:
+        """Helper threads compute the nominal rollouts of the chain's next proposals (structure
+        path; module docstring); None on the general path (every replicate its own rollout)."""
+        if not self.params.rollout.structure:
+            return None
+        return Anticipation(kernel=tf_anticipate, helper=tf_helper, board=_board_of,
+                            depth=TASKS)
 
     def sample_disturbances(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """``(n, N, 3)`` position perturbations (north, east, up, ft)."""
