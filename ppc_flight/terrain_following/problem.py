@@ -485,6 +485,24 @@ def position_penalty(pn, pe, h, t, params):
 
 
 @njit(cache=True)
+def _same_vector(a, b):
+    """Whether the 1-D arrays ``a`` and ``b`` (of one length) are equal element by element."""
+    for j in range(a.shape[0]):
+        if a[j] != b[j]:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _leading_agreement(a, b):
+    """The number of leading rows on which the (N, nu) controls ``a`` and ``b`` agree."""
+    n = 0
+    while n < a.shape[0] and _same_vector(a[n], b[n]):
+        n += 1
+    return n
+
+
+@njit(cache=True)
 def _memo_lookup(xn, u, memo, reuse_prefix):
     """``(slot, prefix)``: the memo slot of shared states ``xn`` whose control agrees with ``u`` on
     the longest run of leading intervals, and that run's length (N: the whole rollout is there;
@@ -496,23 +514,9 @@ def _memo_lookup(xn, u, memo, reuse_prefix):
     for s in range(MEMO_SLOTS):
         if memo.last_use[s] < 0:
             continue
-        same_key = True
-        for j in range(NX_TF):
-            if memo.key[s, j] != xn[j]:
-                same_key = False
-                break
-        if not same_key:
+        if not _same_vector(memo.key[s], xn):
             continue
-        length = 0
-        while length < n:
-            row_equal = True
-            for j in range(sl.NU):
-                if memo.u[s, length, j] != u[length, j]:
-                    row_equal = False
-                    break
-            if not row_equal:
-                break
-            length += 1
+        length = _leading_agreement(memo.u[s], u)
         if length == n:
             memo.clock[0] += 1
             memo.last_use[s] = memo.clock[0]
@@ -549,31 +553,12 @@ SPIN_LIMIT = 200_000
 
 
 @njit(cache=True)
-def _same_rows(a, b, n_rows):
-    """Whether the first ``n_rows`` rows of two 2-D arrays are equal."""
-    for i in range(n_rows):
-        for j in range(a.shape[1]):
-            if a[i, j] != b[i, j]:
-                return False
-    return True
-
-
-@njit(cache=True)
-def _leading_agreement(a, b):
-    """The number of leading rows on which the (N, nu) controls ``a`` and ``b`` agree."""
-    n = 0
-    while n < a.shape[0] and _same_rows(a[n:n + 1], b[n:n + 1], 1):
-        n += 1
-    return n
-
-
-@njit(cache=True)
 def _memo_find(xn, u, memo):
     """The memo slot holding the whole rollout of shared states ``xn`` under ``u``, or -1 (the
     memo's use clock is left as it is)."""
     for s in range(MEMO_SLOTS):
-        if memo.last_use[s] >= 0 and _same_rows(memo.key[s:s + 1], xn.reshape(1, -1), 1) and \
-                _same_rows(memo.u[s], u, u.shape[0]):
+        if memo.last_use[s] >= 0 and _same_vector(memo.key[s], xn) and \
+                _leading_agreement(memo.u[s], u) == u.shape[0]:
             return s
     return -1
 
@@ -587,8 +572,7 @@ def _find_task(a, xn, u):
         status = taskboard.status_of(board, t)
         if status == taskboard.EMPTY or status == taskboard.CANCEL:
             continue
-        if _same_rows(a.key[t:t + 1], xn.reshape(1, -1), 1) and \
-                _same_rows(a.control[t], u, u.shape[0]):
+        if _same_vector(a.key[t], xn) and _leading_agreement(a.control[t], u) == u.shape[0]:
             return t
     return -1
 
@@ -675,11 +659,11 @@ def tf_anticipate(x0, v, u, guesses, n_guesses, params, memo):
         status = taskboard.status_of(board, t)
         if status == taskboard.EMPTY or status == taskboard.CANCEL:
             continue
-        wanted = _same_rows(a.key[t:t + 1], xn.reshape(1, -1), 1)
+        wanted = _same_vector(a.key[t], xn)
         if wanted:
             wanted = False
             for k in range(n_guesses):
-                if _same_rows(a.control[t], guesses[k], n):
+                if _leading_agreement(a.control[t], guesses[k]) == n:
                     wanted = True
                     break
         if not wanted:
