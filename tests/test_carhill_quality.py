@@ -1,9 +1,10 @@
 """Closed-loop quality of the shipped hard configuration (STYLE 8): a planner regression fails here.
 
 Seeds 0-5 with the full shipped settings (60 steps = 6 s).  Thresholds from the measured baseline
-(`experiments/carhill_reproduce.py`, README): on these seeds every episode reaches the goal set
-and every first plan is within 5 % of the DP optimum; 3 of 6 hold the goal for the tested 2 s
-(the 50-seed rate is in the README), so at least 2 must.
+(`experiments/carhill_reproduce.py`, README): over 50 seeds every episode reaches the goal set,
+holds it for the tested 2 s and plans its first horizon within 5 % of the DP optimum, so here all
+six must reach it and plan near the optimum, and at least 5 of the 6 must hold it.  (With the
+later horizons' earlier block-only proposal 3 of these 6 held: this test fails on it.)
 """
 
 from __future__ import annotations
@@ -33,4 +34,4 @@ def test_every_episode_reaches_the_goal_and_plans_near_the_dp_optimum(episodes):
 
 def test_enough_episodes_hold_the_goal(episodes):
     _, _, records = episodes
-    assert sum(r["success"] for r in records) >= 2
+    assert sum(r["success"] for r in records) >= 5

@@ -26,7 +26,8 @@ def _posterior_particles(rng, n=4000):
 
 @pytest.mark.parametrize("sampler,proposal,scaling,step,estimate", [
     ("paper", "all", "constant", 0.05, "last"),
-    ("tempered", "block", "inv_sqrt_rho", 1.0, "final_mean")])
+    ("tempered", "block", "inv_sqrt_rho", 1.0, "final_mean"),
+    ("paper", "mixed", "constant", 0.05, "final_mean")])
 def test_same_recovers_the_closed_form_marginal_map(sampler, proposal, scaling, step, estimate):
     rng = np.random.default_rng(0)
     problem = LinearHorizon()

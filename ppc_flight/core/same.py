@@ -19,9 +19,13 @@ it (a reflected random walk: still symmetric, so (18) is unchanged); it matters 
 lies on the box, where about half of the rejecting proposals are wasted per component at a face.
 
 ``sampler = "paper"`` with ``proposal = "all"`` and ``step_scaling = "constant"`` is exactly this.
-``proposal = "block"`` perturbs a random contiguous run of the controls only, and
-``step_scaling = "inv_sqrt_rho"`` shrinks the step as ``1/sqrt(rho)`` (the target's curvature grows
-with rho); both keep q symmetric, so (18) is unchanged.  ``sampler = "tempered"`` adds parallel tempering (the
+``proposal = "block"`` perturbs a random contiguous run of the controls only; ``proposal =
+"mixed"`` draws, in each iteration independently and with probability 1/2 each, either such a
+block or the whole trajectory (a mixture of the two kernels: block moves re-plan a part of the
+trajectory quickly, whole-trajectory moves keep its first controls from drifting along the flat
+directions of the reward); ``step_scaling = "inv_sqrt_rho"`` shrinks the step as ``1/sqrt(rho)``
+(the target's curvature grows with rho).  All keep q symmetric (the choice of kernel does not
+depend on the state), so (18) is unchanged.  ``sampler = "tempered"`` adds parallel tempering (the
 population MCMC the paper suggests, Jasra et al. 2007) during the hold phase of the schedule (the
 first iterations at the starting rho): ``chains`` copies of the chain at inverse temperatures
 ``beta`` from 1 down to ``min_beta`` (geometric; ``p~^(beta rho)``, i.e. a fractional rho), with an
@@ -62,9 +66,10 @@ class SameConfig:
     step_size: tuple[float, ...] = param((0.5,), lo=0.0, lo_open=True,
                                          doc="random-walk std of each control component (one value "
                                              "for all, or one per component)")
-    proposal: str = param("block", choices=("all", "block"),
+    proposal: str = param("block", choices=("all", "block", "mixed"),
                           doc="'all': perturb every control of the trajectory; 'block': a random "
-                              "contiguous run of them (both symmetric)")
+                              "contiguous run of them; 'mixed': each iteration one or the other "
+                              "with probability 1/2 (all symmetric)")
     step_scaling: str = param("inv_sqrt_rho", choices=("constant", "inv_sqrt_rho"),
                               doc="'inv_sqrt_rho': step / sqrt(beta rho(l)), matching the target's "
                                   "curvature, which grows with rho")
@@ -268,15 +273,18 @@ class SamePlanner:
 
     def _control_steps(self, rng: np.random.Generator, betas: np.ndarray, rho: np.ndarray) -> np.ndarray:
         """Standard-normal increments ``(K, L, N, nu)`` of Algorithm 3, masked to a random block
-        (``proposal = "block"``) and scaled by ``1 / sqrt(beta rho)`` (``"inv_sqrt_rho"``);
+        (``proposal = "block"``; ``"mixed"``: unmasked in a random half of the iterations) and scaled by ``1 / sqrt(beta rho)`` (``"inv_sqrt_rho"``);
         ``propose_control`` multiplies them by ``step``."""
         cfg, n = self.config, self.problem.horizon
         eps = rng.standard_normal((betas.size, rho.size, n, self.problem.nu))
-        if cfg.proposal == "block":
+        if cfg.proposal in ("block", "mixed"):
             first = rng.integers(0, n, (betas.size, rho.size, 1))
             length = rng.integers(1, n + 1, (betas.size, rho.size, 1))
             t = np.arange(n)
-            eps *= ((t >= first) & (t < first + length))[..., None]
+            mask = (t >= first) & (t < first + length)
+            if cfg.proposal == "mixed":
+                mask |= rng.random((betas.size, rho.size, 1)) < 0.5
+            eps *= mask[..., None]
         if cfg.step_scaling == "inv_sqrt_rho":
             factor = np.minimum(1.0 / np.sqrt(betas[:, None] * rho[None, :]), cfg.max_step_factor)
             eps *= factor[:, :, None, None]
