@@ -14,12 +14,17 @@ from ppc_flight.core.evaluators import InProcessEvaluator
 from ppc_flight.core.filter import ParticleFilter, PriorMixture
 from ppc_flight.core.model import log_reward
 from ppc_flight.core.same import SamePlanner
+from ppc_flight.core.same_kernels import AcceptanceBound, _accept
 from ppc_flight.errors import ConfigError
 from ppc_flight.terrain_following import problem as tfp
 from ppc_flight.terrain_following.filter import OptimalProposal, state_space
 from ppc_flight.terrain_following.problem import NAV
 from ppc_flight.util.atomics import atomic_cas, atomic_load
 from f16_tf_cases import hill_terrain, small_config, straight_problem
+
+
+#: a bound under which no move is rejected early (log u = -inf)
+NEVER_REJECTS = AcceptanceBound(1.0, -np.inf, 0.0)
 
 
 @njit(nogil=True)
@@ -83,7 +88,7 @@ def test_anticipated_rollouts_are_the_numbers_of_fresh_ones_and_are_used():
     ps, x, v, u, guesses = _rest_and_guesses()
     memo = ps.new_memo()
     log_reward(ps, x, v, u, memo)                          # the rest's rollout is in the memo
-    tfp.tf_anticipate(x, v, u, guesses, 3, ps.params, memo)
+    tfp.tf_anticipate(x, v, u, guesses, 3, NEVER_REJECTS, ps.params, memo)
     a = memo.anticipated
     posted = [t for t in range(tb.TASKS) if a.board.status[t] == tb.OPEN]
     assert len(posted) == 2                                # the later guesses; the first is now's
@@ -101,12 +106,41 @@ def test_anticipated_rollouts_are_the_numbers_of_fresh_ones_and_are_used():
     np.testing.assert_allclose(log_reward(ps, x, v, guesses[2], memo), fresh[2] - 1.0, rtol=1e-12)
 
 
+def test_early_rejection_decides_every_move_as_the_whole_evaluation_does():
+    """The bound handed over with the next evaluation: where the kernel stops the rollout early
+    (-inf), the move is rejected by the full log-rewards too; elsewhere they are the full ones.
+    Thresholds are spread around the proposal's own value (up to 90 % of its cost beyond it),
+    so both outcomes occur."""
+    ps, x, v, u, guesses = _rest_and_guesses(seed=6)
+    rest = log_reward(ps, x, v, u)
+    lr_sum = float(np.sum(rest))
+    stopped = 0
+    for k in range(3):
+        full = log_reward(ps, x, v, guesses[k])
+        log_a = np.sum(full) - lr_sum
+        offsets = np.concatenate([[-5.0, -0.1, 0.0, 0.1, 5.0],
+                                  abs(np.sum(full)) * np.array([0.05, 0.3, 0.6, 0.9])])
+        for log_u in log_a + offsets:
+            memo = ps.new_memo()
+            log_reward(ps, x, v, u, memo)
+            tfp.tf_anticipate(x, v, u, guesses[k:k + 1], 1, AcceptanceBound(1.0, log_u, lr_sum),
+                              ps.params, memo)
+            got = log_reward(ps, x, v, guesses[k], memo)
+            if np.all(got == -np.inf):
+                stopped += 1
+            else:
+                np.testing.assert_array_equal(got, full)
+            assert _accept(log_u, np.sum(got) - lr_sum) == _accept(log_u, np.sum(full) - lr_sum)
+            np.testing.assert_array_equal(log_reward(ps, x, v, guesses[k], memo), full)  # used once
+    assert stopped >= 3
+
+
 @pytest.mark.parametrize("paused_at", [5, 12])
 def test_a_paused_task_resumed_by_another_claimant_gives_the_fresh_numbers(paused_at):
     ps, x, v, u, guesses = _rest_and_guesses(seed=4)
     memo = ps.new_memo()
     log_reward(ps, x, v, u, memo)
-    tfp.tf_anticipate(x, v, u, guesses, 3, ps.params, memo)
+    tfp.tf_anticipate(x, v, u, guesses, 3, NEVER_REJECTS, ps.params, memo)
     a = memo.anticipated
     t = tfp._find_task(a, tfp._shared_states(x[0]), guesses[2])
     nz = a.nz[t]

@@ -88,11 +88,14 @@ class HorizonProblem(Protocol):
 class Anticipation(NamedTuple):
     """A problem's helper-thread protocol (:class:`~ppc_flight.core.evaluators.InProcessEvaluator`).
 
-    ``kernel(x0, v, u, guesses, n_guesses, params, memo)`` (njit) is called by
+    ``kernel(x0, v, u, guesses, n_guesses, bound, params, memo)`` (njit) is called by
     :func:`~ppc_flight.core.same_kernels.run_block` before each control evaluation of a single
     chain resting at ``u`` (N, nu) with replicates ``x0`` (B, nx), ``v`` (B, N, nv):
     ``guesses[:n_guesses]`` (G, N, nu) are the controls the chain will evaluate next, earliest
-    first, if no proposal is accepted meanwhile (the first is the one about to be evaluated).  It
+    first, if no proposal is accepted meanwhile (the first is the one about to be evaluated, and
+    ``bound``, an :class:`~ppc_flight.core.same_kernels.AcceptanceBound`, decides its move: the
+    log-reward kernel may return -inf for that evaluation once
+    :func:`~ppc_flight.core.same_kernels.rejected_by` proves the move rejected).  It
     may post them to the memo's :class:`~ppc_flight.core.taskboard.TaskBoard`
     (``board(memo)``), whose tasks ``helper(params, memo)`` (njit, ``nogil``) computes on each
     helper thread until the board's stop flag is set.  The log-reward kernel then uses a finished
@@ -107,7 +110,7 @@ class Anticipation(NamedTuple):
 
 
 @njit(cache=True)
-def no_anticipation(x0, v, u, guesses, n_guesses, params, memo):
+def no_anticipation(x0, v, u, guesses, n_guesses, bound, params, memo):
     """The :attr:`Anticipation.kernel` of a problem without helpers: does nothing."""
 
 

@@ -141,9 +141,33 @@ class Scratch(NamedTuple):
     guesses: np.ndarray
 
 
+class AcceptanceBound(NamedTuple):
+    """What decides the control move about to be evaluated (18): it is accepted iff
+    ``_accept(log_u, beta * (S' - lr_sum))``, ``S'`` the ordered sum of the proposal's replicate
+    log-rewards and ``lr_sum`` the current ones'.  Handed to the anticipation kernel, so that a
+    problem whose log-rewards only fall as a rollout goes on can stop one that is already
+    rejected (:func:`rejected_by`)."""
+
+    beta: float
+    log_u: float
+    lr_sum: float
+
+
 @njit(cache=True)
 def _accept(log_u, log_a):
     return log_u < log_a or np.isnan(log_a)
+
+
+@njit(cache=True)
+def rejected_by(bound, upper):
+    """Whether the control move is rejected whatever the rest of its evaluation adds, given
+    ``upper`` ``(rho,)``, upper bounds of the proposal's replicate log-rewards (their partial sums
+    of non-positive terms, in the kernel's order: floating-point addition is monotone, so the
+    final sums can only be smaller and the acceptance ratio only lower).  Never where the
+    current log-rewards are not finite (an impossible state is always left)."""
+    if not np.isfinite(bound.lr_sum):
+        return False
+    return not _accept(bound.log_u, bound.beta * (_ordered_sum(upper) - bound.lr_sum))
 
 
 @njit(cache=True)
@@ -248,9 +272,10 @@ def run_block(evaluate, anticipate, params, memo, walk, chain, draws, trace, scr
     randomness; the cold chain's diagnostics go to ``trace`` (:class:`Trace`, length L);
     ``walk`` is the :class:`ControlWalk`; ``scratch`` a :class:`Scratch`.  ``evaluate(x0, v, u,
     params, memo, out)`` is the log-reward kernel (:mod:`ppc_flight.core.model`);
-    ``anticipate(x0, v, u, guesses, n_guesses, params, memo)`` the problem's anticipation kernel
-    (:class:`~ppc_flight.core.model.Anticipation`), told before each control evaluation of a
-    single chain what comes next (with ``scratch.guesses`` of size 0 it is never called).
+    ``anticipate(x0, v, u, guesses, n_guesses, bound, params, memo)`` the problem's anticipation
+    kernel (:class:`~ppc_flight.core.model.Anticipation`), told before each control evaluation of
+    a single chain what comes next and what decides that evaluation's move (an
+    :class:`AcceptanceBound`; with ``scratch.guesses`` of size 0 it is never called).
     Released from the GIL, so that helper threads run beside it.
     """
     u, x0, v, lr, ll, rho_cur = chain.u, chain.x0, chain.v, chain.lr, chain.ll, chain.rho_cur
@@ -275,10 +300,12 @@ def run_block(evaluate, anticipate, params, memo, walk, chain, draws, trace, scr
                                draws.log_u_state[c, o:o + r],
                                x0[c, :r], v[c, :r], lr[c, :r], ll[c, :r])
             accepted = False
-            if n_chains == 1 and scratch.guesses.shape[0] > 0:
-                n_guesses = _guess_next(u[0], draws.eps[0], l, walk, scratch.guesses)
-                anticipate(x0[0, :r], v[0, :r], u[0], scratch.guesses, n_guesses, params, memo)
             if propose_control(u[c], draws.eps[c, l], walk, scratch.u):
+                if n_chains == 1 and scratch.guesses.shape[0] > 0:
+                    n_guesses = _guess_next(u[0], draws.eps[0], l, walk, scratch.guesses)
+                    anticipate(x0[0, :r], v[0, :r], u[0], scratch.guesses, n_guesses,
+                               AcceptanceBound(chain.betas[0], draws.log_u_control[0, l],
+                                               _ordered_sum(lr[0, :r])), params, memo)
                 lq = scratch.lr[:r]
                 evaluate(x0[c, :r], v[c, :r], scratch.u, params, memo, lq)
                 if _accept(draws.log_u_control[c, l],

@@ -65,6 +65,13 @@ makes it moot.  On a miss, :func:`tf_log_reward` takes a finished task, computes
 itself, or, while a helper is on it, works on the next open task and pauses that (to be resumed
 by any thread) the moment the helper is done.  Each task is computed by the same operations as
 the planner's own rollout, so a plan is bit-identical with any number of helpers (tested).
+**Early rejection**: every reward term is a non-negative cost, so the log-rewards of a rollout
+only fall as it goes on.  With the helpers, the planner's own rollout of the proposal about to be
+decided (:func:`_rollout_unless_rejected`) checks after each of its last intervals whether the
+move is already rejected whatever the remaining instants add
+(:func:`~ppc_flight.core.same_kernels.rejected_by`, with the move's uniform and the current
+log-rewards from :func:`tf_anticipate`) and then stops, returning -inf: the same decision, so the
+same chain (tested); on the bench's later horizon about 5 % of the planning time.
 
 With ``model.atmosphere = "frozen"`` both use the atmosphere at ``x[H_ATM]`` for the whole horizon,
 and then they agree to round-off (tested).
@@ -91,6 +98,7 @@ from ppc_flight.aircraft import stevens_lewis as sl
 from ppc_flight.aircraft.actuators import ActuatorConfig, actuator_row_step, step_constants
 from ppc_flight.core import taskboard
 from ppc_flight.core.model import Anticipation
+from ppc_flight.core.same_kernels import AcceptanceBound, rejected_by
 from ppc_flight.core.taskboard import HELPER, MAIN, TASKS, TaskBoard, new_board
 from ppc_flight.terrain_following.config import TFConfig
 from ppc_flight.terrain.sampling import bilinear_elevation
@@ -274,7 +282,10 @@ class Anticipated(NamedTuple):
     ``prefix[t]`` leading intervals copied from the resting chain's rollout and its ``progress[t]``
     (int64, the next interval to compute: a task may be paused and resumed by another thread); its
     results as in :class:`RolloutMemo` (``states`` ``(T, N, NX_SL)``, ``positions`` ``(T, N, 4)``,
-    ``penalty`` ``(T, N)``, ``shared`` ``(T,)``) and the load factors ``nz`` ``(T, N)``."""
+    ``penalty`` ``(T, N)``, ``shared`` ``(T,)``) and the load factors ``nz`` ``(T, N)``;
+    ``bound`` ``(4,)``: the :class:`~ppc_flight.core.same_kernels.AcceptanceBound` of the next
+    evaluation (``[active, beta, log_u, lr_sum]``, set by :func:`tf_anticipate`, used once by
+    :func:`tf_log_reward`)."""
 
     board: TaskBoard
     key: np.ndarray
@@ -286,6 +297,7 @@ class Anticipated(NamedTuple):
     nz: np.ndarray
     penalty: np.ndarray
     shared: np.ndarray
+    bound: np.ndarray
 
 
 class RolloutMemo(NamedTuple):
@@ -315,7 +327,8 @@ def new_memo(horizon: int) -> RolloutMemo:
         board=new_board(tasks), key=np.zeros((tasks, NX_TF)), control=np.zeros((tasks, horizon, sl.NU)),
         prefix=np.zeros(tasks, dtype=np.int64), progress=np.zeros(tasks, dtype=np.int64),
         states=np.zeros((tasks, horizon, NX_SL)), positions=np.zeros((tasks, horizon, sl.NU)),
-        nz=np.zeros((tasks, horizon)), penalty=np.zeros((tasks, horizon)), shared=np.zeros(tasks))
+        nz=np.zeros((tasks, horizon)), penalty=np.zeros((tasks, horizon)), shared=np.zeros(tasks),
+        bound=np.zeros(4))
     return RolloutMemo(clock=np.zeros(1, dtype=np.int64),
                        last_use=np.full(MEMO_SLOTS, -1, dtype=np.int64),
                        key=np.zeros((MEMO_SLOTS, NX_TF)), u=np.zeros((MEMO_SLOTS, horizon, sl.NU)),
@@ -642,16 +655,22 @@ def _take_anticipated(xn, u, params, a):
 
 
 @njit(cache=True)
-def tf_anticipate(x0, v, u, guesses, n_guesses, params, memo):
+def tf_anticipate(x0, v, u, guesses, n_guesses, bound, params, memo):
     """The :class:`~ppc_flight.core.model.Anticipation` kernel: the chain rests at ``u`` (N, 4)
     with replicates ``x0`` (B, NX_TF), ``v``; ``guesses[:n_guesses]`` (G, N, 4) are the controls
     it evaluates next while it rejects, the first one now (structure path).  Withdraws every
     task no guess asks for, then posts the nominal rollouts of the later guesses that are not on
     the board yet, each starting from the rest's rollout (in the memo) over the leading intervals
-    where its control agrees with ``u``."""
+    where its control agrees with ``u``.  Keeps ``bound`` (an
+    :class:`~ppc_flight.core.same_kernels.AcceptanceBound`) for the evaluation of ``guesses[0]``
+    that follows (:func:`tf_log_reward` may stop it early)."""
     if not params.rollout.structure or x0.shape[0] == 0:
         return
     a = memo.anticipated
+    a.bound[0] = 1.0
+    a.bound[1] = bound.beta
+    a.bound[2] = bound.log_u
+    a.bound[3] = bound.lr_sum
     board = a.board
     xn = _shared_states(x0[0])
     n = u.shape[0]
@@ -710,6 +729,59 @@ def _board_of(memo: RolloutMemo) -> TaskBoard:
     return memo.anticipated.board
 
 
+#: the last intervals of a bounded rollout (:func:`_rollout_unless_rejected`) are computed one at
+#: a time, each followed by the rejection test; the ones before in one call (the test rarely
+#: stops a rollout that early, measured: at instant 13 of 16 on average)
+BOUNDED_TAIL = 6
+
+
+@njit(cache=True)
+def _rollout_unless_rejected(xn, x0, v, u, params, states, nz, positions, penalty, prefix, bound,
+                             costs):
+    """The structure path's nominal rollout of shared states ``xn`` under ``u`` from interval
+    ``prefix`` on (``states``, ``positions``, ``penalty`` hold the earlier ones) with the
+    per-instant position terms of the replicates ``x0`` (B, NX_TF), ``v`` (B, N, 3) into ``costs``
+    (B, N), stopped as soon as the :class:`~ppc_flight.core.same_kernels.AcceptanceBound`
+    ``bound`` rejects the move whatever the remaining instants add (every term is a non-negative
+    cost, so the log-rewards so far are upper bounds: :func:`rejected_by`).  Returns False if
+    stopped; True with everything :func:`tf_log_reward` needs computed, by the same operations in
+    the same order (the same numbers)."""
+    n, nb = u.shape[0], x0.shape[0]
+    ro, rw = params.rollout, params.reward
+    dtc = ro.dt_s * ro.steps
+    surf = np.empty(N_SURFACES)
+    dn, de, dh = x0[:, sl.PN].copy(), x0[:, sl.PE].copy(), x0[:, sl.H] - xn[sl.H]
+    upper = np.empty(nb)
+    first_end = max(prefix + 1, n - BOUNDED_TAIL)
+    done = prefix
+    for i in range(n):
+        if i >= done:
+            end = first_end if i < first_end else i + 1
+            rollout_intervals(xn, v[0], False, u, ro, states, nz, surf, positions, i, end)
+            for j in range(i, end):
+                penalty[j] = state_penalty(states[j], nz[j], rw)
+            done = end
+        for b in range(nb):
+            dn[b] += v[b, i, 0]
+            de[b] += v[b, i, 1]
+            dh[b] += v[b, i, 2]
+            costs[b, i] = position_penalty(states[i, sl.PN] + dn[b], states[i, sl.PE] + de[b],
+                                           states[i, sl.H] + dh[b], x0[b, T_S] + dtc * (i + 1),
+                                           params)
+        if i + 1 == done and done < n:
+            shared = 0.0
+            for j in range(done):
+                shared += penalty[j]
+            for b in range(nb):
+                c = shared
+                for j in range(done):
+                    c += costs[b, j]
+                upper[b] = -c
+            if rejected_by(bound, upper):
+                return False
+    return True
+
+
 @njit(cache=True)
 def tf_log_reward(x0, v, u, params, memo, out):
     """``out[b] = log r((x0[b], v[b]), u)``: ``x0`` (B, NX_TF), ``v`` (B, N, 3), ``u`` (N, 4),
@@ -726,13 +798,15 @@ def tf_log_reward(x0, v, u, params, memo, out):
     surf = np.empty(N_SURFACES)
     if ro.structure:
         xn = _shared_states(x0[0])
+        a = memo.anticipated
+        bounded = a.bound[0] != 0.0
+        a.bound[0] = 0.0
         s, prefix = _memo_lookup(xn, u, memo, ro.reuse_prefix)
         if prefix == n:
             states[:] = memo.states[s]
             shared = memo.shared[s]
         else:
             penalty = np.empty(n)
-            a = memo.anticipated
             t = _take_anticipated(xn, u, params, a)
             if t >= 0:
                 states[:] = a.states[t]
@@ -744,6 +818,21 @@ def tf_log_reward(x0, v, u, params, memo, out):
                     states[:prefix] = memo.states[s, :prefix]
                     positions[:prefix] = memo.positions[s, :prefix]
                     penalty[:prefix] = memo.penalty[s, :prefix]
+                if bounded:
+                    bound = AcceptanceBound(a.bound[1], a.bound[2], a.bound[3])
+                    costs = np.empty((nb, n))
+                    if not _rollout_unless_rejected(xn, x0, v, u, params, states, nz, positions,
+                                                    penalty, prefix, bound, costs):
+                        out[:] = -np.inf
+                        return
+                    shared = shared_penalty(states, nz, rw, penalty, n)
+                    _memo_store(xn, u, states, positions, penalty, shared, memo)
+                    for b in range(nb):
+                        c = shared
+                        for i in range(n):
+                            c += costs[b, i]
+                        out[b] = -c
+                    return
                 rollout(xn, v[0], False, u, ro, states, nz, surf, positions, prefix)
                 shared = shared_penalty(states, nz, rw, penalty, prefix)
             _memo_store(xn, u, states, positions, penalty, shared, memo)
