@@ -164,7 +164,9 @@ def rejected_by(bound, upper):
     ``upper`` ``(rho,)``, upper bounds of the proposal's replicate log-rewards (their partial sums
     of non-positive terms, in the kernel's order: floating-point addition is monotone, so the
     final sums can only be smaller and the acceptance ratio only lower).  Never where the
-    current log-rewards are not finite (an impossible state is always left)."""
+    current log-rewards are not finite (an impossible state is always left).  The one move
+    decided otherwise than by the whole evaluation: one whose rollout would turn NaN after its
+    partial cost already rejects it (the NaN rule of ``_accept`` would accept it)."""
     if not np.isfinite(bound.lr_sum):
         return False
     return not _accept(bound.log_u, bound.beta * (_ordered_sum(upper) - bound.lr_sum))
