@@ -729,6 +729,45 @@ def _board_of(memo: RolloutMemo) -> TaskBoard:
     return memo.anticipated.board
 
 
+@njit(cache=True)
+def _replicate_offsets(x0, xn):
+    """``(B, 3)``: each replicate's navigation states ``x0[:, NAV]`` relative to the nominal
+    rollout's start ``xn`` (pn, pe, h - h_atm), the running offsets of :func:`_position_costs`."""
+    offset = np.empty((x0.shape[0], 3))
+    for b in range(x0.shape[0]):
+        offset[b, 0] = x0[b, sl.PN]
+        offset[b, 1] = x0[b, sl.PE]
+        offset[b, 2] = x0[b, sl.H] - xn[sl.H]
+    return offset
+
+
+@njit(cache=True)
+def _position_costs(x0, v, states, params, start, stop, offset, costs):
+    """:func:`position_penalty` of every replicate ``b`` at instants ``start .. stop - 1`` into
+    ``costs[b, i]`` (B, N): replicate ``b`` is at the nominal ``states[i]`` plus ``offset[b]``
+    (B, 3), to which its disturbances ``v[b, i]`` are added instant by instant (updated)."""
+    dtc = params.rollout.dt_s * params.rollout.steps
+    for i in range(start, stop):
+        for b in range(x0.shape[0]):
+            offset[b, 0] += v[b, i, 0]
+            offset[b, 1] += v[b, i, 1]
+            offset[b, 2] += v[b, i, 2]
+            costs[b, i] = position_penalty(states[i, sl.PN] + offset[b, 0],
+                                           states[i, sl.PE] + offset[b, 1],
+                                           states[i, sl.H] + offset[b, 2],
+                                           x0[b, T_S] + dtc * (i + 1), params)
+
+
+@njit(cache=True)
+def _replicate_log_rewards(shared, costs, count, out):
+    """``out[b] = -(shared + costs[b, 0] + ... + costs[b, count - 1])``, summed in that order."""
+    for b in range(costs.shape[0]):
+        c = shared
+        for i in range(count):
+            c += costs[b, i]
+        out[b] = -c
+
+
 #: the last intervals of a bounded rollout (:func:`_rollout_unless_rejected`) are computed one at
 #: a time, each followed by the rejection test; the ones before in one call (the test rarely
 #: stops a rollout that early, measured: at instant 13 of 16 on average)
@@ -746,37 +785,25 @@ def _rollout_unless_rejected(xn, x0, v, u, params, states, nz, positions, penalt
     cost, so the log-rewards so far are upper bounds: :func:`rejected_by`).  Returns False if
     stopped; True with everything :func:`tf_log_reward` needs computed, by the same operations in
     the same order (the same numbers)."""
-    n, nb = u.shape[0], x0.shape[0]
+    n = u.shape[0]
     ro, rw = params.rollout, params.reward
-    dtc = ro.dt_s * ro.steps
     surf = np.empty(N_SURFACES)
-    dn, de, dh = x0[:, sl.PN].copy(), x0[:, sl.PE].copy(), x0[:, sl.H] - xn[sl.H]
-    upper = np.empty(nb)
-    first_end = max(prefix + 1, n - BOUNDED_TAIL)
+    offset = _replicate_offsets(x0, xn)
+    upper = np.empty(x0.shape[0])
+    _position_costs(x0, v, states, params, 0, prefix, offset, costs)
     done = prefix
-    for i in range(n):
-        if i >= done:
-            end = first_end if i < first_end else i + 1
-            rollout_intervals(xn, v[0], False, u, ro, states, nz, surf, positions, i, end)
-            for j in range(i, end):
-                penalty[j] = state_penalty(states[j], nz[j], rw)
-            done = end
-        for b in range(nb):
-            dn[b] += v[b, i, 0]
-            de[b] += v[b, i, 1]
-            dh[b] += v[b, i, 2]
-            costs[b, i] = position_penalty(states[i, sl.PN] + dn[b], states[i, sl.PE] + de[b],
-                                           states[i, sl.H] + dh[b], x0[b, T_S] + dtc * (i + 1),
-                                           params)
-        if i + 1 == done and done < n:
+    while done < n:
+        end = max(prefix + 1, n - BOUNDED_TAIL) if done == prefix else done + 1
+        rollout_intervals(xn, v[0], False, u, ro, states, nz, surf, positions, done, end)
+        _position_costs(x0, v, states, params, done, end, offset, costs)
+        for j in range(done, end):
+            penalty[j] = state_penalty(states[j], nz[j], rw)
+        done = end
+        if done < n:
             shared = 0.0
             for j in range(done):
                 shared += penalty[j]
-            for b in range(nb):
-                c = shared
-                for j in range(done):
-                    c += costs[b, j]
-                upper[b] = -c
+            _replicate_log_rewards(shared, costs, done, upper)
             if rejected_by(bound, upper):
                 return False
     return True
@@ -801,6 +828,8 @@ def tf_log_reward(x0, v, u, params, memo, out):
         a = memo.anticipated
         bounded = a.bound[0] != 0.0
         a.bound[0] = 0.0
+        costs = np.empty((nb, n))
+        costs_done = False
         s, prefix = _memo_lookup(xn, u, memo, ro.reuse_prefix)
         if prefix == n:
             states[:] = memo.states[s]
@@ -820,32 +849,18 @@ def tf_log_reward(x0, v, u, params, memo, out):
                     penalty[:prefix] = memo.penalty[s, :prefix]
                 if bounded:
                     bound = AcceptanceBound(a.bound[1], a.bound[2], a.bound[3])
-                    costs = np.empty((nb, n))
                     if not _rollout_unless_rejected(xn, x0, v, u, params, states, nz, positions,
                                                     penalty, prefix, bound, costs):
                         out[:] = -np.inf
                         return
-                    shared = shared_penalty(states, nz, rw, penalty, n)
-                    _memo_store(xn, u, states, positions, penalty, shared, memo)
-                    for b in range(nb):
-                        c = shared
-                        for i in range(n):
-                            c += costs[b, i]
-                        out[b] = -c
-                    return
-                rollout(xn, v[0], False, u, ro, states, nz, surf, positions, prefix)
+                    costs_done = True
+                else:
+                    rollout(xn, v[0], False, u, ro, states, nz, surf, positions, prefix)
                 shared = shared_penalty(states, nz, rw, penalty, prefix)
             _memo_store(xn, u, states, positions, penalty, shared, memo)
-        for b in range(nb):
-            c = shared
-            dn, de, dh = x0[b, sl.PN], x0[b, sl.PE], x0[b, sl.H] - xn[sl.H]
-            for i in range(n):
-                dn += v[b, i, 0]
-                de += v[b, i, 1]
-                dh += v[b, i, 2]
-                c += position_penalty(states[i, sl.PN] + dn, states[i, sl.PE] + de,
-                                      states[i, sl.H] + dh, x0[b, T_S] + dtc * (i + 1), params)
-            out[b] = -c
+        if not costs_done:
+            _position_costs(x0, v, states, params, 0, n, _replicate_offsets(x0, xn), costs)
+        _replicate_log_rewards(shared, costs, n, out)
     else:
         for b in range(nb):
             rollout(x0[b], v[b], True, u, ro, states, nz, surf, positions, 0)
