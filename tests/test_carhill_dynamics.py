@@ -74,6 +74,25 @@ def test_numba_log_reward_equals_independent_numpy(tiny_car, friction):
     assert rejected > 0  # the state-constraint rejection is exercised
 
 
+@pytest.mark.parametrize("constraint", ["none", "reject", "penalty", "clamp"])
+def test_a_replicates_log_reward_does_not_depend_on_its_batch(tiny_car, constraint):
+    """The kernel vectorises its Euler step from ``SPLIT_LOOPS_FROM`` replicates on and keeps one
+    loop below: each replicate gets the same bits alone as in a batch of 48, for every treatment
+    of the state box (states inside and outside it)."""
+    cfg = replace(tiny_car, reward=replace(tiny_car.reward, constraint=constraint))
+    problem = CarHorizon(cfg)
+    rng = np.random.default_rng(4)
+    x0 = np.column_stack([rng.uniform(-1.1, 1.1, 48), rng.uniform(-2.2, 2.2, 48)])
+    v = problem.sample_disturbances(48, rng)
+    assert 48 >= dynamics.SPLIT_LOOPS_FROM > 1
+    for _ in range(3):
+        u = np.clip(rng.uniform(-4, 4, (20, 1)) + rng.choice([-2.0, 2.0]), -4, 4)
+        batch = log_reward(problem, x0, v, u)
+        alone = np.array([log_reward(problem, x0[b:b + 1], v[b:b + 1], u)[0] for b in range(48)])
+        np.testing.assert_array_equal(batch, alone)
+        assert np.isfinite(batch).any()
+
+
 def test_dp_horizon_optimum_equals_exhaustive_bang_bang_search(tiny_car):
     cfg = replace(tiny_car, planner=replace(tiny_car.planner, horizon=6))
     problem = CarHorizon(cfg)

@@ -158,3 +158,28 @@ def test_xdot_row_is_callable_from_other_numba_kernels():
     x, u = _random_states(rng, 10)
     np.testing.assert_array_equal(_user_kernel(x, u, sl.model_vector(xcg=0.32)),
                                   sl.derivative(x, u, xcg=0.32))
+
+
+def test_ieee_division_changes_no_number_of_the_derivative():
+    """The derivative is compiled with IEEE division (``util.jit``); compiled with numba's
+    default error model (a zero check before each division) it gives the same bits on states
+    over every table range."""
+    checked_division = njit(error_model="python")(sl.xdot_row.py_func)
+    model = sl.model_vector(xcg=0.3)
+    rng = np.random.default_rng(np.random.SeedSequence(21))
+    x, u = _random_states(rng, 4000)
+    ieee, checked = np.empty(13), np.empty(13)
+    for i in range(x.shape[0]):
+        sl.xdot_row(x[i], u[i], model, ieee)
+        checked_division(x[i], u[i], model, checked)
+        np.testing.assert_array_equal(ieee, checked)
+
+
+def test_a_zero_divisor_gives_a_non_finite_derivative_not_an_exception():
+    x, u = _random_states(np.random.default_rng(3), 1)
+    x[0, sl.VT] = 0.0
+    out = np.empty(13)
+    sl.xdot_row(x[0], u[0], sl.model_vector(), out)
+    assert not np.all(np.isfinite(out))
+    with pytest.raises(ZeroDivisionError):
+        njit(error_model="python")(sl.xdot_row.py_func)(x[0], u[0], sl.model_vector(), out)

@@ -35,9 +35,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from ppc_flight.util.validation import param, validate
+from ppc_flight.util.jit import kernel
 
 CONTROL_NAMES = ("throttle", "elevator_deg", "aileron_deg", "rudder_deg")
 
@@ -79,7 +79,7 @@ class ActuatorConfig:
         return np.array([1.0, self.elevator_max_deg, self.aileron_max_deg, self.rudder_max_deg])
 
 
-@njit(cache=True)
+@kernel
 def step_constants(dt, tau_s, rate, decay, step_max):
     """The per-step constants of :func:`actuator_row_step` for a step of ``dt`` s: ``decay``
     ``exp(-dt / tau)`` (0 where tau = 0) and ``step_max`` ``rate * dt``, each (4,), written."""
@@ -88,7 +88,7 @@ def step_constants(dt, tau_s, rate, decay, step_max):
         step_max[j] = rate[j] * dt
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def actuator_row_step(pos, cmd, decay, step_max, lo, hi):
     """Advance one row of actuator positions ``pos`` (4,) in place under held commands ``cmd``
     (4,) by one step with the constants of :func:`step_constants`; no allocation (the planner's
@@ -99,7 +99,7 @@ def actuator_row_step(pos, cmd, decay, step_max, lo, hi):
         pos[j] = min(max(pos[j] + move, lo[j]), hi[j])
 
 
-@njit(cache=True)
+@kernel
 def actuator_step(pos, cmd, dt, tau_s, rate, lo, hi):
     """Advance the actuator positions ``pos`` (B, 4) by ``dt`` s under held commands ``cmd`` (B, 4).
 

@@ -33,9 +33,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from ppc_flight.errors import PPCInputError
+from ppc_flight.util.jit import kernel
 
 FT_PER_M = 1.0 / 0.3048
 _DEGREE = 4
@@ -44,7 +44,7 @@ _EXPONENTS = np.array([(i, k - i) for k in range(_DEGREE + 1) for i in range(k +
                       dtype=np.int64)   # (n_terms, 2): powers of (dlat, dlon)
 
 
-@njit(cache=True)
+@kernel
 def _poly_en_conv(coef_e, coef_n, exps, dlat_s, dlon_s):
     """East, north (m) and convergence (rad) at scaled offsets ``dlat_s``, ``dlon_s`` (scalars)."""
     e = 0.0
@@ -64,7 +64,7 @@ def _poly_en_conv(coef_e, coef_n, exps, dlat_s, dlon_s):
     return e, n, math.atan2(de_dlat, dn_dlat)
 
 
-@njit(cache=True)
+@kernel
 def _poly_en_conv_batch(coef_e, coef_n, exps, dlat_s, dlon_s):
     """:func:`_poly_en_conv` over arrays ``dlat_s``, ``dlon_s`` (B,); returns three (B,) arrays."""
     e = np.empty(dlat_s.shape[0])

@@ -64,7 +64,6 @@ from enum import Enum
 
 import jsbsim
 import numpy as np
-from numba import njit
 
 from ppc_flight.util.validation import param, validate
 from ppc_flight.errors import PPCInputError
@@ -73,6 +72,7 @@ from ppc_flight.aircraft.actuators import CONTROL_NAMES, ActuatorConfig, actuato
 from ppc_flight.aircraft.frames import FT_PER_M, LocalFrame
 from ppc_flight.aircraft.f16sl import AIRCRAFT_DIR
 from ppc_flight.terrain.sampling import bilinear_elevation
+from ppc_flight.util.jit import kernel
 
 AIRCRAFT = ("f16", "f16sl")
 #: JSBSim aircraft path holding ``f16sl`` (this repository's ``aircraft/``).
@@ -220,7 +220,7 @@ class PlantLog:
         return self.data[:, 1:14]
 
 
-@njit(cache=True)
+@kernel
 def _power_from_thrust(thrust_lbf, h_ft, mach, model, out):
     for k in range(thrust_lbf.shape[0]):
         t_idle = sl.thrust(0.0, h_ft[k], mach[k], model)

@@ -60,11 +60,11 @@ from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import numpy as np
-from numba import njit
 
 from ppc_flight.util.validation import param, validate
 from ppc_flight.errors import PPCInputError
 from ppc_flight.aircraft import tables as tb
+from ppc_flight.util.jit import kernel
 
 # ----------------------------------------------------------------------------- indices, limits
 VT, ALPHA, BETA, PHI, THETA, PSI, P, Q, R, PN, PE, H, POW = range(13)
@@ -176,7 +176,7 @@ def model_vector(params: F16Params | None = None, xcg: float | None = None) -> n
 
 
 # ----------------------------------------------------------------------------- scalar pieces
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _index(s, lo, hi):
     """Cell index in [lo, hi] and fraction (may leave [0, 1] at the edges: extrapolation)."""
     k = math.floor(s)
@@ -187,7 +187,7 @@ def _index(s, lo, hi):
     return int(k), s - k
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _bilinear(m, off, ncol, i, fi, j, fj):
     """Bilinear value of the row-major table at ``m[off:]`` with ``ncol`` columns, cell (i, j)."""
     a = off + i * ncol + j
@@ -198,7 +198,7 @@ def _bilinear(m, off, ncol, i, fi, j, fj):
     return v + fj * (w - v)
 
 
-@njit(cache=True)
+@kernel
 def air_data(vt_fps, h_ft):
     """Mach number and dynamic pressure (lb/ft^2) of the book's atmosphere (``ADC``)."""
     tfac = 1.0 - 0.703e-5 * h_ft
@@ -207,7 +207,7 @@ def air_data(vt_fps, h_ft):
     return vt_fps / math.sqrt(1.4 * 1716.3 * temp), 0.5 * rho * vt_fps * vt_fps
 
 
-@njit(cache=True)
+@kernel
 def tgear(throttle):
     """Commanded power level (0-100) for a throttle setting 0-1 (book ``TGEAR``)."""
     if throttle <= 0.77:
@@ -221,7 +221,7 @@ def tgear_inverse(power):
     return power / 64.94 if power <= 50.0 else (power + 117.38) / 217.38
 
 
-@njit(cache=True)
+@kernel
 def power_rate(pow_actual, pow_command):
     """Power-level derivative (1/s) with the book's afterburner logic (``PDOT``, ``RTAU``)."""
     if pow_command >= 50.0:
@@ -243,7 +243,7 @@ def power_rate(pow_actual, pow_command):
     return rate * (target - pow_actual)
 
 
-@njit(cache=True)
+@kernel
 def thrust(pow_level, h_ft, mach, model):
     """Engine thrust (lbf) for power level 0-100 from the idle/mil/max tables (book ``THRUST``)."""
     i, fh = _index(1e-4 * h_ft, 0, 4)
@@ -257,7 +257,7 @@ def thrust(pow_level, h_ft, mach, model):
 
 
 # ----------------------------------------------------------------------------- the derivative
-@njit(cache=True)
+@kernel
 def xdot_row(x, u, model, out, h_atm=np.nan, bias=None):
     """State derivative of one row: ``x`` (13,), ``u`` (4,), ``model`` from :func:`model_vector`;
     writes ``out`` (13,) (which may not alias ``x``).  ``h_atm`` (ft), if given, replaces the
@@ -395,13 +395,13 @@ def xdot_row(x, u, model, out, h_atm=np.nan, bias=None):
     out[H] = uu * sth - vv * sph * cth - ww * cph * cth
 
 
-@njit(cache=True)
+@kernel
 def _xdot_batch(x, u, model, out):
     for i in range(x.shape[0]):
         xdot_row(x[i], u[i], model, out[i])
 
 
-@njit(cache=True)
+@kernel
 def rk4_step(x, u, model, dt, out, work, h_atm=np.nan, bias=None):
     """One classical RK4 step of length ``dt`` s with ``u`` held: ``x`` (13,) -> ``out`` (13,)
     (``out`` may be ``x``).  ``work`` is (5, 13) scratch; ``h_atm`` and ``bias`` as in
@@ -427,7 +427,7 @@ def rk4_step(x, u, model, dt, out, work, h_atm=np.nan, bias=None):
         out[j] = x[j] + h6 * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j])
 
 
-@njit(cache=True)
+@kernel
 def rollout_into(x0, u, model, dt, steps_per_control, every_step, u_min, u_max, out):
     """Sample-and-hold RK4 rollouts of a batch: ``x0`` (B, 13), ``u`` (B, N, 4) (saturated to
     ``[u_min, u_max]``), into ``out`` of shape (B, N+1, 13) (control instants) or

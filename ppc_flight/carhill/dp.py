@@ -24,17 +24,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from ppc_flight.carhill import dynamics
 from ppc_flight.carhill.config import CarHillConfig
 from ppc_flight.carhill.dynamics import Z, ZDOT
+from ppc_flight.util.jit import kernel
 
 LATTICE_Z = (-1.6, 1.6)
 LATTICE_ZDOT = (-4.0, 4.0)
 
 
-@njit(cache=True)
+@kernel
 def _stage(states, acc, controls, fric, p, z0, zd0, dz, dzd, nz, nzd, cell_best, keep_first):
     """Propagate ``states`` ``(n, 2)`` with accumulated log-rewards ``acc`` ``(n,)`` under every
     control (``p`` a :class:`~ppc_flight.carhill.dynamics.CarParams`); keep one state per lattice
@@ -83,7 +83,7 @@ def _stage(states, acc, controls, fric, p, z0, zd0, dz, dzd, nz, nzd, cell_best,
     return cand_x[:k].copy(), cand_acc[:k].copy(), cand_parent[:k].copy(), cand_ctrl[:k].copy()
 
 
-@njit(cache=True)
+@kernel
 def _in_goal(states, gz, gzd, tz, tzd):
     return (np.abs(states[:, Z] - gz) <= tz) & (np.abs(states[:, ZDOT] - gzd) <= tzd)
 

@@ -21,7 +21,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+
+from ppc_flight.util.jit import kernel
 
 Z, ZDOT = range(2)    # state x = (z m, zdot m/s)
 BOUND_NONE, BOUND_REJECT, BOUND_PENALTY, BOUND_CLAMP = range(4)
@@ -76,7 +77,7 @@ def planner_params(cfg) -> CarParams:
                        open_top=cfg.reward.box == "open_top")
 
 
-@njit(cache=True)
+@kernel
 def height(z):
     """h(z) of (19) [m]."""
     if z < 0.0:
@@ -84,7 +85,7 @@ def height(z):
     return z / np.sqrt(1.0 + 5.0 * z * z)
 
 
-@njit(cache=True)
+@kernel
 def slope(z):
     """h'(z)."""
     if z < 0.0:
@@ -93,7 +94,7 @@ def slope(z):
     return 1.0 / (s * np.sqrt(s))
 
 
-@njit(cache=True)
+@kernel
 def acceleration(z, zd, u, fric, p):
     """zddot of (20) [m/s^2] for thrust ``u`` [N] and friction coefficient ``fric``; ``p.coulomb``
     selects sign(zdot) instead of the printed sign(z)."""
@@ -103,7 +104,7 @@ def acceleration(z, zd, u, fric, p):
     return u / (p.mass_kg * np.sqrt(d)) - p.g_mps2 * (hp + fric * s) / d
 
 
-@njit(cache=True)
+@kernel
 def euler_step(z, zd, u, fric, p):
     """One Euler step ``x_k = F x_{k-1} + G a`` of length ``p.dt_s``; returns ``(z, zd)``."""
     dt = p.dt_s
@@ -111,7 +112,7 @@ def euler_step(z, zd, u, fric, p):
     return z + dt * zd + 0.5 * dt * dt * a, zd + dt * a
 
 
-@njit(cache=True)
+@kernel
 def bound(z, zd, mode, p):
     """The state box of ``p`` after a step, treated per ``mode`` (``BOUND_*``): returns
     ``(z, zd, cost)``, cost ``inf`` if rejected, the penalty, or 0; clamping moves the state back
@@ -131,7 +132,7 @@ def bound(z, zd, mode, p):
     return z, min(max(zd, zdlo), zdhi), 0.0
 
 
-@njit(cache=True)
+@kernel
 def interval(z, zd, u, fric, p):
     """One control interval (``p.substeps`` Euler steps) from ``(z, zd)``; returns
     ``(z, zd, cost)`` where ``cost`` is the accumulated bound cost (``inf`` if rejected)."""
@@ -143,13 +144,20 @@ def interval(z, zd, u, fric, p):
     return z, zd, cost
 
 
-@njit(cache=True)
+#: from how many replicates :func:`log_reward_kernel` vectorises its Euler step (measured per call,
+#: hard config: 1 replicate 2.3 us fused vs 2.7 us split, 5 equal, 10 9.6 vs 6.8 us, 40 38 vs 21 us)
+SPLIT_LOOPS_FROM = 5
+
+
+@kernel
 def log_reward_kernel(x0, v, u, p, memo, out):
     """Horizon log-reward (21): ``out[b] = -sum_t (e_t' Q e_t + bound cost_t)``, ``e_t`` the state
     after interval t minus the goal.  ``x0`` ``(B, 2)``, ``v`` ``(B, N, 1)`` friction coefficients,
     ``u`` ``(N, 1)`` thrust, ``p`` a :class:`CarParams`, ``memo`` unused (``no_memo()``), ``out``
     ``(B,)``.  Satisfies the core's kernel contract.  The loop over replicates is innermost
-    (structure of arrays), which LLVM vectorises."""
+    (structure of arrays); from :data:`SPLIT_LOOPS_FROM` replicates on, the Euler step and the box
+    are separate loops, so that LLVM vectorises the step (:mod:`ppc_flight.util.jit`); below,
+    one loop keeps a replicate's state in registers between the two (the same numbers either way)."""
     gz, gzd, qz, qzd = p.goal_z, p.goal_zdot, p.q_z, p.q_zdot
     n_b = x0.shape[0]
     z, zd = x0[:, Z].copy(), x0[:, ZDOT].copy()
@@ -157,18 +165,27 @@ def log_reward_kernel(x0, v, u, p, memo, out):
     total = np.zeros(n_b)
     for t in range(u.shape[0]):
         ut = u[t, 0]
+        ft = fric[t]
         for _ in range(p.substeps):
-            for b in range(n_b):
-                zn, zdn = euler_step(z[b], zd[b], ut, fric[t, b], p)
-                z[b], zd[b], c = bound(zn, zdn, p.bound_mode, p)
-                total[b] -= c
+            if n_b < SPLIT_LOOPS_FROM:
+                for b in range(n_b):
+                    zn, zdn = euler_step(z[b], zd[b], ut, ft[b], p)
+                    z[b], zd[b], c = bound(zn, zdn, p.bound_mode, p)
+                    total[b] -= c
+                continue
+            for b in range(n_b):    # no branch on the box here: LLVM vectorises this loop
+                z[b], zd[b] = euler_step(z[b], zd[b], ut, ft[b], p)
+            if p.bound_mode != BOUND_NONE:
+                for b in range(n_b):
+                    z[b], zd[b], c = bound(z[b], zd[b], p.bound_mode, p)
+                    total[b] -= c
         for b in range(n_b):
             ez, ezd = z[b] - gz, zd[b] - gzd
             total[b] -= qz * ez * ez + qzd * ezd * ezd
     out[:] = total
 
 
-@njit(cache=True)
+@kernel
 def step_batch(x, u, fric, p, out):
     """One control interval for each row: ``x`` ``(B, 2)``, ``u`` and ``fric`` ``(B,)``; writes the new
     states into ``out`` ``(B, 2)`` and returns the ``(B,)`` bound costs."""
@@ -178,7 +195,7 @@ def step_batch(x, u, fric, p, out):
     return cost
 
 
-@njit(cache=True)
+@kernel
 def trajectory(x0, u, fric, p):
     """States at every Euler step of a single rollout: ``x0`` ``(2,)``, ``u``/``fric`` ``(N,)``;
     returns ``(N * p.substeps + 1, 2)`` (bounds handled per ``p.bound_mode``; rejection is not

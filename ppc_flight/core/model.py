@@ -33,7 +33,8 @@ from __future__ import annotations
 from typing import Any, Callable, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
-from numba import njit
+
+from ppc_flight.util.jit import kernel
 
 
 @runtime_checkable
@@ -109,7 +110,7 @@ class Anticipation(NamedTuple):
     depth: int
 
 
-@njit(cache=True)
+@kernel
 def no_anticipation(x0, v, u, guesses, n_guesses, bound, params, memo):
     """The :attr:`Anticipation.kernel` of a problem without helpers: does nothing."""
 

@@ -38,7 +38,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+
+from ppc_flight.util.jit import kernel
 
 
 class ControlWalk(NamedTuple):
@@ -153,12 +154,12 @@ class AcceptanceBound(NamedTuple):
     lr_sum: float
 
 
-@njit(cache=True)
+@kernel
 def _accept(log_u, log_a):
     return log_u < log_a or np.isnan(log_a)
 
 
-@njit(cache=True)
+@kernel
 def rejected_by(bound, upper):
     """Whether the control move is rejected whatever the rest of its evaluation adds, given
     ``upper`` ``(rho,)``, upper bounds of the proposal's replicate log-rewards (their partial sums
@@ -172,7 +173,7 @@ def rejected_by(bound, upper):
     return not _accept(bound.log_u, bound.beta * (_ordered_sum(upper) - bound.lr_sum))
 
 
-@njit(cache=True)
+@kernel
 def _ordered_sum(a):
     s = 0.0
     for i in range(a.shape[0]):
@@ -180,7 +181,7 @@ def _ordered_sum(a):
     return s
 
 
-@njit(cache=True)
+@kernel
 def state_step(beta, lp, px, pv, pll, log_u, x0, v, lr, ll):
     """Algorithm 2 for ``rho`` replicates in place: proposal ``(px, pv)`` with log-reward ``lp`` and
     log-likelihood ``pll`` replaces ``(x0, v, lr, ll)`` row-wise where (17) accepts.
@@ -198,7 +199,7 @@ def state_step(beta, lp, px, pv, pll, log_u, x0, v, lr, ll):
     return n
 
 
-@njit(cache=True)
+@kernel
 def propose_control(u, eps, walk, out):
     """Random-walk proposal ``out = u + step * eps`` (``u, eps, out`` ``(N, nu)``; ``step``,
     ``u_low``, ``u_high`` ``(nu,)`` and ``reflect`` from the :class:`ControlWalk` ``walk``).
@@ -222,13 +223,13 @@ def propose_control(u, eps, walk, out):
     return inside
 
 
-@njit(cache=True)
+@kernel
 def control_log_ratio(beta, lq, lr):
     """(18) with a symmetric proposal: ``beta * (sum lq - sum lr)`` over the rho replicates."""
     return beta * (_ordered_sum(lq) - _ordered_sum(lr))
 
 
-@njit(cache=True)
+@kernel
 def swap_step(chain, i, log_u, rho):
     """Parallel-tempering exchange of the whole states of chains ``i`` and ``i + 1``."""
     s_i = _ordered_sum(chain.lr[i, :rho])
@@ -243,14 +244,14 @@ def swap_step(chain, i, log_u, rho):
     return True
 
 
-@njit(cache=True)
+@kernel
 def _swap_rows(a, i):
     tmp = a[i].copy()
     a[i] = a[i + 1]
     a[i + 1] = tmp
 
 
-@njit(cache=True)
+@kernel
 def _guess_next(u, eps, l, walk, guesses):
     """The controls a single chain resting at ``u`` evaluates from iteration ``l`` on while it
     rejects: the proposals ``u + step * eps[l + k]`` inside the control box (the others are
@@ -266,7 +267,7 @@ def _guess_next(u, eps, l, walk, guesses):
     return n
 
 
-@njit(cache=False, nogil=True)
+@kernel(cache=False, nogil=True)
 def run_block(evaluate, anticipate, params, memo, walk, chain, draws, trace, scratch):
     """Run SAME iterations ``l = 0..L-1`` of one block (Algorithm 1, lines 3-6) in place.
 

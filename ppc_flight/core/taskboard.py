@@ -32,9 +32,9 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from ppc_flight.util.atomics import atomic_cas, atomic_load, atomic_store
+from ppc_flight.util.jit import kernel
 
 EMPTY, OPEN, HELPER, MAIN, DONE, CANCEL = -1, 0, 1, 2, 3, 4
 STOP, NEXT_ORDER = 0, 1
@@ -57,13 +57,13 @@ def new_board(tasks: int = TASKS) -> TaskBoard:
                      order=np.zeros(tasks, dtype=np.int64))
 
 
-@njit(cache=True)
+@kernel
 def status_of(board, t):
     """The status of slot ``t`` (acquire)."""
     return atomic_load(board.status, t)
 
 
-@njit(cache=True)
+@kernel
 def withdraw(board, t):
     """Publisher: give up task ``t`` without waiting (module docstring)."""
     while True:
@@ -79,7 +79,7 @@ def withdraw(board, t):
             return
 
 
-@njit(cache=True)
+@kernel
 def empty_slot(board):
     """Publisher: an EMPTY slot, or -1."""
     for t in range(board.status.shape[0]):
@@ -88,7 +88,7 @@ def empty_slot(board):
     return -1
 
 
-@njit(cache=True)
+@kernel
 def publish(board, t):
     """Publisher: open task ``t`` (its inputs written), later than every task before it."""
     board.flags[NEXT_ORDER] += 1
@@ -96,13 +96,13 @@ def publish(board, t):
     atomic_store(board.status, t, OPEN)
 
 
-@njit(cache=True)
+@kernel
 def claim(board, t, claimant):
     """Take open task ``t`` for ``claimant`` (HELPER or MAIN); False if it is not open."""
     return atomic_cas(board.status, t, OPEN, claimant)
 
 
-@njit(cache=True)
+@kernel
 def claim_next(board, claimant):
     """Take the open task of the earliest iteration for ``claimant``: its slot, or -1 when none
     is open."""
@@ -118,20 +118,20 @@ def claim_next(board, claimant):
             return best
 
 
-@njit(cache=True)
+@kernel
 def cancelled(board, t):
     """Helper: whether the publisher withdrew task ``t``."""
     return atomic_load(board.status, t) == CANCEL
 
 
-@njit(cache=True)
+@kernel
 def finish(board, t, claimant):
     """A claimant's task ``t`` is complete: DONE, or EMPTY if it was withdrawn meanwhile."""
     if not atomic_cas(board.status, t, claimant, DONE):
         atomic_store(board.status, t, EMPTY)
 
 
-@njit(cache=True)
+@kernel
 def release(board, t, claimant, completed_part):
     """A claimant stops working on ``t`` before its end: paused (``completed_part``: OPEN again,
     its progress kept for whoever claims it next) or abandoned after a cancellation (EMPTY)."""
@@ -139,13 +139,13 @@ def release(board, t, claimant, completed_part):
         atomic_store(board.status, t, EMPTY)
 
 
-@njit(cache=True)
+@kernel
 def stop_requested(board):
     """Helper: whether helpers should return."""
     return atomic_load(board.flags, STOP) != 0
 
 
-@njit(cache=True)
+@kernel
 def set_stop(board, stop):
     """Ask helpers to return (``stop`` True) or let them run (False)."""
     atomic_store(board.flags, STOP, 1 if stop else 0)

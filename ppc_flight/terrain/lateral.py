@@ -29,12 +29,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from ppc_flight.errors import PPCInputError
 from ppc_flight.terrain.sampling import segment_max_and_mean
 from ppc_flight.util.memory import SHARE, available_bytes
 from ppc_flight.util.memory import check_spacing
+from ppc_flight.util.jit import kernel
 
 #: tie-breaking cost per metre of path in excess of the along-line distance (m of elevation per m)
 LENGTH_TIE_BREAK = 1e-6
@@ -155,7 +155,7 @@ def _can_leave_line(allowed: np.ndarray, n_stages: int, max_slope: int) -> bool:
     return bool(allowed[out, flat] and allowed[flat, back])
 
 
-@njit(cache=True)
+@kernel
 def segment_costs(z, x0, y0, dx, dy, ae, an, ue, un, ve, vn, du, dv, n_stages, n_half, max_slope):
     """Exact mean terrain (m) on every corridor segment: ``(K, 2J+1, 2D+1)`` array.
 
@@ -180,7 +180,7 @@ def segment_costs(z, x0, y0, dx, dy, ae, an, ue, un, ve, vn, du, dv, n_stages, n
     return out
 
 
-@njit(cache=True)
+@kernel
 def corridor_dp(cost, allowed, n_half, max_slope):
     """Exact DP over the corridor; returns ``(j, total)``: node offsets ``(K+1,)`` and the optimum.
 

@@ -31,10 +31,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from ppc_flight.util.jit import kernel
 
 
-@njit(cache=True)
+@kernel
 def _cell(z, x0, y0, dx, dy, east, north):
     """Cell indices ``(i, j)`` and fractions ``(tx, ty)``; ``i = -1`` when outside the grid."""
     ny, nx = z.shape
@@ -47,7 +48,7 @@ def _cell(z, x0, y0, dx, dy, east, north):
     return i, j, fx - j, fy - i
 
 
-@njit(cache=True)
+@kernel
 def bilinear_elevation(z, x0, y0, dx, dy, east, north):
     """Bilinear elevation (m) at one point ``(east, north)`` (m); NaN outside or on nodata.
 
@@ -66,7 +67,7 @@ def bilinear_elevation(z, x0, y0, dx, dy, east, north):
     return out
 
 
-@njit(cache=True)
+@kernel
 def bilinear_gradient(z, x0, y0, dx, dy, east, north):
     """Gradient ``(dz/deast, dz/dnorth)`` (m/m) of the bilinear surface at one point; NaN outside."""
     i, j, tx, ty = _cell(z, x0, y0, dx, dy, east, north)
@@ -77,7 +78,7 @@ def bilinear_gradient(z, x0, y0, dx, dy, east, north):
     return gx, gy
 
 
-@njit(cache=True)
+@kernel
 def sample_elevation(z, x0, y0, dx, dy, east, north):
     """Bilinear elevation at many points: ``east``, ``north`` are 1-D ``(n,)``; returns ``(n,)``."""
     out = np.empty(east.shape[0])
@@ -86,7 +87,7 @@ def sample_elevation(z, x0, y0, dx, dy, east, north):
     return out
 
 
-@njit(cache=True)
+@kernel
 def sample_gradient(z, x0, y0, dx, dy, east, north):
     """Bilinear gradient at many points: 1-D ``(n,)`` inputs; returns ``(n, 2)`` (d/deast, d/dnorth)."""
     out = np.empty((east.shape[0], 2))
@@ -97,7 +98,7 @@ def sample_gradient(z, x0, y0, dx, dy, east, north):
     return out
 
 
-@njit(cache=True)
+@kernel
 def _crossings(a, b, origin, step, out, n):
     """Append to ``out[n:]`` the parameters t in (0, 1) where ``a + t (b - a)`` crosses a grid line."""
     if b == a:
@@ -111,7 +112,7 @@ def _crossings(a, b, origin, step, out, n):
     return n
 
 
-@njit(cache=True)
+@kernel
 def segment_max_and_mean(z, x0, y0, dx, dy, e0, n0, e1, n1):
     """Exact maximum and mean (over the segment parameter) of the bilinear surface on a segment.
 
@@ -120,7 +121,7 @@ def segment_max_and_mean(z, x0, y0, dx, dy, e0, n0, e1, n1):
     return segment_excess(z, x0, y0, dx, dy, e0, n0, e1, n1, 0.0, 0.0)
 
 
-@njit(cache=True)
+@kernel
 def segment_excess(z, x0, y0, dx, dy, e0, n0, e1, n1, h0, h1):
     """Exact max and mean over ``t in [0, 1]`` of ``z(p(t)) - (h0 + t (h1 - h0))``.
 

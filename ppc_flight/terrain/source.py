@@ -48,11 +48,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import rasterio.warp
-from numba import njit
 from rasterio.crs import CRS
 from rasterio.transform import Affine
 
 from ppc_flight.terrain.sampling import sample_elevation, segment_excess, segment_max_and_mean
+from ppc_flight.util.jit import kernel
 
 
 @dataclass(frozen=True, eq=False)
@@ -139,13 +139,13 @@ class SourceDem:
                                     self.lipschitz_m if self.working_crs is not None else 0.0)
 
 
-@njit(cache=True)
+@kernel
 def _deviation(col, row, mc, mr, i):
     """Distance (pixels) of the mapped chord midpoint from the straight pixel segment's midpoint."""
     return math.hypot(mc[i] - 0.5 * (col[i] + col[i + 1]), mr[i] - 0.5 * (row[i] + row[i + 1]))
 
 
-@njit(cache=True)
+@kernel
 def _chord_max(z, col, row, mc, mr, lipschitz):
     out = np.empty(col.shape[0] - 1)
     for i in range(col.shape[0] - 1):
@@ -154,7 +154,7 @@ def _chord_max(z, col, row, mc, mr, lipschitz):
     return out
 
 
-@njit(cache=True)
+@kernel
 def _chord_min_clearance(z, col, row, mc, mr, alt, lipschitz):
     out = np.empty(col.shape[0] - 1)
     for i in range(col.shape[0] - 1):
@@ -166,7 +166,7 @@ def _chord_min_clearance(z, col, row, mc, mr, alt, lipschitz):
     return out
 
 
-@njit(cache=True)
+@kernel
 def _lattice_edge_max(z, col, row):
     """Exact source maxima on the straight pixel segments of the lattice's unit edges:
     ``(horizontal (ny+2, nx+1), vertical (ny+1, nx+2))`` for a lattice ``(ny+2, nx+2)``."""
@@ -184,14 +184,14 @@ def _lattice_edge_max(z, col, row):
     return hor, ver
 
 
-@njit(cache=True)
+@kernel
 def _bulge(col, row, ai, aj, mi, mj, bi, bj):
     """Distance (pixels) of lattice node ``m`` from the midpoint of the pixel segment ``a``-``b``."""
     return math.hypot(col[mi, mj] - 0.5 * (col[ai, aj] + col[bi, bj]),
                       row[mi, mj] - 0.5 * (row[ai, aj] + row[bi, bj]))
 
 
-@njit(cache=True)
+@kernel
 def _support_max(z, col, row, lipschitz):
     """Each interior lattice node's max of the source bilinear surface over the quadrilateral of
     its 8 neighbours (pixel coordinates ``col, row`` ``(ny+2, nx+2)``), as ``(ny, nx)``.
@@ -241,7 +241,7 @@ def _support_max(z, col, row, lipschitz):
     return out
 
 
-@njit(cache=True)
+@kernel
 def _inside_quad(col, row, i, j, c, r):
     """Whether pixel point ``(c, r)`` is inside (or on) the quadrilateral of lattice nodes
     ``(i +- 1, j +- 1)`` (convex, either orientation)."""

@@ -66,15 +66,15 @@ import math
 
 import numpy as np
 import scipy.sparse as sparse
-from numba import njit
 from scipy.optimize import linprog
 
 from ppc_flight.errors import PPCInputError
 
 from ppc_flight.terrain.sampling import segment_excess, segment_max_and_mean
+from ppc_flight.util.jit import kernel
 
 
-@njit(cache=True)
+@kernel
 def chord_max_terrain(z, x0, y0, dx, dy, east, north):
     """Exact maximum of the bilinear terrain over each chord: ``(n-1,)`` for ``(n,)`` nodes (m)."""
     out = np.empty(east.shape[0] - 1)
@@ -84,7 +84,7 @@ def chord_max_terrain(z, x0, y0, dx, dy, east, north):
     return out
 
 
-@njit(cache=True)
+@kernel
 def chord_min_clearance(z, x0, y0, dx, dy, east, north, alt):
     """Exact minimum of ``alt - terrain`` over each chord, alt linear along it: ``(n-1,)`` (m)."""
     out = np.empty(east.shape[0] - 1)
@@ -94,7 +94,7 @@ def chord_min_clearance(z, x0, y0, dx, dy, east, north, alt):
     return out
 
 
-@njit(cache=True)
+@kernel
 def envelope_profile(lower_m, ds_m, tan_climb, tan_dive):
     """Least altitudes ``(n,)`` with ``a >= lower_m`` and the climb/dive limits (module docstring)."""
     n = lower_m.shape[0]

@@ -92,7 +92,6 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from ppc_flight.aircraft import stevens_lewis as sl
 from ppc_flight.aircraft.actuators import ActuatorConfig, actuator_row_step, step_constants
@@ -102,6 +101,7 @@ from ppc_flight.core.same_kernels import AcceptanceBound, rejected_by
 from ppc_flight.core.taskboard import HELPER, MAIN, TASKS, TaskBoard, new_board
 from ppc_flight.terrain_following.config import TFConfig
 from ppc_flight.terrain.sampling import bilinear_elevation
+from ppc_flight.util.jit import kernel
 
 NX_SL = sl.NX
 ACT_ELEVATOR, ACT_AILERON, ACT_RUDDER = NX_SL, NX_SL + 1, NX_SL + 2
@@ -339,7 +339,7 @@ def new_memo(horizon: int) -> RolloutMemo:
 
 
 # ----------------------------------------------------------------------------- dynamics
-@njit(cache=True)
+@kernel
 def load_factor(x, xdot, g):
     """Normal load factor ``nz`` (g, +1 in level flight) of state ``x`` (13,) with derivative
     ``xdot`` (13,): ``-(body-z specific force) / g``, with ``wdot`` from ``VTdot, alphadot, betadot``."""
@@ -353,7 +353,7 @@ def load_factor(x, xdot, g):
     return -fz / g
 
 
-@njit(cache=True)
+@kernel
 def rollout(x_init, v_row, add_noise, u, ro, states, nz, surfaces, positions, start):
     """Sample-and-hold rollout of one row ``x_init`` (NX_TF,) under ``u`` (N, 4) with the
     :class:`RolloutParams` ``ro``: :func:`rollout_intervals` from ``start`` to the horizon's end."""
@@ -361,7 +361,7 @@ def rollout(x_init, v_row, add_noise, u, ro, states, nz, surfaces, positions, st
                       u.shape[0])
 
 
-@njit(cache=True)
+@kernel
 def rollout_intervals(x_init, v_row, add_noise, u, ro, states, nz, surfaces, positions, start,
                       stop):
     """Intervals ``start .. stop - 1`` of the sample-and-hold rollout of one row ``x_init``
@@ -420,7 +420,7 @@ def rollout_intervals(x_init, v_row, add_noise, u, ro, states, nz, surfaces, pos
         surfaces[j] = pos[sl.ELEVATOR + j]
 
 
-@njit(cache=True)
+@kernel
 def _shared_states(x):
     """The states a structure-path batch shares (row ``x`` (NX_TF,)): pn = pe = 0 and h at the
     atmosphere altitude ``x[H_ATM]``."""
@@ -432,12 +432,12 @@ def _shared_states(x):
 
 
 # ----------------------------------------------------------------------------- reward
-@njit(cache=True)
+@kernel
 def _hinge(excess, scale):
     return (excess / scale) ** 2 if excess > 0.0 else 0.0
 
 
-@njit(cache=True)
+@kernel
 def state_penalty(s, nz, rw):
     """Load-factor and attitude hinges of one instant: ``s`` (NX_SL,) state, ``nz`` (g),
     ``rw`` the :class:`RewardParams`."""
@@ -449,7 +449,7 @@ def state_penalty(s, nz, rw):
     return c
 
 
-@njit(cache=True)
+@kernel
 def shared_penalty(states, nz, rw, penalty, start):
     """The structure path's shared term: :func:`state_penalty` of instants ``start .. N - 1``
     into ``penalty`` (N,) (the earlier ones are already there) and the sum over all N, in order."""
@@ -461,12 +461,12 @@ def shared_penalty(states, nz, rw, penalty, start):
     return shared
 
 
-@njit(cache=True)
+@kernel
 def _lerp(a, k, w):
     return a[k] + w * (a[k + 1] - a[k])
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def position_penalty(pn, pe, h, t, params):
     """Reference deviation, below-reference and ground-clearance terms of one point
     (``pn, pe, h`` ft in the frame, ``t`` s since the reference start; ``params`` a
@@ -497,7 +497,7 @@ def position_penalty(pn, pe, h, t, params):
     return c + _hinge(rw.min_clearance_m - (alt - ground), rw.clearance_scale_m)
 
 
-@njit(cache=True)
+@kernel
 def _same_vector(a, b):
     """Whether the 1-D arrays ``a`` and ``b`` (of one length) are equal element by element."""
     for j in range(a.shape[0]):
@@ -506,7 +506,7 @@ def _same_vector(a, b):
     return True
 
 
-@njit(cache=True)
+@kernel
 def _leading_agreement(a, b):
     """The number of leading rows on which the (N, nu) controls ``a`` and ``b`` agree."""
     n = 0
@@ -515,7 +515,7 @@ def _leading_agreement(a, b):
     return n
 
 
-@njit(cache=True)
+@kernel
 def _memo_lookup(xn, u, memo, reuse_prefix):
     """``(slot, prefix)``: the memo slot of shared states ``xn`` whose control agrees with ``u`` on
     the longest run of leading intervals, and that run's length (N: the whole rollout is there;
@@ -539,7 +539,7 @@ def _memo_lookup(xn, u, memo, reuse_prefix):
     return best, best_len
 
 
-@njit(cache=True)
+@kernel
 def _memo_store(xn, u, states, positions, penalty, shared, memo):
     """Store a nominal rollout in the least recently used memo slot."""
     n = u.shape[0]
@@ -565,7 +565,7 @@ def _memo_store(xn, u, states, positions, penalty, shared, memo):
 SPIN_LIMIT = 200_000
 
 
-@njit(cache=True)
+@kernel
 def _memo_find(xn, u, memo):
     """The memo slot holding the whole rollout of shared states ``xn`` under ``u``, or -1 (the
     memo's use clock is left as it is)."""
@@ -576,7 +576,7 @@ def _memo_find(xn, u, memo):
     return -1
 
 
-@njit(cache=True)
+@kernel
 def _find_task(a, xn, u):
     """The slot of the live task (not EMPTY or cancelled) for shared states ``xn`` and control
     ``u``, or -1.  Publisher only."""
@@ -594,7 +594,7 @@ def _find_task(a, xn, u):
 COMPLETED, PAUSED, ABANDONED = 0, 1, 2
 
 
-@njit(cache=True)
+@kernel
 def _advance(t, params, a, claimant, awaited):
     """Compute task ``t`` of the :class:`Anticipated` ``a`` from its ``progress`` on: intervals of
     the nominal rollout of ``key[t]`` under ``control[t]`` (:func:`rollout_intervals`, the same
@@ -619,7 +619,7 @@ def _advance(t, params, a, claimant, awaited):
     return COMPLETED
 
 
-@njit(cache=True)
+@kernel
 def _take_anticipated(xn, u, params, a):
     """Planner's thread, on a memo miss: the slot of the :class:`Anticipated` ``a`` holding the
     finished rollout of ``(xn, u)``, or -1 (not anticipated: compute it as usual).  An open task
@@ -654,7 +654,7 @@ def _take_anticipated(xn, u, params, a):
             return -1
 
 
-@njit(cache=True)
+@kernel
 def tf_anticipate(x0, v, u, guesses, n_guesses, bound, params, memo):
     """The :class:`~ppc_flight.core.model.Anticipation` kernel: the chain rests at ``u`` (N, 4)
     with replicates ``x0`` (B, NX_TF), ``v``; ``guesses[:n_guesses]`` (G, N, 4) are the controls
@@ -710,7 +710,7 @@ def tf_anticipate(x0, v, u, guesses, n_guesses, bound, params, memo):
         taskboard.publish(board, t)
 
 
-@njit(cache=True, nogil=True)
+@kernel(nogil=True)
 def tf_helper(params, memo):
     """A helper thread's loop (:class:`~ppc_flight.core.model.Anticipation`): compute open tasks,
     earliest first, until the board's stop flag is set."""
@@ -729,7 +729,7 @@ def _board_of(memo: RolloutMemo) -> TaskBoard:
     return memo.anticipated.board
 
 
-@njit(cache=True)
+@kernel
 def _replicate_offsets(x0, xn):
     """``(B, 3)``: each replicate's navigation states ``x0[:, NAV]`` relative to the nominal
     rollout's start ``xn`` (pn, pe, h - h_atm), the running offsets of :func:`_position_costs`."""
@@ -741,7 +741,7 @@ def _replicate_offsets(x0, xn):
     return offset
 
 
-@njit(cache=True)
+@kernel
 def _position_costs(x0, v, states, params, start, stop, offset, costs):
     """:func:`position_penalty` of every replicate ``b`` at instants ``start .. stop - 1`` into
     ``costs[b, i]`` (B, N): replicate ``b`` is at the nominal ``states[i]`` plus ``offset[b]``
@@ -758,7 +758,7 @@ def _position_costs(x0, v, states, params, start, stop, offset, costs):
                                            x0[b, T_S] + dtc * (i + 1), params)
 
 
-@njit(cache=True)
+@kernel
 def _replicate_log_rewards(shared, costs, count, out):
     """``out[b] = -(shared + costs[b, 0] + ... + costs[b, count - 1])``, summed in that order."""
     for b in range(costs.shape[0]):
@@ -774,7 +774,7 @@ def _replicate_log_rewards(shared, costs, count, out):
 BOUNDED_TAIL = 6
 
 
-@njit(cache=True)
+@kernel
 def _rollout_unless_rejected(xn, x0, v, u, params, states, nz, positions, penalty, prefix, bound,
                              costs):
     """The structure path's nominal rollout of shared states ``xn`` under ``u`` from interval
@@ -809,7 +809,7 @@ def _rollout_unless_rejected(xn, x0, v, u, params, states, nz, positions, penalt
     return True
 
 
-@njit(cache=True)
+@kernel
 def tf_log_reward(x0, v, u, params, memo, out):
     """``out[b] = log r((x0[b], v[b]), u)``: ``x0`` (B, NX_TF), ``v`` (B, N, 3), ``u`` (N, 4),
     ``params`` a :class:`TFParams`, ``memo`` a :class:`RolloutMemo` (structure path)."""
@@ -872,7 +872,7 @@ def tf_log_reward(x0, v, u, params, memo, out):
             out[b] = -c
 
 
-@njit(cache=True)
+@kernel
 def predict_batch(x, u, params, per_row, out):
     """The deterministic transition of a batch over one control interval: ``x`` (B, NX_TF),
     ``u`` (4,) -> ``out`` (B, NX_TF) (no noise; time advanced; structure or general as the

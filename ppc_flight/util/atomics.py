@@ -3,7 +3,7 @@
 numba has no atomics of its own; these intrinsics emit LLVM's ``load atomic`` (acquire),
 ``store atomic`` (release) and ``cmpxchg`` (acquire-release) on ``a[i]`` of a C-contiguous 1-D
 int64 array.  They are what two ``nogil`` kernels running on different threads need to hand work
-to each other (:mod:`ppc_flight.terrain_following.speculation`): a plain load in a spin loop may be
+to each other (:mod:`ppc_flight.core.taskboard`): a plain load in a spin loop may be
 hoisted out of the loop by the compiler, and plain stores may become visible to the other core in
 any order.  No bounds are checked.
 """
