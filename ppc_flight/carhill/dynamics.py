@@ -163,21 +163,22 @@ def log_reward_kernel(x0, v, u, p, memo, out):
     z, zd = x0[:, Z].copy(), x0[:, ZDOT].copy()
     fric = v[:, :, 0].T.copy()
     total = np.zeros(n_b)
+    split = n_b >= SPLIT_LOOPS_FROM
     for t in range(u.shape[0]):
         ut = u[t, 0]
         ft = fric[t]
         for _ in range(p.substeps):
-            if n_b < SPLIT_LOOPS_FROM:
+            if split:
+                for b in range(n_b):    # no branch on the box here: LLVM vectorises this loop
+                    z[b], zd[b] = euler_step(z[b], zd[b], ut, ft[b], p)
+                if p.bound_mode != BOUND_NONE:
+                    for b in range(n_b):
+                        z[b], zd[b], c = bound(z[b], zd[b], p.bound_mode, p)
+                        total[b] -= c
+            else:
                 for b in range(n_b):
                     zn, zdn = euler_step(z[b], zd[b], ut, ft[b], p)
                     z[b], zd[b], c = bound(zn, zdn, p.bound_mode, p)
-                    total[b] -= c
-                continue
-            for b in range(n_b):    # no branch on the box here: LLVM vectorises this loop
-                z[b], zd[b] = euler_step(z[b], zd[b], ut, ft[b], p)
-            if p.bound_mode != BOUND_NONE:
-                for b in range(n_b):
-                    z[b], zd[b], c = bound(z[b], zd[b], p.bound_mode, p)
                     total[b] -= c
         for b in range(n_b):
             ez, ezd = z[b] - gz, zd[b] - gzd

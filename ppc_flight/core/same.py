@@ -273,8 +273,9 @@ class SamePlanner:
 
     def _control_steps(self, rng: np.random.Generator, betas: np.ndarray, rho: np.ndarray) -> np.ndarray:
         """Standard-normal increments ``(K, L, N, nu)`` of Algorithm 3, masked to a random block
-        (``proposal = "block"``; ``"mixed"``: unmasked in a random half of the iterations) and scaled by ``1 / sqrt(beta rho)`` (``"inv_sqrt_rho"``);
-        ``propose_control`` multiplies them by ``step``."""
+        (``proposal = "block"``; ``"mixed"``: unmasked in a random half of the iterations) and
+        scaled by ``1 / sqrt(beta rho)`` (``"inv_sqrt_rho"``); ``propose_control`` multiplies
+        them by ``step``."""
         cfg, n = self.config, self.problem.horizon
         eps = rng.standard_normal((betas.size, rho.size, n, self.problem.nu))
         if cfg.proposal in ("block", "mixed"):

@@ -275,6 +275,12 @@ def mismatch_prior_mean(config: TFConfig, aircraft: str) -> np.ndarray:
     return mean
 
 
+#: the record :class:`Anticipated` keeps an :class:`~ppc_flight.core.same_kernels.AcceptanceBound`
+#: in between the two kernels (a NamedTuple cannot be written in place)
+PENDING_BOUND = np.dtype([("active", np.bool_), ("beta", np.float64), ("log_u", np.float64),
+                          ("lr_sum", np.float64)])
+
+
 class Anticipated(NamedTuple):
     """Nominal rollouts computed ahead of the planner (module docstring, *Anticipation*): the
     :class:`~ppc_flight.core.taskboard.TaskBoard` ``board`` of T tasks and, per task ``t``, its
@@ -283,9 +289,9 @@ class Anticipated(NamedTuple):
     (int64, the next interval to compute: a task may be paused and resumed by another thread); its
     results as in :class:`RolloutMemo` (``states`` ``(T, N, NX_SL)``, ``positions`` ``(T, N, 4)``,
     ``penalty`` ``(T, N)``, ``shared`` ``(T,)``) and the load factors ``nz`` ``(T, N)``;
-    ``bound`` ``(4,)``: the :class:`~ppc_flight.core.same_kernels.AcceptanceBound` of the next
-    evaluation (``[active, beta, log_u, lr_sum]``, set by :func:`tf_anticipate`, used once by
-    :func:`tf_log_reward`)."""
+    ``bound`` ``(1,)`` of :data:`PENDING_BOUND`: the
+    :class:`~ppc_flight.core.same_kernels.AcceptanceBound` of the next evaluation, ``active``
+    from :func:`tf_anticipate` until :func:`tf_log_reward` has used it once."""
 
     board: TaskBoard
     key: np.ndarray
@@ -328,7 +334,7 @@ def new_memo(horizon: int) -> RolloutMemo:
         prefix=np.zeros(tasks, dtype=np.int64), progress=np.zeros(tasks, dtype=np.int64),
         states=np.zeros((tasks, horizon, NX_SL)), positions=np.zeros((tasks, horizon, sl.NU)),
         nz=np.zeros((tasks, horizon)), penalty=np.zeros((tasks, horizon)), shared=np.zeros(tasks),
-        bound=np.zeros(4))
+        bound=np.zeros(1, dtype=PENDING_BOUND))
     return RolloutMemo(clock=np.zeros(1, dtype=np.int64),
                        last_use=np.full(MEMO_SLOTS, -1, dtype=np.int64),
                        key=np.zeros((MEMO_SLOTS, NX_TF)), u=np.zeros((MEMO_SLOTS, horizon, sl.NU)),
@@ -667,10 +673,11 @@ def tf_anticipate(x0, v, u, guesses, n_guesses, bound, params, memo):
     if not params.rollout.structure or x0.shape[0] == 0:
         return
     a = memo.anticipated
-    a.bound[0] = 1.0
-    a.bound[1] = bound.beta
-    a.bound[2] = bound.log_u
-    a.bound[3] = bound.lr_sum
+    pending = a.bound[0]
+    pending.active = True
+    pending.beta = bound.beta
+    pending.log_u = bound.log_u
+    pending.lr_sum = bound.lr_sum
     board = a.board
     xn = _shared_states(x0[0])
     n = u.shape[0]
@@ -783,14 +790,17 @@ def _rollout_unless_rejected(xn, x0, v, u, params, states, nz, positions, penalt
     (B, N), stopped as soon as the :class:`~ppc_flight.core.same_kernels.AcceptanceBound`
     ``bound`` rejects the move whatever the remaining instants add (every term is a non-negative
     cost, so the log-rewards so far are upper bounds: :func:`rejected_by`).  Returns False if
-    stopped; True with everything :func:`tf_log_reward` needs computed, by the same operations in
-    the same order (the same numbers)."""
+    stopped; True with ``penalty`` complete and the position terms in ``costs``, computed by the
+    same operations in the same order (the same numbers)."""
     n = u.shape[0]
     ro, rw = params.rollout, params.reward
     surf = np.empty(N_SURFACES)
     offset = _replicate_offsets(x0, xn)
     upper = np.empty(x0.shape[0])
     _position_costs(x0, v, states, params, 0, prefix, offset, costs)
+    shared = 0.0     # the partial sum of penalty[:done], in shared_penalty's order
+    for j in range(prefix):
+        shared += penalty[j]
     done = prefix
     while done < n:
         end = max(prefix + 1, n - BOUNDED_TAIL) if done == prefix else done + 1
@@ -798,11 +808,9 @@ def _rollout_unless_rejected(xn, x0, v, u, params, states, nz, positions, penalt
         _position_costs(x0, v, states, params, done, end, offset, costs)
         for j in range(done, end):
             penalty[j] = state_penalty(states[j], nz[j], rw)
+            shared += penalty[j]
         done = end
         if done < n:
-            shared = 0.0
-            for j in range(done):
-                shared += penalty[j]
             _replicate_log_rewards(shared, costs, done, upper)
             if rejected_by(bound, upper):
                 return False
@@ -826,8 +834,9 @@ def tf_log_reward(x0, v, u, params, memo, out):
     if ro.structure:
         xn = _shared_states(x0[0])
         a = memo.anticipated
-        bounded = a.bound[0] != 0.0
-        a.bound[0] = 0.0
+        pending = a.bound[0]
+        bounded = pending.active
+        pending.active = False
         costs = np.empty((nb, n))
         costs_done = False
         s, prefix = _memo_lookup(xn, u, memo, ro.reuse_prefix)
@@ -848,15 +857,15 @@ def tf_log_reward(x0, v, u, params, memo, out):
                     positions[:prefix] = memo.positions[s, :prefix]
                     penalty[:prefix] = memo.penalty[s, :prefix]
                 if bounded:
-                    bound = AcceptanceBound(a.bound[1], a.bound[2], a.bound[3])
+                    bound = AcceptanceBound(pending.beta, pending.log_u, pending.lr_sum)
                     if not _rollout_unless_rejected(xn, x0, v, u, params, states, nz, positions,
                                                     penalty, prefix, bound, costs):
                         out[:] = -np.inf
                         return
-                    costs_done = True
+                    costs_done = True    # and every penalty: shared_penalty only sums them
                 else:
                     rollout(xn, v[0], False, u, ro, states, nz, surf, positions, prefix)
-                shared = shared_penalty(states, nz, rw, penalty, prefix)
+                shared = shared_penalty(states, nz, rw, penalty, n if costs_done else prefix)
             _memo_store(xn, u, states, positions, penalty, shared, memo)
         if not costs_done:
             _position_costs(x0, v, states, params, 0, n, _replicate_offsets(x0, xn), costs)
