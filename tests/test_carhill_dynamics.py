@@ -93,6 +93,28 @@ def test_a_replicates_log_reward_does_not_depend_on_its_batch(tiny_car, constrai
         assert np.isfinite(batch).any()
 
 
+@pytest.mark.parametrize("constraint", ["none", "reject", "penalty", "clamp"])
+def test_each_replicate_under_its_own_control_gets_the_bits_of_the_shared_kernel(tiny_car,
+                                                                                  constraint):
+    """``kernel_each`` (a control trajectory per replicate, what the batched SAME iteration
+    calls) gives each row exactly what ``kernel`` gives it alone under that row's control, in
+    batches below and above the vectorised size."""
+    cfg = replace(tiny_car, reward=replace(tiny_car.reward, constraint=constraint))
+    problem = CarHorizon(cfg)
+    rng = np.random.default_rng(6)
+    controls = np.clip(rng.uniform(-4, 4, (5, 20, 1)) + rng.choice([-2.0, 2.0], (5, 1, 1)), -4, 4)
+    for n in (1, 3, dynamics.SPLIT_LOOPS_FROM, 30):
+        x0 = np.column_stack([rng.uniform(-1.1, 1.1, n), rng.uniform(-2.2, 2.2, n)])
+        v = problem.sample_disturbances(n, rng)
+        which = rng.integers(0, 5, n)
+        each = np.empty(n)
+        problem.kernel_each(x0, v, controls, which, problem.params, problem.new_memo(), each)
+        alone = [log_reward(problem, x0[b:b + 1], v[b:b + 1], controls[which[b]])[0]
+                 for b in range(n)]
+        np.testing.assert_array_equal(each, alone)
+        assert np.isfinite(each).any()
+
+
 def test_dp_horizon_optimum_equals_exhaustive_bang_bang_search(tiny_car):
     cfg = replace(tiny_car, planner=replace(tiny_car.planner, horizon=6))
     problem = CarHorizon(cfg)

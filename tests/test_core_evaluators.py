@@ -4,6 +4,7 @@ the pool leaves no shared memory behind, ignores Ctrl-C in its workers and bound
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 import signal
 from pathlib import Path
 
@@ -40,6 +41,36 @@ def test_inprocess_and_pool_evaluators_are_bit_identical(tiny_car):
         assert np.array_equal(state.log_reward, ref_state.log_reward)
         assert np.array_equal(diag.log_reward_proposed, ref_diag.log_reward_proposed)
         assert np.array_equal(diag.accepted_swap, ref_diag.accepted_swap)
+
+
+@pytest.mark.parametrize("variant", ["tempered, penalty, Figure 2 after the move",
+                                     "paper's sampler, rejection at both boxes",
+                                     "later: mixed proposals, reflection"])
+def test_batched_iterations_give_the_chains_of_one_evaluation_at_a_time(tiny_car, variant):
+    """The in-process evaluator gathers every chain's evaluations of an iteration into one
+    ``kernel_each`` call (``run_block_batched``): plans, replicates, log-rewards and every
+    diagnostic are bit-identical to ``run_block``'s one call per set of replicates."""
+    cfg = tiny_car
+    if variant.startswith("paper"):
+        cfg = replace(cfg, reward=replace(cfg.reward, constraint="reject"),
+                      planner=replace(cfg.planner, same=replace(
+                          cfg.planner.same, sampler="paper", proposal="all", control_box="reject",
+                          step_scaling="constant", estimate="last", step_size=(1.5,))))
+    elif variant.startswith("later"):
+        cfg = replace(cfg, planner=replace(cfg.planner, same=cfg.planner.same_later))
+    problem = CarHorizon(cfg)
+    batched = InProcessEvaluator(problem)
+    assert batched.batches_iterations
+    one_at_a_time = InProcessEvaluator(problem, batch_iterations=False)
+    (a, da), (b, db) = _plan(cfg, batched), _plan(cfg, one_at_a_time)
+    for field in ("u", "x0", "v", "log_reward", "log_lik"):
+        assert np.array_equal(getattr(a, field), getattr(b, field)), field
+    for field in ("log_reward_proposed", "log_reward_chain", "accepted_control",
+                  "accepted_state", "accepted_swap"):
+        assert np.array_equal(getattr(da, field), getattr(db, field), equal_nan=True), field
+    # the second call (replicates replaced by Algorithm 2, re-evaluated under u') is exercised,
+    # and control moves are both accepted and rejected
+    assert da.accepted_state.any() and 0 < da.acceptance_control < 1
 
 
 def test_same_seed_same_plan_and_other_seed_other_plan(tiny_car):

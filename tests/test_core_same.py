@@ -59,7 +59,7 @@ def _iterate(chain, rng, n_iter, proposal_x, proposal_ll, u_low, u_high, step, p
     rho, n = int(chain.rho_cur[0]), chain.u.shape[1]
     walk = ControlWalk(step, u_low, u_high, reflect, False)
     trace = Trace.zeros(1)
-    scratch = Scratch(np.empty(rho), np.empty((n, 1)), np.empty((0, n, 1)))
+    scratch = Scratch.allocate(rho, n, 1, 1, 1)
     for _ in range(n_iter):
         px = proposal_x(rng, rho)[None]
         pv = SV * rng.standard_normal((1, rho, n, 1))
@@ -163,7 +163,7 @@ def test_figure2_statistic_is_taken_under_the_control_after_the_move():
     chain = _single_chain(n, rho, np.zeros((n, 1)), rng.standard_normal((rho, 1)),
                           SV * rng.standard_normal((rho, n, 1)), p)
     walk = ControlWalk(np.full(1, 0.4), np.full(1, -50.0), np.full(1, 50.0), False, True)
-    trace, scratch = Trace.zeros(1), Scratch(np.empty(rho), np.empty((n, 1)), np.empty((0, n, 1)))
+    trace, scratch = Trace.zeros(1), Scratch.allocate(rho, n, 1, 1, 1)
     moved = 0
     for _ in range(200):
         u_before = chain.u[0].copy()

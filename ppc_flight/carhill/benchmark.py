@@ -8,7 +8,10 @@ Measured in one run, so that ratios are meaningful on a noisy shared machine:
   vectorised-numpy implementation;
 * the first horizon (paper schedule, 50000 iterations) and a later horizon (4000 iterations) in
   wall time, and the real-time factor = planning time / control interval (0.1 s), for the paper's
-  exact sampler and for the shipped configuration's samplers.
+  exact sampler and for the shipped configuration's samplers;
+* the shipped configuration's horizons again with one kernel call per set of replicates
+  (``run_block``, the path before batched iterations), alternating with the batched path
+  (``run_block_batched``, the default), and the ratio of the two.
 """
 
 from __future__ import annotations
@@ -100,4 +103,27 @@ def run_benchmark(shipped: CarHillConfig, pool_workers: int = 2, quick: bool = F
                              "realtime_factor_later": t_later / c.model.control_interval_s,
                              "episode_20_steps_s": t_first + 19 * t_later}
     result["horizons"] = horizons
+
+    # 4. batched iterations (the default) vs one kernel call per set of replicates, alternating
+    times = {True: [], False: []}
+    setups = {}
+    for batched in (True, False):
+        ev = InProcessEvaluator(CarHorizon(shipped), batch_iterations=batched)
+        planner, inputs, rng = _planner_setup(shipped, ev)
+        later_planner = SamePlanner(planner.problem, planner.model, shipped.planner.same_later, ev)
+        setups[batched] = planner, later_planner, inputs, rng
+    first = shipped.planner.first_schedule.rho_sequence(shipped.planner.iterations_first)
+    later = shipped.planner.later_schedule.rho_sequence(shipped.planner.iterations_later)
+    for _ in range(1 if quick else 2):
+        for batched, (planner, later_planner, inputs, rng) in setups.items():
+            times[batched].append((
+                _best_time(lambda: planner.plan(*inputs, first, rng), 1),
+                _best_time(lambda: later_planner.plan(*inputs, later, rng), repeat)))
+    best = {k: np.min(np.array(v), axis=0) for k, v in times.items()}
+    result["batched_iterations"] = {
+        "first_horizon_s": {"batched": best[True][0], "one_call_per_set": best[False][0],
+                            "speedup": best[False][0] / best[True][0]},
+        "later_horizon_ms": {"batched": best[True][1] * 1e3,
+                             "one_call_per_set": best[False][1] * 1e3,
+                             "speedup": best[False][1] / best[True][1]}}
     return result

@@ -154,30 +154,54 @@ def log_reward_kernel(x0, v, u, p, memo, out):
     """Horizon log-reward (21): ``out[b] = -sum_t (e_t' Q e_t + bound cost_t)``, ``e_t`` the state
     after interval t minus the goal.  ``x0`` ``(B, 2)``, ``v`` ``(B, N, 1)`` friction coefficients,
     ``u`` ``(N, 1)`` thrust, ``p`` a :class:`CarParams`, ``memo`` unused (``no_memo()``), ``out``
-    ``(B,)``.  Satisfies the core's kernel contract.  The loop over replicates is innermost
-    (structure of arrays); from :data:`SPLIT_LOOPS_FROM` replicates on, the Euler step and the box
-    are separate loops, so that LLVM vectorises the step (:mod:`ppc_flight.util.jit`); below,
-    one loop keeps a replicate's state in registers between the two (the same numbers either way)."""
+    ``(B,)``.  Satisfies the core's kernel contract (:func:`log_rewards` computes it)."""
+    thrust = np.empty((u.shape[0], x0.shape[0]))
+    for t in range(u.shape[0]):
+        thrust[t] = u[t, 0]
+    log_rewards(x0, v, thrust, p, out)
+
+
+@kernel
+def log_reward_each_kernel(x0, v, u, which, p, memo, out):
+    """:func:`log_reward_kernel` with each replicate under its own control trajectory:
+    ``out[b] = log r(c_b, u[which[b]])``, ``u`` ``(K, N, 1)``, ``which`` ``(B,)`` int64 (the
+    core's ``kernel_each`` contract; a row gets the same bits as alone in
+    :func:`log_reward_kernel`)."""
+    thrust = np.empty((u.shape[1], x0.shape[0]))
+    for t in range(u.shape[1]):
+        for b in range(x0.shape[0]):
+            thrust[t, b] = u[which[b], t, 0]
+    log_rewards(x0, v, thrust, p, out)
+
+
+@kernel
+def log_rewards(x0, v, thrust, p, out):
+    """The horizon log-rewards (21) of replicates ``x0`` ``(B, 2)``, ``v`` ``(B, N, 1)`` under
+    the thrusts ``thrust`` ``(N, B)`` [N] (column b: replicate b's control trajectory) into
+    ``out`` ``(B,)``.  The loop over replicates is innermost (structure of arrays); from
+    :data:`SPLIT_LOOPS_FROM` replicates on, the Euler step and the box are separate loops, so that
+    LLVM vectorises the step (:mod:`ppc_flight.util.jit`); below, one loop keeps a replicate's
+    state in registers between the two (the same numbers either way)."""
     gz, gzd, qz, qzd = p.goal_z, p.goal_zdot, p.q_z, p.q_zdot
     n_b = x0.shape[0]
     z, zd = x0[:, Z].copy(), x0[:, ZDOT].copy()
     fric = v[:, :, 0].T.copy()
     total = np.zeros(n_b)
     split = n_b >= SPLIT_LOOPS_FROM
-    for t in range(u.shape[0]):
-        ut = u[t, 0]
+    for t in range(thrust.shape[0]):
+        ut = thrust[t]
         ft = fric[t]
         for _ in range(p.substeps):
             if split:
                 for b in range(n_b):    # no branch on the box here: LLVM vectorises this loop
-                    z[b], zd[b] = euler_step(z[b], zd[b], ut, ft[b], p)
+                    z[b], zd[b] = euler_step(z[b], zd[b], ut[b], ft[b], p)
                 if p.bound_mode != BOUND_NONE:
                     for b in range(n_b):
                         z[b], zd[b], c = bound(z[b], zd[b], p.bound_mode, p)
                         total[b] -= c
             else:
                 for b in range(n_b):
-                    zn, zdn = euler_step(z[b], zd[b], ut, ft[b], p)
+                    zn, zdn = euler_step(z[b], zd[b], ut[b], ft[b], p)
                     z[b], zd[b], c = bound(zn, zdn, p.bound_mode, p)
                     total[b] -= c
         for b in range(n_b):

@@ -84,6 +84,11 @@ class CarHorizon:
         return dynamics.log_reward_kernel
 
     @property
+    def kernel_each(self):
+        """The kernel with a control trajectory per replicate (the core's optional contract)."""
+        return dynamics.log_reward_each_kernel
+
+    @property
     def params(self) -> dynamics.CarParams:
         """The kernel's parameters with the planner's state box (``reward.box``) and its
         treatment (``reward.constraint``)."""

@@ -32,7 +32,8 @@ import numpy as np
 
 from ppc_flight.core import taskboard
 from ppc_flight.core.model import HorizonProblem, no_anticipation
-from ppc_flight.core.same_kernels import Chain, ControlWalk, Draws, Scratch, Trace, run_block
+from ppc_flight.core.same_kernels import (Chain, ControlWalk, Draws, Scratch, Trace, run_block,
+                                         run_block_batched)
 from ppc_flight.errors import ConfigError
 from ppc_flight.util.interrupts import spawning_workers
 
@@ -50,9 +51,13 @@ class InProcessEvaluator:
     ``helper_threads`` (0 to :data:`MAX_HELPER_THREADS`) threads run the problem's
     :class:`~ppc_flight.core.model.Anticipation` helper beside each block, if the problem offers
     one (:attr:`anticipation_depth` > 0 then); the results do not depend on their number.
+    Without helpers, a problem that offers ``kernel_each`` has each iteration's evaluations
+    gathered into one call (:func:`~ppc_flight.core.same_kernels.run_block_batched`;
+    :attr:`batches_iterations`), unless ``batch_iterations`` is False; the results are the same.
     """
 
-    def __init__(self, problem: HorizonProblem, helper_threads: int = 0):
+    def __init__(self, problem: HorizonProblem, helper_threads: int = 0,
+                 batch_iterations: bool = True):
         if isinstance(helper_threads, bool) or not isinstance(helper_threads, (int, np.integer)) \
                 or not 0 <= helper_threads <= MAX_HELPER_THREADS:
             raise ConfigError(f"helper_threads = {helper_threads!r} is out of range: allowed "
@@ -65,6 +70,10 @@ class InProcessEvaluator:
         self.helper_threads = int(helper_threads) if self._anticipation is not None else 0
         #: the most guesses :func:`run_block` hands the anticipation kernel (0: none)
         self.anticipation_depth = self._anticipation.depth if self._anticipation else 0
+        self._kernel_each = getattr(problem, "kernel_each", None)
+        #: whether blocks run as :func:`run_block_batched` (the problem's ``kernel_each``)
+        self.batches_iterations = bool(batch_iterations and self._kernel_each is not None
+                                       and self._anticipation is None)
 
     def evaluate(self, x0, v, u, out) -> None:
         """``out[b] = log r((x0[b], v[b]), u)``."""
@@ -74,6 +83,10 @@ class InProcessEvaluator:
                   scratch: Scratch) -> None:
         """One block of iterations (:func:`~ppc_flight.core.same_kernels.run_block`), compiled,
         with the helper threads running beside it."""
+        if self.batches_iterations:
+            run_block_batched(self.problem.kernel, self._kernel_each, self._params, self._memo,
+                              walk, chain, draws, trace, scratch)
+            return
         if self._anticipation is None:
             run_block(self.problem.kernel, no_anticipation, self._params, self._memo, walk, chain,
                       draws, trace, scratch)
@@ -222,8 +235,9 @@ class PoolEvaluator:
             raise RuntimeError(f"replicate evaluation failed in a worker: {errors[0]}")
         out[:] = a["out"][:n]
 
-    #: the pool runs no helper threads
+    #: the pool runs no helper threads, and evaluates one set of replicates at a time
     anticipation_depth = 0
+    batches_iterations = False
 
     def _as_kernel(self, x0, v, u, params, memo, out) -> None:
         """:meth:`evaluate` with the kernel's signature, for ``run_block.py_func`` (``params`` and

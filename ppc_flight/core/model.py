@@ -23,6 +23,17 @@ writes into ``params``.  ``memo`` is scratch space the kernel may keep results i
 calls the kernel (each evaluator, each pool worker has its own), and a kernel must return exactly
 what it would return with a fresh memo.  A state constraint handled by rejection writes ``-inf``.
 
+A problem may also offer ``kernel_each``, the same log-reward with a control trajectory per
+replicate ::
+
+    kernel_each(x0 (B, nx), v (B, N, nv), u (K, N, nu), which (B,) int64, params, memo, out (B,))
+
+writing ``log r(c_b, u[which[b]])`` into ``out[b]``, each row exactly (bit for bit) what
+``kernel`` gives that row alone under ``u[which[b]]``.  The in-process evaluator then gathers the
+evaluations of a whole SAME iteration, every chain's, into one call
+(:func:`~ppc_flight.core.same_kernels.run_block_batched`): a cheap kernel overlaps or vectorises
+rows that would otherwise be evaluated one short call after another.
+
 A problem whose kernel can use a second core may also offer :meth:`HorizonProblem.anticipation`
 (:class:`Anticipation`): helper threads that compute, into the memo, what the kernel will be
 asked for next (:mod:`ppc_flight.core.taskboard`).
@@ -83,7 +94,8 @@ class HorizonProblem(Protocol):
     def new_memo(self) -> Any:
         """A fresh, empty ``memo`` for the kernel (:func:`no_memo` if it keeps none)."""
 
-    # optional: ``def anticipation(self) -> Anticipation | None`` (module docstring)
+    # optional (module docstring): ``kernel_each``, the kernel with a control trajectory per
+    # replicate; ``def anticipation(self) -> Anticipation | None``
 
 
 class Anticipation(NamedTuple):

@@ -168,6 +168,8 @@ class Evaluator(Protocol):
 
     #: how many guesses of the coming controls the evaluator takes (``Scratch.guesses``; 0: none)
     anticipation_depth: int
+    #: whether it runs :func:`~ppc_flight.core.same_kernels.run_block_batched` (``Scratch.batch``)
+    batches_iterations: bool
 
     def run_block(self, walk: ControlWalk, chain: Chain, draws: Draws, trace: Trace,
                   scratch: Scratch) -> None: ...
@@ -232,9 +234,10 @@ class SamePlanner:
         init_v = p.sample_disturbances(n_chains * capacity, rng).reshape(chain.v.shape)
         init_ll = self.model.log_likelihood(y, init_x.reshape(-1, p.nx)).reshape(chain.lr.shape)
         trace = Trace.zeros(n_iter)
-        depth = getattr(self.evaluator, "anticipation_depth", 0)
-        scratch = Scratch(lr=np.empty(capacity), u=np.empty((p.horizon, p.nu)),
-                          guesses=np.empty((depth, p.horizon, p.nu)))
+        batched = getattr(self.evaluator, "batches_iterations", False)
+        scratch = Scratch.allocate(capacity, p.horizon, p.nx, p.nu, p.nv,
+                                   guesses=getattr(self.evaluator, "anticipation_depth", 0),
+                                   batch_chains=n_chains if batched else 0)
         average = (rho == rho[-1]) if cfg.estimate == "final_mean" else np.zeros(n_iter, np.bool_)
 
         start = 0

@@ -15,7 +15,10 @@ planner's construction.
   compiled helpers below.
 
 Both consume the same pre-drawn numbers and sum replicate log-rewards in the same order, so they
-give bit-identical chains.  ``run_block`` itself is compiled without numba's disk cache: a
+give bit-identical chains.  :func:`run_block_batched` is the compiled variant for a problem with a
+``kernel_each`` (one control trajectory per replicate): it gathers every chain's evaluations of an
+iteration into one call, and takes every decision on the same numbers, so its chains are
+bit-identical too.  ``run_block`` itself is compiled without numba's disk cache: a
 first-class function argument makes its cache key depend on the kernel's address in the process,
 so a cached entry could never be reused and concurrent processes would race on the cache index;
 it is compiled once per process (a few seconds) while every helper and kernel it calls is cached.
@@ -132,14 +135,62 @@ class Trace(NamedTuple):
                    np.zeros(n_iter), np.zeros(n_iter, dtype=np.bool_))
 
 
+class IterationBatch(NamedTuple):
+    """Work space of :func:`run_block_batched`, for K chains of R replicates (M = 2 K R rows).
+
+    The rows of one ``evaluate_each`` call: ``x0`` ``(M, nx)``, ``v`` ``(M, N, nv)``, ``which``
+    ``(M,)`` int64 (the row of ``controls`` each is evaluated under) and ``out`` ``(M,)``;
+    ``controls`` ``(2K, N, nu)``: rows ``0..K-1`` the chains' ``u``, rows ``K..2K-1`` their
+    control proposals ``u'``; ``inside`` ``(K,)`` bool, whether ``u'`` is admissible;
+    ``accepted`` ``(K, R)`` bool, the replicates Algorithm 2 replaced; ``lq`` ``(K, R)`` the
+    replicates' log-rewards under ``u'``; ``fix_chain``, ``fix_replicate`` ``(M,)`` int64, the
+    chain and replicate of each row of the second call.  All sizes 0: not batched.
+    """
+
+    x0: np.ndarray
+    v: np.ndarray
+    which: np.ndarray
+    out: np.ndarray
+    controls: np.ndarray
+    inside: np.ndarray
+    accepted: np.ndarray
+    lq: np.ndarray
+    fix_chain: np.ndarray
+    fix_replicate: np.ndarray
+
+    @classmethod
+    def allocate(cls, chains: int, capacity: int, horizon: int, nx: int, nu: int,
+                 nv: int) -> IterationBatch:
+        """Buffers for ``chains`` chains of up to ``capacity`` replicates (0 chains: none)."""
+        m = 2 * chains * capacity
+        return cls(np.empty((m, nx)), np.empty((m, horizon, nv)), np.empty(m, dtype=np.int64),
+                   np.empty(m), np.empty((2 * chains, horizon, nu)),
+                   np.zeros(chains, dtype=np.bool_), np.zeros((chains, capacity), dtype=np.bool_),
+                   np.empty((chains, capacity)), np.empty(m, dtype=np.int64),
+                   np.empty(m, dtype=np.int64))
+
+
 class Scratch(NamedTuple):
     """Work space of :func:`run_block`: ``lr`` ``(R,)`` log-rewards of proposals, ``u``
     ``(N, nu)`` the proposed control trajectory, ``guesses`` ``(G, N, nu)`` the controls handed
-    to the problem's anticipation kernel (G = 0: none)."""
+    to the problem's anticipation kernel (G = 0: none), ``accepted`` ``(R,)`` bool the replicates
+    an Algorithm-2 move replaced, ``batch`` the :class:`IterationBatch` of
+    :func:`run_block_batched` (empty for :func:`run_block`)."""
 
     lr: np.ndarray
     u: np.ndarray
     guesses: np.ndarray
+    accepted: np.ndarray
+    batch: IterationBatch
+
+    @classmethod
+    def allocate(cls, capacity: int, horizon: int, nx: int, nu: int, nv: int, guesses: int = 0,
+                 batch_chains: int = 0) -> Scratch:
+        """Work space for up to ``capacity`` replicates, ``guesses`` anticipated controls and,
+        for :func:`run_block_batched`, ``batch_chains`` chains (0: :func:`run_block`)."""
+        return cls(np.empty(capacity), np.empty((horizon, nu)), np.empty((guesses, horizon, nu)),
+                   np.zeros(capacity, dtype=np.bool_),
+                   IterationBatch.allocate(batch_chains, capacity, horizon, nx, nu, nv))
 
 
 class AcceptanceBound(NamedTuple):
@@ -182,15 +233,17 @@ def _ordered_sum(a):
 
 
 @kernel
-def state_step(beta, lp, px, pv, pll, log_u, x0, v, lr, ll):
+def state_step(beta, lp, px, pv, pll, log_u, x0, v, lr, ll, accepted):
     """Algorithm 2 for ``rho`` replicates in place: proposal ``(px, pv)`` with log-reward ``lp`` and
-    log-likelihood ``pll`` replaces ``(x0, v, lr, ll)`` row-wise where (17) accepts.
-    Returns the number accepted.  Shapes: ``lp, pll, log_u, lr, ll`` ``(rho,)``,
-    ``px, x0`` ``(rho, nx)``, ``pv, v`` ``(rho, N, nv)``."""
+    log-likelihood ``pll`` replaces ``(x0, v, lr, ll)`` row-wise where (17) accepts, and
+    ``accepted[j]`` says whether row ``j`` was replaced.  Returns the number accepted.  Shapes:
+    ``lp, pll, log_u, lr, ll, accepted`` ``(rho,)``, ``px, x0`` ``(rho, nx)``, ``pv, v``
+    ``(rho, N, nv)``."""
     n = 0
     for j in range(lp.shape[0]):
         log_a = beta * (lp[j] - lr[j]) + (pll[j] - ll[j])
-        if _accept(log_u[j], log_a):
+        accepted[j] = _accept(log_u[j], log_a)
+        if accepted[j]:
             x0[j] = px[j]
             v[j] = pv[j]
             lr[j] = lp[j]
@@ -267,6 +320,50 @@ def _guess_next(u, eps, l, walk, guesses):
     return n
 
 
+@kernel
+def _admit_new_replicates(chain, draws, c, r):
+    """Algorithm 2 line 1 for chain ``c``: the slots from ``rho_cur[c]`` to ``r`` take new
+    replicates from the draws; returns the first new slot (``r``: none).  The caller evaluates
+    their log-rewards."""
+    n0 = chain.rho_cur[c]
+    if r > n0:
+        chain.x0[c, n0:r] = draws.init_x[c, n0:r]
+        chain.v[c, n0:r] = draws.init_v[c, n0:r]
+        chain.ll[c, n0:r] = draws.init_ll[c, n0:r]
+        chain.rho_cur[c] = r
+        return n0
+    return r
+
+
+@kernel
+def _record_cold_chain(trace, l, chain, r, n_accepted, accepted, proposed):
+    """The cold chain's diagnostics of iteration ``l``; ``proposed`` is the Figure-2 statistic
+    under the control before the move."""
+    trace.accepted_state[l] = n_accepted / r
+    trace.accepted_control[l] = accepted
+    trace.chain[l] = _ordered_sum(chain.lr[0, :r]) / r
+    trace.proposed[l] = proposed
+
+
+@kernel
+def _move_control(chain, c, u_new, lq):
+    """Chain ``c`` takes the control ``u_new`` and its replicates' log-rewards ``lq`` under it
+    (an accepted Algorithm-3 move); returns True."""
+    chain.u[c] = u_new
+    chain.lr[c, :lq.shape[0]] = lq
+    return True
+
+
+@kernel
+def _end_iteration(chain, draws, trace, l, r):
+    """The exchange move between tempered chains and the plan's running sum (Algorithm 1)."""
+    if chain.u.shape[0] > 1:
+        trace.accepted_swap[l] = swap_step(chain, draws.swap_pair[l], draws.log_u_swap[l], r)
+    if draws.average[l]:
+        u_sum = chain.u_sum
+        u_sum += chain.u[0]
+
+
 @kernel(cache=False, nogil=True)
 def run_block(evaluate, anticipate, params, memo, walk, chain, draws, trace, scratch):
     """Run SAME iterations ``l = 0..L-1`` of one block (Algorithm 1, lines 3-6) in place.
@@ -281,27 +378,23 @@ def run_block(evaluate, anticipate, params, memo, walk, chain, draws, trace, scr
     :class:`AcceptanceBound`; with ``scratch.guesses`` of size 0 it is never called).
     Released from the GIL, so that helper threads run beside it.
     """
-    u, x0, v, lr, ll, rho_cur = chain.u, chain.x0, chain.v, chain.lr, chain.ll, chain.rho_cur
-    u_sum = chain.u_sum
+    u, x0, v, lr = chain.u, chain.x0, chain.v, chain.lr
     n_chains = u.shape[0]
     for l in range(draws.rho.shape[0]):
         r = draws.rho[l]
         o = draws.offsets[l]
         for c in range(n_chains):
-            n0 = rho_cur[c]
-            if r > n0:
-                x0[c, n0:r] = draws.init_x[c, n0:r]
-                v[c, n0:r] = draws.init_v[c, n0:r]
-                ll[c, n0:r] = draws.init_ll[c, n0:r]
+            n0 = _admit_new_replicates(chain, draws, c, r)
+            if n0 < r:
                 evaluate(x0[c, n0:r], v[c, n0:r], u[c], params, memo, lr[c, n0:r])
-                rho_cur[c] = r
             lp = scratch.lr[:r]
             evaluate(draws.prop_x[c, o:o + r], draws.prop_v[c, o:o + r], u[c], params, memo, lp)
             proposed = _ordered_sum(lp) / r
             n_acc = state_step(chain.betas[c], lp, draws.prop_x[c, o:o + r],
                                draws.prop_v[c, o:o + r], draws.prop_ll[c, o:o + r],
                                draws.log_u_state[c, o:o + r],
-                               x0[c, :r], v[c, :r], lr[c, :r], ll[c, :r])
+                               x0[c, :r], v[c, :r], lr[c, :r], chain.ll[c, :r],
+                               scratch.accepted[:r])
             accepted = False
             if propose_control(u[c], draws.eps[c, l], walk, scratch.u):
                 if n_chains == 1 and scratch.guesses.shape[0] > 0:
@@ -313,19 +406,113 @@ def run_block(evaluate, anticipate, params, memo, walk, chain, draws, trace, scr
                 evaluate(x0[c, :r], v[c, :r], scratch.u, params, memo, lq)
                 if _accept(draws.log_u_control[c, l],
                            control_log_ratio(chain.betas[c], lq, lr[c, :r])):
-                    u[c] = scratch.u
-                    lr[c, :r] = lq
-                    accepted = True
+                    accepted = _move_control(chain, c, scratch.u, lq)
             if c == 0:
-                trace.accepted_state[l] = n_acc / r
-                trace.accepted_control[l] = accepted
-                trace.chain[l] = _ordered_sum(lr[0, :r]) / r
+                _record_cold_chain(trace, l, chain, r, n_acc, accepted, proposed)
                 if accepted and walk.statistic_after_move:  # under u^[l], the new control
                     evaluate(draws.prop_x[0, o:o + r], draws.prop_v[0, o:o + r], u[0], params,
                              memo, scratch.lr[:r])
-                    proposed = _ordered_sum(scratch.lr[:r]) / r
-                trace.proposed[l] = proposed
-        if n_chains > 1:
-            trace.accepted_swap[l] = swap_step(chain, draws.swap_pair[l], draws.log_u_swap[l], r)
-        if draws.average[l]:
-            u_sum += u[0]
+                    trace.proposed[l] = _ordered_sum(scratch.lr[:r]) / r
+        _end_iteration(chain, draws, trace, l, r)
+
+
+@kernel
+def _add_rows(batch, m, x0, v, which):
+    """Rows ``m, m + 1, ...`` of the batch: the replicates ``x0`` ``(n, nx)``, ``v``
+    ``(n, N, nv)`` under control row ``which``; returns the next free row."""
+    for j in range(x0.shape[0]):    # element loops: cheaper than row slices at these sizes
+        for i in range(x0.shape[1]):
+            batch.x0[m, i] = x0[j, i]
+        for t in range(v.shape[1]):
+            for i in range(v.shape[2]):
+                batch.v[m, t, i] = v[j, t, i]
+        batch.which[m] = which
+        m += 1
+    return m
+
+
+@kernel
+def _copy_control(u, out):
+    """``out[...] = u`` for ``(N, nu)`` arrays, element by element."""
+    for t in range(u.shape[0]):
+        for i in range(u.shape[1]):
+            out[t, i] = u[t, i]
+
+
+@kernel(cache=False, nogil=True)
+def run_block_batched(evaluate, evaluate_each, params, memo, walk, chain, draws, trace, scratch):
+    """:func:`run_block` (without anticipation) with the evaluations of one iteration of every
+    chain gathered into one call of the problem's ``evaluate_each(x0, v, controls, which, params,
+    memo, out)`` (:attr:`~ppc_flight.core.model.HorizonProblem.kernel_each`; ``out[b] = log r(c_b,
+    controls[which[b]])``), so that the kernel overlaps or vectorises rows that would otherwise be
+    evaluated one short call after another.
+
+    One call holds, for every chain, the Algorithm-2 proposals under ``u`` and the current
+    replicates under the control proposal ``u'``.  Algorithm 3 evaluates ``u'`` on the replicates
+    *after* the Algorithm-2 move, so a second call re-evaluates under ``u'`` the few replicates that
+    move replaced (none in most iterations once the replicates fit the reward).  Every decision
+    and every diagnostic is then taken exactly as in :func:`run_block`, on the same numbers: a
+    row's log-reward depends on that row alone (the ``kernel_each`` contract), so the chains are
+    bit-identical to :func:`run_block`'s (tested).  ``scratch.batch`` holds the rows.
+    """
+    u, x0, v, lr = chain.u, chain.x0, chain.v, chain.lr
+    batch = scratch.batch
+    n_chains = u.shape[0]
+    for l in range(draws.rho.shape[0]):
+        r = draws.rho[l]
+        o = draws.offsets[l]
+        m = 0
+        for c in range(n_chains):
+            n0 = _admit_new_replicates(chain, draws, c, r)
+            if n0 < r:
+                evaluate(x0[c, n0:r], v[c, n0:r], u[c], params, memo, lr[c, n0:r])
+            _copy_control(u[c], batch.controls[c])
+            batch.inside[c] = propose_control(u[c], draws.eps[c, l], walk,
+                                              batch.controls[n_chains + c])
+            m = _add_rows(batch, m, draws.prop_x[c, o:o + r], draws.prop_v[c, o:o + r], c)
+            if batch.inside[c]:
+                m = _add_rows(batch, m, x0[c, :r], v[c, :r], n_chains + c)
+        evaluate_each(batch.x0[:m], batch.v[:m], batch.controls, batch.which[:m], params, memo,
+                      batch.out[:m])
+        m = 0
+        proposed = 0.0
+        n_acc = 0
+        for c in range(n_chains):    # Algorithm 2, and the Algorithm-3 evaluations it leaves valid
+            lp = batch.out[m:m + r]
+            m += r
+            n_c = state_step(chain.betas[c], lp, draws.prop_x[c, o:o + r],
+                             draws.prop_v[c, o:o + r], draws.prop_ll[c, o:o + r],
+                             draws.log_u_state[c, o:o + r],
+                             x0[c, :r], v[c, :r], lr[c, :r], chain.ll[c, :r],
+                             batch.accepted[c, :r])
+            if c == 0:
+                proposed, n_acc = _ordered_sum(lp) / r, n_c
+            if batch.inside[c]:
+                batch.lq[c, :r] = batch.out[m:m + r]
+                m += r
+        n_fix = 0
+        for c in range(n_chains):    # the replaced replicates under u'
+            if batch.inside[c]:
+                for j in range(r):
+                    if batch.accepted[c, j]:
+                        batch.fix_chain[n_fix], batch.fix_replicate[n_fix] = c, j
+                        n_fix = _add_rows(batch, n_fix, x0[c, j:j + 1], v[c, j:j + 1],
+                                          n_chains + c)
+        if n_fix > 0:
+            evaluate_each(batch.x0[:n_fix], batch.v[:n_fix], batch.controls,
+                          batch.which[:n_fix], params, memo, batch.out[:n_fix])
+            for f in range(n_fix):
+                batch.lq[batch.fix_chain[f], batch.fix_replicate[f]] = batch.out[f]
+        for c in range(n_chains):    # Algorithm 3
+            accepted = False
+            if batch.inside[c] and _accept(draws.log_u_control[c, l],
+                                           control_log_ratio(chain.betas[c], batch.lq[c, :r],
+                                                             lr[c, :r])):
+                accepted = _move_control(chain, c, batch.controls[n_chains + c], batch.lq[c, :r])
+            if c == 0:
+                _record_cold_chain(trace, l, chain, r, n_acc, accepted, proposed)
+                if accepted and walk.statistic_after_move:  # under u^[l], the new control
+                    evaluate(draws.prop_x[0, o:o + r], draws.prop_v[0, o:o + r], u[0], params,
+                             memo, scratch.lr[:r])
+                    trace.proposed[l] = _ordered_sum(scratch.lr[:r]) / r
+        _end_iteration(chain, draws, trace, l, r)
