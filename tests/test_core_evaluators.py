@@ -43,21 +43,26 @@ def test_inprocess_and_pool_evaluators_are_bit_identical(tiny_car):
         assert np.array_equal(diag.accepted_swap, ref_diag.accepted_swap)
 
 
-@pytest.mark.parametrize("variant", ["tempered, penalty, Figure 2 after the move",
-                                     "paper's sampler, rejection at both boxes",
-                                     "later: mixed proposals, reflection"])
+@pytest.mark.parametrize("variant", ["penalty, reflection, Figure 2 after the move",
+                                     "rejection at both boxes, all controls, constant step",
+                                     "mixed proposals, Figure 2 before the move",
+                                     "the later horizons' sampler: one chain"])
 def test_batched_iterations_give_the_chains_of_one_evaluation_at_a_time(tiny_car, variant):
     """The in-process evaluator gathers every chain's evaluations of an iteration into one
     ``kernel_each`` call (``run_block_batched``): plans, replicates, log-rewards and every
     diagnostic are bit-identical to ``run_block``'s one call per set of replicates."""
-    cfg = tiny_car
-    if variant.startswith("paper"):
-        cfg = replace(cfg, reward=replace(cfg.reward, constraint="reject"),
-                      planner=replace(cfg.planner, same=replace(
-                          cfg.planner.same, sampler="paper", proposal="all", control_box="reject",
-                          step_scaling="constant", estimate="last", step_size=(1.5,))))
-    elif variant.startswith("later"):
-        cfg = replace(cfg, planner=replace(cfg.planner, same=cfg.planner.same_later))
+    same = tiny_car.planner.same
+    reward = tiny_car.reward
+    if variant.startswith("rejection"):
+        reward = replace(reward, constraint="reject")
+        same = replace(same, proposal="all", control_box="reject", step_scaling="constant",
+                       estimate="last", step_size=(1.5,))
+    elif variant.startswith("mixed"):
+        same = replace(same, proposal="mixed", step_scaling="constant",
+                       figure2_statistic="previous")
+    elif variant.startswith("the later"):
+        same = tiny_car.planner.same_later
+    cfg = replace(tiny_car, reward=reward, planner=replace(tiny_car.planner, same=same))
     problem = CarHorizon(cfg)
     batched = InProcessEvaluator(problem)
     assert batched.batches_iterations
@@ -71,6 +76,7 @@ def test_batched_iterations_give_the_chains_of_one_evaluation_at_a_time(tiny_car
     # the second call (replicates replaced by Algorithm 2, re-evaluated under u') is exercised,
     # and control moves are both accepted and rejected
     assert da.accepted_state.any() and 0 < da.acceptance_control < 1
+    assert (da.tempered_iterations > 0) == (same.sampler == "tempered")
 
 
 def test_same_seed_same_plan_and_other_seed_other_plan(tiny_car):

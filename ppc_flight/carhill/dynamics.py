@@ -174,7 +174,7 @@ def log_reward_each_kernel(x0, v, u, which, p, memo, out):
     log_rewards(x0, v, thrust, p, out)
 
 
-@kernel
+@kernel(inline="always")
 def log_rewards(x0, v, thrust, p, out):
     """The horizon log-rewards (21) of replicates ``x0`` ``(B, 2)``, ``v`` ``(B, N, 1)`` under
     the thrusts ``thrust`` ``(N, B)`` [N] (column b: replicate b's control trajectory) into

@@ -51,8 +51,8 @@ class InProcessEvaluator:
     ``helper_threads`` (0 to :data:`MAX_HELPER_THREADS`) threads run the problem's
     :class:`~ppc_flight.core.model.Anticipation` helper beside each block, if the problem offers
     one (:attr:`anticipation_depth` > 0 then); the results do not depend on their number.
-    Without helpers, a problem that offers ``kernel_each`` has each iteration's evaluations
-    gathered into one call (:func:`~ppc_flight.core.same_kernels.run_block_batched`;
+    Without helpers, a problem that offers ``kernel_each`` has the evaluations of each iteration,
+    of every chain, gathered into one call (:func:`~ppc_flight.core.same_kernels.run_block_batched`;
     :attr:`batches_iterations`), unless ``batch_iterations`` is False; the results are the same.
     """
 

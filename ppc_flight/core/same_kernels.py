@@ -320,50 +320,6 @@ def _guess_next(u, eps, l, walk, guesses):
     return n
 
 
-@kernel
-def _admit_new_replicates(chain, draws, c, r):
-    """Algorithm 2 line 1 for chain ``c``: the slots from ``rho_cur[c]`` to ``r`` take new
-    replicates from the draws; returns the first new slot (``r``: none).  The caller evaluates
-    their log-rewards."""
-    n0 = chain.rho_cur[c]
-    if r > n0:
-        chain.x0[c, n0:r] = draws.init_x[c, n0:r]
-        chain.v[c, n0:r] = draws.init_v[c, n0:r]
-        chain.ll[c, n0:r] = draws.init_ll[c, n0:r]
-        chain.rho_cur[c] = r
-        return n0
-    return r
-
-
-@kernel
-def _record_cold_chain(trace, l, chain, r, n_accepted, accepted, proposed):
-    """The cold chain's diagnostics of iteration ``l``; ``proposed`` is the Figure-2 statistic
-    under the control before the move."""
-    trace.accepted_state[l] = n_accepted / r
-    trace.accepted_control[l] = accepted
-    trace.chain[l] = _ordered_sum(chain.lr[0, :r]) / r
-    trace.proposed[l] = proposed
-
-
-@kernel
-def _move_control(chain, c, u_new, lq):
-    """Chain ``c`` takes the control ``u_new`` and its replicates' log-rewards ``lq`` under it
-    (an accepted Algorithm-3 move); returns True."""
-    chain.u[c] = u_new
-    chain.lr[c, :lq.shape[0]] = lq
-    return True
-
-
-@kernel
-def _end_iteration(chain, draws, trace, l, r):
-    """The exchange move between tempered chains and the plan's running sum (Algorithm 1)."""
-    if chain.u.shape[0] > 1:
-        trace.accepted_swap[l] = swap_step(chain, draws.swap_pair[l], draws.log_u_swap[l], r)
-    if draws.average[l]:
-        u_sum = chain.u_sum
-        u_sum += chain.u[0]
-
-
 @kernel(cache=False, nogil=True)
 def run_block(evaluate, anticipate, params, memo, walk, chain, draws, trace, scratch):
     """Run SAME iterations ``l = 0..L-1`` of one block (Algorithm 1, lines 3-6) in place.
@@ -378,22 +334,27 @@ def run_block(evaluate, anticipate, params, memo, walk, chain, draws, trace, scr
     :class:`AcceptanceBound`; with ``scratch.guesses`` of size 0 it is never called).
     Released from the GIL, so that helper threads run beside it.
     """
-    u, x0, v, lr = chain.u, chain.x0, chain.v, chain.lr
+    u, x0, v, lr, ll, rho_cur = chain.u, chain.x0, chain.v, chain.lr, chain.ll, chain.rho_cur
+    u_sum = chain.u_sum
     n_chains = u.shape[0]
     for l in range(draws.rho.shape[0]):
         r = draws.rho[l]
         o = draws.offsets[l]
         for c in range(n_chains):
-            n0 = _admit_new_replicates(chain, draws, c, r)
-            if n0 < r:
+            n0 = rho_cur[c]
+            if r > n0:
+                x0[c, n0:r] = draws.init_x[c, n0:r]
+                v[c, n0:r] = draws.init_v[c, n0:r]
+                ll[c, n0:r] = draws.init_ll[c, n0:r]
                 evaluate(x0[c, n0:r], v[c, n0:r], u[c], params, memo, lr[c, n0:r])
+                rho_cur[c] = r
             lp = scratch.lr[:r]
             evaluate(draws.prop_x[c, o:o + r], draws.prop_v[c, o:o + r], u[c], params, memo, lp)
             proposed = _ordered_sum(lp) / r
             n_acc = state_step(chain.betas[c], lp, draws.prop_x[c, o:o + r],
                                draws.prop_v[c, o:o + r], draws.prop_ll[c, o:o + r],
                                draws.log_u_state[c, o:o + r],
-                               x0[c, :r], v[c, :r], lr[c, :r], chain.ll[c, :r],
+                               x0[c, :r], v[c, :r], lr[c, :r], ll[c, :r],
                                scratch.accepted[:r])
             accepted = False
             if propose_control(u[c], draws.eps[c, l], walk, scratch.u):
@@ -406,32 +367,42 @@ def run_block(evaluate, anticipate, params, memo, walk, chain, draws, trace, scr
                 evaluate(x0[c, :r], v[c, :r], scratch.u, params, memo, lq)
                 if _accept(draws.log_u_control[c, l],
                            control_log_ratio(chain.betas[c], lq, lr[c, :r])):
-                    accepted = _move_control(chain, c, scratch.u, lq)
+                    u[c] = scratch.u
+                    lr[c, :r] = lq
+                    accepted = True
             if c == 0:
-                _record_cold_chain(trace, l, chain, r, n_acc, accepted, proposed)
+                trace.accepted_state[l] = n_acc / r
+                trace.accepted_control[l] = accepted
+                trace.chain[l] = _ordered_sum(lr[0, :r]) / r
                 if accepted and walk.statistic_after_move:  # under u^[l], the new control
                     evaluate(draws.prop_x[0, o:o + r], draws.prop_v[0, o:o + r], u[0], params,
                              memo, scratch.lr[:r])
-                    trace.proposed[l] = _ordered_sum(scratch.lr[:r]) / r
-        _end_iteration(chain, draws, trace, l, r)
+                    proposed = _ordered_sum(scratch.lr[:r]) / r
+                trace.proposed[l] = proposed
+        if n_chains > 1:
+            trace.accepted_swap[l] = swap_step(chain, draws.swap_pair[l], draws.log_u_swap[l], r)
+        if draws.average[l]:
+            u_sum += u[0]
 
 
-@kernel
-def _add_rows(batch, m, x0, v, which):
-    """Rows ``m, m + 1, ...`` of the batch: the replicates ``x0`` ``(n, nx)``, ``v``
-    ``(n, N, nv)`` under control row ``which``; returns the next free row."""
+@kernel(inline="always")
+def _add_rows(rows_x0, rows_v, rows_which, m, x0, v, which):
+    """Rows ``m, m + 1, ...`` of a batch (``rows_*``, :class:`IterationBatch`): the replicates
+    ``x0`` ``(n, nx)``, ``v`` ``(n, N, nv)`` under control row ``which``; returns the next free
+    row.  (Arrays, not the batch itself, are passed to these helpers: numba counts a reference
+    for every array of a structure handed to a function, which costs more than the copy.)"""
     for j in range(x0.shape[0]):    # element loops: cheaper than row slices at these sizes
         for i in range(x0.shape[1]):
-            batch.x0[m, i] = x0[j, i]
+            rows_x0[m, i] = x0[j, i]
         for t in range(v.shape[1]):
             for i in range(v.shape[2]):
-                batch.v[m, t, i] = v[j, t, i]
-        batch.which[m] = which
+                rows_v[m, t, i] = v[j, t, i]
+        rows_which[m] = which
         m += 1
     return m
 
 
-@kernel
+@kernel(inline="always")
 def _copy_control(u, out):
     """``out[...] = u`` for ``(N, nu)`` arrays, element by element."""
     for t in range(u.shape[0]):
@@ -455,64 +426,77 @@ def run_block_batched(evaluate, evaluate_each, params, memo, walk, chain, draws,
     row's log-reward depends on that row alone (the ``kernel_each`` contract), so the chains are
     bit-identical to :func:`run_block`'s (tested).  ``scratch.batch`` holds the rows.
     """
-    u, x0, v, lr = chain.u, chain.x0, chain.v, chain.lr
-    batch = scratch.batch
+    u, x0, v, lr, ll, rho_cur = chain.u, chain.x0, chain.v, chain.lr, chain.ll, chain.rho_cur
+    betas, u_sum = chain.betas, chain.u_sum
+    b = scratch.batch
+    rows_x0, rows_v, rows_which, rows_out = b.x0, b.v, b.which, b.out
+    controls, inside, replaced, lq = b.controls, b.inside, b.accepted, b.lq
+    fix_chain, fix_replicate = b.fix_chain, b.fix_replicate
     n_chains = u.shape[0]
     for l in range(draws.rho.shape[0]):
         r = draws.rho[l]
         o = draws.offsets[l]
         m = 0
         for c in range(n_chains):
-            n0 = _admit_new_replicates(chain, draws, c, r)
-            if n0 < r:
+            n0 = rho_cur[c]
+            if r > n0:
+                x0[c, n0:r] = draws.init_x[c, n0:r]
+                v[c, n0:r] = draws.init_v[c, n0:r]
+                ll[c, n0:r] = draws.init_ll[c, n0:r]
                 evaluate(x0[c, n0:r], v[c, n0:r], u[c], params, memo, lr[c, n0:r])
-            _copy_control(u[c], batch.controls[c])
-            batch.inside[c] = propose_control(u[c], draws.eps[c, l], walk,
-                                              batch.controls[n_chains + c])
-            m = _add_rows(batch, m, draws.prop_x[c, o:o + r], draws.prop_v[c, o:o + r], c)
-            if batch.inside[c]:
-                m = _add_rows(batch, m, x0[c, :r], v[c, :r], n_chains + c)
-        evaluate_each(batch.x0[:m], batch.v[:m], batch.controls, batch.which[:m], params, memo,
-                      batch.out[:m])
+                rho_cur[c] = r
+            _copy_control(u[c], controls[c])
+            inside[c] = propose_control(u[c], draws.eps[c, l], walk, controls[n_chains + c])
+            m = _add_rows(rows_x0, rows_v, rows_which, m, draws.prop_x[c, o:o + r],
+                          draws.prop_v[c, o:o + r], c)
+            if inside[c]:
+                m = _add_rows(rows_x0, rows_v, rows_which, m, x0[c, :r], v[c, :r], n_chains + c)
+        evaluate_each(rows_x0[:m], rows_v[:m], controls, rows_which[:m], params, memo,
+                      rows_out[:m])
         m = 0
         proposed = 0.0
         n_acc = 0
         for c in range(n_chains):    # Algorithm 2, and the Algorithm-3 evaluations it leaves valid
-            lp = batch.out[m:m + r]
+            lp = rows_out[m:m + r]
             m += r
-            n_c = state_step(chain.betas[c], lp, draws.prop_x[c, o:o + r],
-                             draws.prop_v[c, o:o + r], draws.prop_ll[c, o:o + r],
-                             draws.log_u_state[c, o:o + r],
-                             x0[c, :r], v[c, :r], lr[c, :r], chain.ll[c, :r],
-                             batch.accepted[c, :r])
+            n_c = state_step(betas[c], lp, draws.prop_x[c, o:o + r], draws.prop_v[c, o:o + r],
+                             draws.prop_ll[c, o:o + r], draws.log_u_state[c, o:o + r],
+                             x0[c, :r], v[c, :r], lr[c, :r], ll[c, :r], replaced[c, :r])
             if c == 0:
                 proposed, n_acc = _ordered_sum(lp) / r, n_c
-            if batch.inside[c]:
-                batch.lq[c, :r] = batch.out[m:m + r]
+            if inside[c]:
+                lq[c, :r] = rows_out[m:m + r]
                 m += r
         n_fix = 0
         for c in range(n_chains):    # the replaced replicates under u'
-            if batch.inside[c]:
+            if inside[c]:
                 for j in range(r):
-                    if batch.accepted[c, j]:
-                        batch.fix_chain[n_fix], batch.fix_replicate[n_fix] = c, j
-                        n_fix = _add_rows(batch, n_fix, x0[c, j:j + 1], v[c, j:j + 1],
-                                          n_chains + c)
+                    if replaced[c, j]:
+                        fix_chain[n_fix], fix_replicate[n_fix] = c, j
+                        n_fix = _add_rows(rows_x0, rows_v, rows_which, n_fix, x0[c, j:j + 1],
+                                          v[c, j:j + 1], n_chains + c)
         if n_fix > 0:
-            evaluate_each(batch.x0[:n_fix], batch.v[:n_fix], batch.controls,
-                          batch.which[:n_fix], params, memo, batch.out[:n_fix])
+            evaluate_each(rows_x0[:n_fix], rows_v[:n_fix], controls, rows_which[:n_fix], params,
+                          memo, rows_out[:n_fix])
             for f in range(n_fix):
-                batch.lq[batch.fix_chain[f], batch.fix_replicate[f]] = batch.out[f]
-        for c in range(n_chains):    # Algorithm 3
+                lq[fix_chain[f], fix_replicate[f]] = rows_out[f]
+        for c in range(n_chains):    # Algorithm 3 and the cold chain's diagnostics
             accepted = False
-            if batch.inside[c] and _accept(draws.log_u_control[c, l],
-                                           control_log_ratio(chain.betas[c], batch.lq[c, :r],
-                                                             lr[c, :r])):
-                accepted = _move_control(chain, c, batch.controls[n_chains + c], batch.lq[c, :r])
+            if inside[c] and _accept(draws.log_u_control[c, l],
+                                     control_log_ratio(betas[c], lq[c, :r], lr[c, :r])):
+                u[c] = controls[n_chains + c]
+                lr[c, :r] = lq[c, :r]
+                accepted = True
             if c == 0:
-                _record_cold_chain(trace, l, chain, r, n_acc, accepted, proposed)
+                trace.accepted_state[l] = n_acc / r
+                trace.accepted_control[l] = accepted
+                trace.chain[l] = _ordered_sum(lr[0, :r]) / r
                 if accepted and walk.statistic_after_move:  # under u^[l], the new control
                     evaluate(draws.prop_x[0, o:o + r], draws.prop_v[0, o:o + r], u[0], params,
                              memo, scratch.lr[:r])
-                    trace.proposed[l] = _ordered_sum(scratch.lr[:r]) / r
-        _end_iteration(chain, draws, trace, l, r)
+                    proposed = _ordered_sum(scratch.lr[:r]) / r
+                trace.proposed[l] = proposed
+        if n_chains > 1:
+            trace.accepted_swap[l] = swap_step(chain, draws.swap_pair[l], draws.log_u_swap[l], r)
+        if draws.average[l]:
+            u_sum += u[0]
