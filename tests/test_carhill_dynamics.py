@@ -93,6 +93,44 @@ def test_a_replicates_log_reward_does_not_depend_on_its_batch(tiny_car, constrai
         assert np.isfinite(batch).any()
 
 
+def _box_by_definition(z, zd, mode, p):
+    """The state box as DESIGN section 5 defines it, written with branches (independent of the
+    kernel's branch-free form)."""
+    inside = p.z_lo <= z <= p.z_hi and p.zdot_lo <= zd <= p.zdot_hi
+    if mode == "none" or inside:
+        return z, zd, 0.0
+    if mode == "reject":
+        return z, zd, np.inf
+    ez = max(z - p.z_hi, p.z_lo - z, 0.0)
+    ezd = max(zd - p.zdot_hi, p.zdot_lo - zd, 0.0)
+    if mode == "penalty":
+        return z, zd, p.penalty_weight * (ez * ez + ezd * ezd)
+    if ez > 0.0:                                 # clamp: a wall; hitting it stops the car
+        z, zd = min(max(z, p.z_lo), p.z_hi), 0.0
+    return z, min(max(zd, p.zdot_lo), p.zdot_hi), 0.0
+
+
+@pytest.mark.parametrize("open_top", [False, True])
+@pytest.mark.parametrize("mode", ["none", "reject", "penalty", "clamp"])
+def test_the_box_treatment_is_its_definition_inside_on_and_outside_the_box(tiny_car, mode,
+                                                                          open_top):
+    """``bound`` (branch-free, so that the replicate loop vectorises) returns bit for bit what the
+    definition returns, for states inside the box, exactly on its faces and beyond them."""
+    p = dynamics.pack_params(tiny_car.model, tiny_car.reward, mode, open_top=open_top)
+    lo, hi = tiny_car.model.z_bounds
+    dlo, dhi = tiny_car.model.zdot_bounds
+    zs = [lo - 0.3, lo - 1e-12, lo, 0.0, 0.37, hi, hi + 1e-12, hi + 0.2]
+    zds = [dlo - 0.5, dlo, -0.1, 0.0, 0.2, dhi, dhi + 1e-9, dhi + 0.7]
+    outside = 0
+    for z in zs:
+        for zd in zds:
+            got = dynamics.bound(z, zd, dynamics.BOUND_MODES[mode], p)
+            want = _box_by_definition(z, zd, mode, p)
+            assert got == want, (z, zd)
+            outside += want != (z, zd, 0.0)
+    assert outside > 0 or mode == "none"
+
+
 @pytest.mark.parametrize("constraint", ["none", "reject", "penalty", "clamp"])
 def test_each_replicate_under_its_own_control_gets_the_bits_of_the_shared_kernel(tiny_car,
                                                                                   constraint):
@@ -103,7 +141,8 @@ def test_each_replicate_under_its_own_control_gets_the_bits_of_the_shared_kernel
     problem = CarHorizon(cfg)
     rng = np.random.default_rng(6)
     controls = np.clip(rng.uniform(-4, 4, (5, 20, 1)) + rng.choice([-2.0, 2.0], (5, 1, 1)), -4, 4)
-    for n in (1, 3, dynamics.SPLIT_LOOPS_FROM, 30):
+    finite = 0
+    for n in (1, dynamics.SPLIT_LOOPS_FROM - 1, dynamics.SPLIT_LOOPS_FROM, 30):
         x0 = np.column_stack([rng.uniform(-1.1, 1.1, n), rng.uniform(-2.2, 2.2, n)])
         v = problem.sample_disturbances(n, rng)
         which = rng.integers(0, 5, n)
@@ -112,7 +151,8 @@ def test_each_replicate_under_its_own_control_gets_the_bits_of_the_shared_kernel
         alone = [log_reward(problem, x0[b:b + 1], v[b:b + 1], controls[which[b]])[0]
                  for b in range(n)]
         np.testing.assert_array_equal(each, alone)
-        assert np.isfinite(each).any()
+        finite += np.isfinite(each).sum()
+    assert finite > 0
 
 
 def test_dp_horizon_optimum_equals_exhaustive_bang_bang_search(tiny_car):

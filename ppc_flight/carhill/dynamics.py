@@ -116,20 +116,18 @@ def euler_step(z, zd, u, fric, p):
 def bound(z, zd, mode, p):
     """The state box of ``p`` after a step, treated per ``mode`` (``BOUND_*``): returns
     ``(z, zd, cost)``, cost ``inf`` if rejected, the penalty, or 0; clamping moves the state back
-    into the box."""
-    zlo, zhi, zdlo, zdhi = p.z_lo, p.z_hi, p.zdot_lo, p.zdot_hi
-    if mode == BOUND_NONE or (zlo <= z <= zhi and zdlo <= zd <= zdhi):
-        return z, zd, 0.0
-    ez = max(z - zhi, zlo - z, 0.0)
-    ezd = max(zd - zdhi, zdlo - zd, 0.0)
-    if mode == BOUND_REJECT:
-        return z, zd, np.inf
-    if mode == BOUND_PENALTY:
-        return z, zd, p.penalty_weight * (ez * ez + ezd * ezd)
-    if ez > 0.0:
-        z = min(max(z, zlo), zhi)
-        zd = 0.0
-    return z, min(max(zd, zdlo), zdhi), 0.0
+    into the box (a position excursion also stops the car).  Every treatment is computed and one
+    selected, without branches (the excursions are 0 inside the box, where each treatment leaves
+    the state as it is), so that a loop over replicates vectorises."""
+    ez = max(z - p.z_hi, p.z_lo - z, 0.0)
+    ezd = max(zd - p.zdot_hi, p.zdot_lo - zd, 0.0)
+    penalty = p.penalty_weight * (ez * ez + ezd * ezd)
+    rejection = np.inf if (ez > 0.0) | (ezd > 0.0) else 0.0
+    cost = penalty if mode == BOUND_PENALTY else (rejection if mode == BOUND_REJECT else 0.0)
+    clamp = mode == BOUND_CLAMP
+    zd_stopped = 0.0 if ez > 0.0 else zd
+    return (min(max(z, p.z_lo), p.z_hi) if clamp else z,
+            min(max(zd_stopped, p.zdot_lo), p.zdot_hi) if clamp else zd, cost)
 
 
 @kernel
@@ -144,9 +142,10 @@ def interval(z, zd, u, fric, p):
     return z, zd, cost
 
 
-#: from how many replicates :func:`log_reward_kernel` vectorises its Euler step (measured per call,
-#: hard config: 1 replicate 2.3 us fused vs 2.7 us split, 5 equal, 10 9.6 vs 6.8 us, 40 38 vs 21 us)
-SPLIT_LOOPS_FROM = 5
+#: from how many replicates :func:`log_rewards` vectorises its Euler step (measured per call, hard
+#: config, 2026-12-17: 1 replicate 2.8 us fused vs 3.0 split, 2: 3.1-3.7 vs 3.5-4.2, 3: 4.3-4.4
+#: vs 3.8-3.9, 10: 7.4-7.5 vs 6.4-6.7, 40: 21.2-21.6 vs 17.5-17.9 us)
+SPLIT_LOOPS_FROM = 3
 
 
 @kernel

@@ -447,12 +447,18 @@ def run_block_batched(evaluate, evaluate_each, params, memo, walk, chain, draws,
                 rho_cur[c] = r
             _copy_control(u[c], controls[c])
             inside[c] = propose_control(u[c], draws.eps[c, l], walk, controls[n_chains + c])
-            m = _add_rows(rows_x0, rows_v, rows_which, m, draws.prop_x[c, o:o + r],
-                          draws.prop_v[c, o:o + r], c)
-            if inside[c]:
-                m = _add_rows(rows_x0, rows_v, rows_which, m, x0[c, :r], v[c, :r], n_chains + c)
-        evaluate_each(rows_x0[:m], rows_v[:m], controls, rows_which[:m], params, memo,
-                      rows_out[:m])
+        if n_chains == 1 and not inside[0]:    # nothing to gather: the proposals alone
+            evaluate(draws.prop_x[0, o:o + r], draws.prop_v[0, o:o + r], u[0], params, memo,
+                     rows_out[:r])
+        else:
+            for c in range(n_chains):
+                m = _add_rows(rows_x0, rows_v, rows_which, m, draws.prop_x[c, o:o + r],
+                              draws.prop_v[c, o:o + r], c)
+                if inside[c]:
+                    m = _add_rows(rows_x0, rows_v, rows_which, m, x0[c, :r], v[c, :r],
+                                  n_chains + c)
+            evaluate_each(rows_x0[:m], rows_v[:m], controls, rows_which[:m], params, memo,
+                          rows_out[:m])
         m = 0
         proposed = 0.0
         n_acc = 0
