@@ -142,7 +142,7 @@ class IterationBatch(NamedTuple):
     ``(M,)`` int64 (the row of ``controls`` each is evaluated under) and ``out`` ``(M,)``;
     ``controls`` ``(2K, N, nu)``: rows ``0..K-1`` the chains' ``u``, rows ``K..2K-1`` their
     control proposals ``u'``; ``inside`` ``(K,)`` bool, whether ``u'`` is admissible;
-    ``accepted`` ``(K, R)`` bool, the replicates Algorithm 2 replaced; ``lq`` ``(K, R)`` the
+    ``replaced`` ``(K, R)`` bool, the replicates Algorithm 2 replaced; ``lq`` ``(K, R)`` the
     replicates' log-rewards under ``u'``; ``fix_chain``, ``fix_replicate`` ``(M,)`` int64, the
     chain and replicate of each row of the second call.  All sizes 0: not batched.
     """
@@ -153,7 +153,7 @@ class IterationBatch(NamedTuple):
     out: np.ndarray
     controls: np.ndarray
     inside: np.ndarray
-    accepted: np.ndarray
+    replaced: np.ndarray
     lq: np.ndarray
     fix_chain: np.ndarray
     fix_replicate: np.ndarray
@@ -173,14 +173,14 @@ class IterationBatch(NamedTuple):
 class Scratch(NamedTuple):
     """Work space of :func:`run_block`: ``lr`` ``(R,)`` log-rewards of proposals, ``u``
     ``(N, nu)`` the proposed control trajectory, ``guesses`` ``(G, N, nu)`` the controls handed
-    to the problem's anticipation kernel (G = 0: none), ``accepted`` ``(R,)`` bool the replicates
+    to the problem's anticipation kernel (G = 0: none), ``replaced`` ``(R,)`` bool the replicates
     an Algorithm-2 move replaced, ``batch`` the :class:`IterationBatch` of
     :func:`run_block_batched` (empty for :func:`run_block`)."""
 
     lr: np.ndarray
     u: np.ndarray
     guesses: np.ndarray
-    accepted: np.ndarray
+    replaced: np.ndarray
     batch: IterationBatch
 
     @classmethod
@@ -233,17 +233,17 @@ def _ordered_sum(a):
 
 
 @kernel
-def state_step(beta, lp, px, pv, pll, log_u, x0, v, lr, ll, accepted):
+def state_step(beta, lp, px, pv, pll, log_u, x0, v, lr, ll, replaced):
     """Algorithm 2 for ``rho`` replicates in place: proposal ``(px, pv)`` with log-reward ``lp`` and
     log-likelihood ``pll`` replaces ``(x0, v, lr, ll)`` row-wise where (17) accepts, and
-    ``accepted[j]`` says whether row ``j`` was replaced.  Returns the number accepted.  Shapes:
-    ``lp, pll, log_u, lr, ll, accepted`` ``(rho,)``, ``px, x0`` ``(rho, nx)``, ``pv, v``
+    ``replaced[j]`` says whether row ``j`` was replaced.  Returns the number accepted.  Shapes:
+    ``lp, pll, log_u, lr, ll, replaced`` ``(rho,)``, ``px, x0`` ``(rho, nx)``, ``pv, v``
     ``(rho, N, nv)``."""
     n = 0
     for j in range(lp.shape[0]):
         log_a = beta * (lp[j] - lr[j]) + (pll[j] - ll[j])
-        accepted[j] = _accept(log_u[j], log_a)
-        if accepted[j]:
+        replaced[j] = _accept(log_u[j], log_a)
+        if replaced[j]:
             x0[j] = px[j]
             v[j] = pv[j]
             lr[j] = lp[j]
@@ -355,7 +355,7 @@ def run_block(evaluate, anticipate, params, memo, walk, chain, draws, trace, scr
                                draws.prop_v[c, o:o + r], draws.prop_ll[c, o:o + r],
                                draws.log_u_state[c, o:o + r],
                                x0[c, :r], v[c, :r], lr[c, :r], ll[c, :r],
-                               scratch.accepted[:r])
+                               scratch.replaced[:r])
             accepted = False
             if propose_control(u[c], draws.eps[c, l], walk, scratch.u):
                 if n_chains == 1 and scratch.guesses.shape[0] > 0:
@@ -430,13 +430,12 @@ def run_block_batched(evaluate, evaluate_each, params, memo, walk, chain, draws,
     betas, u_sum = chain.betas, chain.u_sum
     b = scratch.batch
     rows_x0, rows_v, rows_which, rows_out = b.x0, b.v, b.which, b.out
-    controls, inside, replaced, lq = b.controls, b.inside, b.accepted, b.lq
+    controls, inside, replaced, lq = b.controls, b.inside, b.replaced, b.lq
     fix_chain, fix_replicate = b.fix_chain, b.fix_replicate
     n_chains = u.shape[0]
     for l in range(draws.rho.shape[0]):
         r = draws.rho[l]
         o = draws.offsets[l]
-        m = 0
         for c in range(n_chains):
             n0 = rho_cur[c]
             if r > n0:
@@ -445,13 +444,14 @@ def run_block_batched(evaluate, evaluate_each, params, memo, walk, chain, draws,
                 ll[c, n0:r] = draws.init_ll[c, n0:r]
                 evaluate(x0[c, n0:r], v[c, n0:r], u[c], params, memo, lr[c, n0:r])
                 rho_cur[c] = r
-            _copy_control(u[c], controls[c])
             inside[c] = propose_control(u[c], draws.eps[c, l], walk, controls[n_chains + c])
         if n_chains == 1 and not inside[0]:    # nothing to gather: the proposals alone
             evaluate(draws.prop_x[0, o:o + r], draws.prop_v[0, o:o + r], u[0], params, memo,
                      rows_out[:r])
         else:
+            m = 0
             for c in range(n_chains):
+                _copy_control(u[c], controls[c])
                 m = _add_rows(rows_x0, rows_v, rows_which, m, draws.prop_x[c, o:o + r],
                               draws.prop_v[c, o:o + r], c)
                 if inside[c]:
