@@ -7,8 +7,8 @@ approximation.  Writes ``DIR/bench_f16_planner.json``; all ratios come from one 
 
 ``realtime`` (issue 11): for each configuration of :data:`REALTIME_CONFIGS` the per-horizon time,
 its speed-up over the baseline and its realtime factor (horizon time / 0.32 s control interval),
-the log-reward the plan reaches (scored by the reference model) and the chain's log-reward at
-each quarter of the iterations.
+the log-reward the plan reaches (scored by the reference model; mean over 3 seeds) and the
+chain's log-reward at each quarter of the iterations.
 
 Setting: the Jacksboro default route, the aircraft trimmed at 600 km/h on the reference start
 (the planner model's own trim), the shipped configuration; one "later" horizon = ``--iterations``
@@ -98,21 +98,26 @@ def _plan(problem, x0, u_trim, evaluator, rho, seed=0):
 #: the real-time configurations (issue 11), each a set of ``model`` fields over the shipped ones
 #: and the evaluator's helper threads; the first is the baseline of the speed-up ratios
 REALTIME_CONFIGS = {
-    "baseline": ({"reuse_prefix": False, "dt_s": 0.02}, 0),
-    "prefix_reuse": ({"reuse_prefix": True, "dt_s": 0.02}, 0),
-    "prefix_reuse_helper_thread": ({"reuse_prefix": True, "dt_s": 0.02}, 1),
-    "prefix_reuse_rk4_0.04s": ({"reuse_prefix": True, "dt_s": 0.04}, 0),
+    "baseline": ({"reuse_prefix": False, "dt_s": 0.02, "far_dt_s": 0.0}, 0),
+    "prefix_reuse": ({"reuse_prefix": True, "dt_s": 0.02, "far_dt_s": 0.0}, 0),
+    "prefix_reuse_helper_thread": ({"reuse_prefix": True, "dt_s": 0.02, "far_dt_s": 0.0}, 1),  # shipped
+    "prefix_reuse_rk4_0.04s": ({"reuse_prefix": True, "dt_s": 0.04, "far_dt_s": 0.0}, 0),
+    "prefix_reuse_helper_thread_far_0.04s_from_12": (
+        {"reuse_prefix": True, "dt_s": 0.02, "far_dt_s": 0.04, "far_from": 12}, 1),
 }
 
 
 def _realtime(cfg, setup, rho, repeats: int = 3) -> dict:
-    """Per-horizon time (median of ``repeats``) and the log-reward reached by each configuration
-    of :data:`REALTIME_CONFIGS`.  "Reached" is scored exactly: the plan's mean log-reward over
-    400 replicates under the reference model (general path, RK4 at 0.02 s, live atmosphere), so
-    a cheaper model's own optimism does not count; ``model_error`` is the configuration's
-    horizon log-reward minus the reference model's on the same plan and replicates."""
+    """Per-horizon time (median of ``repeats`` horizons, planned with seeds 0, 1, ...) and the
+    log-reward reached by each configuration of :data:`REALTIME_CONFIGS`.  "Reached" is scored
+    exactly: the plan's mean log-reward over 400 replicates under the reference model (general
+    path, RK4 at 0.02 s, live atmosphere), so a cheaper model's own optimism does not count,
+    averaged over the seeds (one seed's plan scatters by several units: a single horizon does
+    not rank configurations); ``model_error`` is the configuration's horizon log-reward minus
+    the reference model's on the same plans and replicates."""
     x0, u_trim = setup[3], setup[4]
-    reference = _problem(replace(cfg, model=replace(cfg.model, dt_s=0.02)), setup, "general")
+    reference = _problem(replace(cfg, model=replace(cfg.model, dt_s=0.02, far_dt_s=0.0)), setup,
+                         "general")
     rng = np.random.default_rng(11)
     xs = np.tile(x0, (400, 1))
     xs[:, NAV] += rng.normal(0.0, 2.4, (400, 3))
@@ -123,21 +128,23 @@ def _realtime(cfg, setup, rho, repeats: int = 3) -> dict:
         problem = _problem(c, setup, "structure")
         evaluator = InProcessEvaluator(problem, helpers)
         _plan(problem, x0, u_trim, evaluator, rho[:50])          # compile
-        runs = [_plan(problem, x0, u_trim, evaluator, rho) for _ in range(repeats)]
+        runs = [_plan(problem, x0, u_trim, evaluator, rho, seed) for seed in range(repeats)]
         walls = sorted(r[0] for r in runs)
-        _, state, diag = runs[0]
-        exact = log_reward(reference, xs, vs, state.u)
-        own = log_reward(_problem(c, setup, "general"), xs, vs, state.u)
+        own_model = _problem(c, setup, "general")
+        exact = np.array([log_reward(reference, xs, vs, state.u) for _, state, _ in runs])
+        own = np.array([log_reward(own_model, xs, vs, state.u) for _, state, _ in runs])
         quarter = rho.size // 4
         out[name] = {
             "model": fields, "helper_threads": helpers, "horizon_s": walls[len(walls) // 2],
             "horizon_s_all": walls,
             "log_reward_reached_exact": float(np.mean(exact)),
-            "chain_log_reward_at": {str(i): float(diag.log_reward_chain[i - 1])
+            "log_reward_reached_exact_per_seed": np.mean(exact, axis=1).tolist(),
+            "chain_log_reward_at": {str(i): float(np.mean([d.log_reward_chain[i - 1]
+                                                           for _, _, d in runs]))
                                     for i in (quarter, 2 * quarter, 3 * quarter, rho.size)},
             "model_error_mean": float(np.mean(own - exact)),
             "model_error_abs_max": float(np.max(np.abs(own - exact))),
-            "acceptance_control": float(diag.acceptance_control),
+            "acceptance_control": float(np.mean([d.acceptance_control for _, _, d in runs])),
         }
     base = out["baseline"]["horizon_s"]
     for name, r in out.items():

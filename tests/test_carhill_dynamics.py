@@ -155,6 +155,27 @@ def test_each_replicate_under_its_own_control_gets_the_bits_of_the_shared_kernel
     assert finite > 0
 
 
+@pytest.mark.parametrize("mode", ["none", "reject", "penalty", "clamp"])
+def test_the_batched_transition_is_one_interval_of_each_row(tiny_car, mode):
+    """``step_batch`` (the filter's transition: the rows vectorise from ``SPLIT_LOOPS_FROM`` on)
+    gives each row, bit for bit, the state and box cost of :func:`interval` (the scalar loop
+    the DP uses), inside and outside the box, in batches below and above the vectorised size."""
+    p = dynamics.pack_params(tiny_car.model, tiny_car.reward, mode)
+    rng = np.random.default_rng(8)
+    costly = 0
+    for n in (1, dynamics.SPLIT_LOOPS_FROM - 1, dynamics.SPLIT_LOOPS_FROM, 40):
+        x = np.column_stack([rng.uniform(-1.1, 1.1, n), rng.uniform(-2.2, 2.2, n)])
+        u, fric = rng.uniform(-4, 4, n), rng.normal(0.05, 0.02, n)
+        out = np.empty_like(x)
+        cost = dynamics.step_batch(x, u, fric, p, out)
+        for b in range(n):
+            z, zd, c = dynamics.interval(x[b, 0], x[b, 1], u[b], fric[b], p)
+            assert (out[b, 0], out[b, 1]) == (z, zd) and np.array_equal(cost[b], c), (n, b)
+            assert np.signbit(cost[b]) == np.signbit(c)
+            costly += c != 0.0
+    assert costly > 0 or mode in ("none", "clamp")
+
+
 def test_dp_horizon_optimum_equals_exhaustive_bang_bang_search(tiny_car):
     cfg = replace(tiny_car, planner=replace(tiny_car.planner, horizon=6))
     problem = CarHorizon(cfg)

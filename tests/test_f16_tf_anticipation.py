@@ -167,10 +167,10 @@ def _plan(problem, x0, u_trim, evaluator, seed, iterations=400):
                         rng)
 
 
-@pytest.mark.parametrize("reuse_prefix", [True, False])
-def test_plans_are_bit_identical_with_0_1_and_2_helper_threads(reuse_prefix):
-    problem, x0, u_trim = straight_problem(small_config(estimate_mismatch=False,
-                                                        reuse_prefix=reuse_prefix),
+@pytest.mark.parametrize("model", [{"reuse_prefix": True}, {"reuse_prefix": False},
+                                   {"reuse_prefix": True, "far_dt_s": 0.04, "far_from": 10}])
+def test_plans_are_bit_identical_with_0_1_and_2_helper_threads(model):
+    problem, x0, u_trim = straight_problem(small_config(estimate_mismatch=False, **model),
                                            hill_terrain(), alt_m=150.0)
     plans, boards = {}, {}
     for helpers in (0, 1, 2):

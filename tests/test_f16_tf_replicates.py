@@ -12,6 +12,7 @@ from ppc_flight.core.filter import ParticleFilter, PriorMixture
 from ppc_flight.core.same import SamePlanner
 from ppc_flight.aircraft import stevens_lewis as sl
 from ppc_flight.terrain_following.filter import OptimalProposal, state_space
+from ppc_flight.terrain_following import problem as tfp
 from ppc_flight.terrain_following.problem import NAV
 from f16_tf_cases import hill_terrain, small_config, straight_problem
 
@@ -151,10 +152,57 @@ def test_rk4_at_0_04_s_stays_close_to_0_02_s_on_a_fixed_horizon_problem():
     stays within 2 % of the 0.02 s model's (measured: 0.76 %); on a planned Jacksboro horizon
     experiments/bench_f16_planner.py measures 0.09 mean, 0.76 max absolute error on log-rewards
     ~ -20."""
-    fine, x0, u_trim = _problems()["structure"]
+    fine, x0, u_trim = _problems(far_dt_s=0.0)["structure"]
     coarse = straight_problem(small_config(dt_s=0.04), hill_terrain(), alt_m=150.0)[0]
     x, v, u = _batch(x0, u_trim, 16, np.random.default_rng(5), fine.horizon)
     lf, lc = log_reward(fine, x, v, u), log_reward(coarse, x, v, u)
     assert np.all(np.isfinite(lf)) and np.ptp(lf) > 1.0
     assert not np.array_equal(lf, lc)
     np.testing.assert_allclose(lc, lf, rtol=0.02)
+
+
+def test_far_intervals_take_their_own_step_continued_from_the_fine_ones():
+    """``model.far_dt_s``: the intervals before ``far_from`` are, bit for bit, the fine (dt_s
+    throughout, ``far_dt_s = 0``) rollout's; those from ``far_from`` on are a far_dt_s rollout continued from the fine states
+    and actuator positions there (its own RK4 step and actuator constants).  far_dt_s = dt_s
+    changes no number."""
+    fine, x0, u_trim = _problems(far_dt_s=0.0)["structure"]
+    mixed = straight_problem(small_config(far_dt_s=0.04, far_from=5), hill_terrain(), alt_m=150.0)[0]
+    coarse = straight_problem(small_config(dt_s=0.04), hill_terrain(), alt_m=150.0)[0]
+    same = straight_problem(small_config(far_dt_s=0.02, far_from=5), hill_terrain(), alt_m=150.0)[0]
+    u = _batch(x0, u_trim, 1, np.random.default_rng(2), fine.horizon)[2]
+    n, v0 = fine.horizon, np.zeros((fine.horizon, 3))
+
+    def run(problem, states=None, positions=None, start=0):
+        states = np.zeros((n, sl.NX)) if states is None else states.copy()
+        positions = np.zeros((n, sl.NU)) if positions is None else positions.copy()
+        nz, surfaces = np.zeros(n), np.zeros(3)
+        tfp.rollout(x0, v0, False, u, problem.params.rollout, states, nz, surfaces, positions,
+                    start)
+        return states, positions
+
+    fine_states, fine_positions = run(fine)
+    mixed_states, mixed_positions = run(mixed)
+    np.testing.assert_array_equal(mixed_states[:5], fine_states[:5])
+    continued_states, continued_positions = run(coarse, fine_states, fine_positions, start=5)
+    np.testing.assert_array_equal(mixed_states, continued_states)
+    np.testing.assert_array_equal(mixed_positions, continued_positions)
+    assert not np.array_equal(mixed_states[5:], fine_states[5:])
+    np.testing.assert_array_equal(run(same)[0], fine_states)
+    x, v, u = _batch(x0, u_trim, 16, np.random.default_rng(5), fine.horizon)
+    np.testing.assert_array_equal(log_reward(same, x, v, u), log_reward(fine, x, v, u))
+
+
+def test_far_intervals_at_0_04_s_stay_close_to_0_02_s_on_a_fixed_horizon_problem():
+    """The far-interval step changes the arithmetic of the far part of the horizon only: on the
+    fixed manoeuvring problem of the test above (log-rewards ~ -2e4) the horizon log-reward with
+    the last 4 of 16 intervals at 0.04 s stays within 0.05 % of the 0.02 s model's (measured:
+    0.005 %; RK4 at 0.04 s throughout: 0.76 %)."""
+    fine, x0, u_trim = _problems(far_dt_s=0.0)["structure"]
+    far = straight_problem(small_config(far_dt_s=0.04, far_from=12), hill_terrain(), alt_m=150.0)[0]
+    coarse = straight_problem(small_config(dt_s=0.04), hill_terrain(), alt_m=150.0)[0]
+    x, v, u = _batch(x0, u_trim, 16, np.random.default_rng(5), fine.horizon)
+    lf, lfar, lc = (log_reward(p, x, v, u) for p in (fine, far, coarse))
+    assert not np.array_equal(lf, lfar)
+    np.testing.assert_allclose(lfar, lf, rtol=5e-4)
+    assert np.max(np.abs(lfar - lf)) < np.max(np.abs(lc - lf))

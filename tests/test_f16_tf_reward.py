@@ -134,3 +134,9 @@ def test_shipped_config_is_the_default_and_bad_values_are_named(tmp_path):
     bad.write_text("[model]\ndt_s = 0.03\n")
     with pytest.raises(ConfigError, match="whole multiple"):
         load_config(bad)
+    bad.write_text("[model]\nfar_dt_s = 0.03\n")
+    with pytest.raises(ConfigError, match="whole multiple of far_dt_s = 0.03"):
+        load_config(bad)
+    bad.write_text("[model]\nfar_from = 0\n")
+    with pytest.raises(ConfigError, match=r"model\.far_from = 0 is out of range"):
+        load_config(bad)

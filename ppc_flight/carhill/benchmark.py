@@ -6,7 +6,8 @@ Measured in one run, so that ratios are meaningful on a noisy shared machine:
   block) and with the process-pool evaluator;
 * the horizon log-reward kernel (40 replicates x 20 intervals x 5 Euler steps): numba vs a
   vectorised-numpy implementation;
-* the first horizon (paper schedule, 50000 iterations) and a later horizon (4000 iterations) in
+* the first horizon (paper schedule, 50000 iterations, replicates from the prior) and a later
+  horizon (4000 iterations, replicates from the filter's predictive mixture, as in an episode) in
   wall time, and the real-time factor = planning time / control interval (0.1 s), for the paper's
   exact sampler and for the shipped configuration's samplers;
 * the shipped configuration's horizons again with one kernel call per set of replicates
@@ -25,8 +26,8 @@ import numpy as np
 from ppc_flight.carhill.config import CarHillConfig, with_overrides
 from ppc_flight.carhill.numpy_reference import log_reward_numpy
 from ppc_flight.carhill.problem import CarHorizon, CarModel
-from ppc_flight.core import (FilterState, InProcessEvaluator, PoolEvaluator, PriorMixture,
-                             SamePlanner, log_reward)
+from ppc_flight.core import (FilterState, InProcessEvaluator, PoolEvaluator, PredictiveMixture,
+                             PriorMixture, SamePlanner, log_reward)
 from ppc_flight.errors import PPCInputError
 from ppc_flight.util.procpool import MAX_WORKERS
 
@@ -41,6 +42,8 @@ def _best_time(fn, repeat: int) -> float:
 
 
 def _planner_setup(cfg, evaluator):
+    """A planner of ``cfg``'s first horizon on ``evaluator`` and its inputs ``(u0, y, replicate
+    sampler, posterior)``: new replicates come from the prior, as in an episode's first horizon."""
     model, problem = CarModel(cfg), CarHorizon(cfg)
     rng = np.random.default_rng(0)
     x = np.asarray(cfg.model.start, dtype=float)
@@ -49,6 +52,13 @@ def _planner_setup(cfg, evaluator):
     planner = SamePlanner(problem, model, cfg.planner.same, evaluator)
     u0 = np.zeros((problem.horizon, 1))
     return planner, (u0, y, PriorMixture(model), posterior), rng
+
+
+def _later_inputs(planner, inputs):
+    """The inputs of a later horizon: new replicates from the filter's predictive mixture (12)
+    (one control interval of the car from the posterior, as in an episode's later horizons)."""
+    u0, y, _, posterior = inputs
+    return u0, y, PredictiveMixture(planner.model, posterior, u0[0]), posterior
 
 
 def run_benchmark(shipped: CarHillConfig, pool_workers: int = 2, quick: bool = False) -> dict:
@@ -98,7 +108,8 @@ def run_benchmark(shipped: CarHillConfig, pool_workers: int = 2, quick: bool = F
         first = c.planner.first_schedule.rho_sequence(c.planner.iterations_first)
         later = c.planner.later_schedule.rho_sequence(c.planner.iterations_later)
         t_first = _best_time(lambda: planner.plan(*inputs, first, rng), 1 if quick else 2)
-        t_later = _best_time(lambda: later_planner.plan(*inputs, later, rng), repeat)
+        later_inputs = _later_inputs(planner, inputs)
+        t_later = _best_time(lambda: later_planner.plan(*later_inputs, later, rng), repeat)
         horizons[variant] = {"first_horizon_s": t_first, "later_horizon_ms": t_later * 1e3,
                              "realtime_factor_later": t_later / c.model.control_interval_s,
                              "episode_20_steps_s": t_first + 19 * t_later}
@@ -118,7 +129,8 @@ def run_benchmark(shipped: CarHillConfig, pool_workers: int = 2, quick: bool = F
         for batched, (planner, later_planner, inputs, rng) in setups.items():
             times[batched].append((
                 _best_time(lambda: planner.plan(*inputs, first, rng), 1),
-                _best_time(lambda: later_planner.plan(*inputs, later, rng), repeat)))
+                _best_time(lambda: later_planner.plan(*_later_inputs(planner, inputs), later, rng),
+                           repeat)))
     best = {k: np.min(np.array(v), axis=0) for k, v in times.items()}
     result["batched_iterations"] = {
         "first_horizon_s": {"batched": best[True][0], "one_call_per_set": best[False][0],

@@ -177,46 +177,57 @@ def log_reward_each_kernel(x0, v, u, which, p, memo, out):
 def log_rewards(x0, v, thrust, p, out):
     """The horizon log-rewards (21) of replicates ``x0`` ``(B, 2)``, ``v`` ``(B, N, 1)`` under
     the thrusts ``thrust`` ``(N, B)`` [N] (column b: replicate b's control trajectory) into
-    ``out`` ``(B,)``.  The loop over replicates is innermost (structure of arrays); from
-    :data:`SPLIT_LOOPS_FROM` replicates on, the Euler step and the box are separate loops, so that
-    LLVM vectorises the step (:mod:`ppc_flight.util.jit`); below, one loop keeps a replicate's
-    state in registers between the two (the same numbers either way)."""
+    ``out`` ``(B,)``.  The loop over replicates is innermost (structure of arrays,
+    :func:`advance`)."""
     gz, gzd, qz, qzd = p.goal_z, p.goal_zdot, p.q_z, p.q_zdot
     n_b = x0.shape[0]
     z, zd = x0[:, Z].copy(), x0[:, ZDOT].copy()
     fric = v[:, :, 0].T.copy()
     total = np.zeros(n_b)
-    split = n_b >= SPLIT_LOOPS_FROM
     for t in range(thrust.shape[0]):
-        ut = thrust[t]
-        ft = fric[t]
-        for _ in range(p.substeps):
-            if split:
-                for b in range(n_b):    # no branch on the box here: LLVM vectorises this loop
-                    z[b], zd[b] = euler_step(z[b], zd[b], ut[b], ft[b], p)
-                if p.bound_mode != BOUND_NONE:
-                    for b in range(n_b):
-                        z[b], zd[b], c = bound(z[b], zd[b], p.bound_mode, p)
-                        total[b] -= c
-            else:
-                for b in range(n_b):
-                    zn, zdn = euler_step(z[b], zd[b], ut[b], ft[b], p)
-                    z[b], zd[b], c = bound(zn, zdn, p.bound_mode, p)
-                    total[b] -= c
+        advance(z, zd, thrust[t], fric[t], p, total)
         for b in range(n_b):
             ez, ezd = z[b] - gz, zd[b] - gzd
             total[b] -= qz * ez * ez + qzd * ezd * ezd
     out[:] = total
 
 
+@kernel(inline="always")
+def advance(z, zd, u, fric, p, total):
+    """One control interval of every row, in place: ``z``, ``zd`` ``(B,)`` the states, ``u``
+    ``(B,)`` thrust [N], ``fric`` ``(B,)`` friction; ``total[b]`` ``(B,)`` is decreased by each
+    Euler step's box cost (the numbers of :func:`interval`, row by row).  From
+    :data:`SPLIT_LOOPS_FROM` rows on, the Euler step and the box are separate loops, so that
+    LLVM vectorises the step (:mod:`ppc_flight.util.jit`); below, one loop keeps a row's state in
+    registers between the two (the same numbers either way)."""
+    n_b = z.shape[0]
+    split = n_b >= SPLIT_LOOPS_FROM
+    for _ in range(p.substeps):
+        if split:
+            for b in range(n_b):    # no branch on the box here: LLVM vectorises this loop
+                z[b], zd[b] = euler_step(z[b], zd[b], u[b], fric[b], p)
+            if p.bound_mode != BOUND_NONE:
+                for b in range(n_b):
+                    z[b], zd[b], c = bound(z[b], zd[b], p.bound_mode, p)
+                    total[b] -= c
+        else:
+            for b in range(n_b):
+                zn, zdn = euler_step(z[b], zd[b], u[b], fric[b], p)
+                z[b], zd[b], c = bound(zn, zdn, p.bound_mode, p)
+                total[b] -= c
+
+
 @kernel
 def step_batch(x, u, fric, p, out):
     """One control interval for each row: ``x`` ``(B, 2)``, ``u`` and ``fric`` ``(B,)``; writes the new
-    states into ``out`` ``(B, 2)`` and returns the ``(B,)`` bound costs."""
-    cost = np.empty(x.shape[0])
-    for b in range(x.shape[0]):
-        out[b, Z], out[b, ZDOT], cost[b] = interval(x[b, Z], x[b, ZDOT], u[b], fric[b], p)
-    return cost
+    states into ``out`` ``(B, 2)`` and returns the ``(B,)`` bound costs (:func:`interval`'s
+    numbers, computed by :func:`advance`: the rows vectorise)."""
+    z, zd = x[:, Z].copy(), x[:, ZDOT].copy()
+    negated = np.zeros(x.shape[0])
+    advance(z, zd, u, fric, p, negated)
+    out[:, Z] = z
+    out[:, ZDOT] = zd
+    return 0.0 - negated    # exactly the sum of the costs (0.0, not -0.0, where there are none)
 
 
 @kernel

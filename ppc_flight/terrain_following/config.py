@@ -78,6 +78,11 @@ class TFModelConfig:
     """The planner's prediction model (Stevens-Lewis, RK4) and the noise of paper Section 5.2.1."""
 
     dt_s: float = param(0.02, lo=0.001, hi=0.32, doc="RK4 step of the prediction model, s")
+    far_dt_s: float = param(0.0, lo=0.0, hi=0.32,
+                            doc="RK4 step of the intervals from far_from on (the far part of the "
+                                "horizon, re-planned before it is flown), s; 0: dt_s throughout")
+    far_from: int = param(12, lo=1, hi=64, doc="first control interval (0-based) integrated "
+                                               "with far_dt_s")
     control_interval_s: float = param(0.32, lo=0.01, hi=2.0, doc="sample-and-hold interval, s")
     horizon: int = param(16, lo=1, hi=64, doc="N control intervals per horizon")
     xcg: float = param(0.35, lo=0.1, hi=0.6, doc="cg of the prediction model, fraction of chord")
@@ -113,10 +118,23 @@ class TFModelConfig:
         if abs(steps - round(steps)) > 1e-9:
             raise ConfigError(f"model.control_interval_s = {self.control_interval_s} must be a "
                               f"whole multiple of dt_s = {self.dt_s}")
+        if self.far_dt_s > 0.0:
+            far_steps = self.control_interval_s / self.far_dt_s
+            if abs(far_steps - round(far_steps)) > 1e-9:
+                raise ConfigError(f"model.control_interval_s = {self.control_interval_s} must be "
+                                  f"a whole multiple of far_dt_s = {self.far_dt_s}")
 
     @property
     def steps_per_control(self) -> int:
         return int(round(self.control_interval_s / self.dt_s))
+
+    @property
+    def far_steps_per_control(self) -> int:
+        """RK4 steps per interval from ``far_from`` on (``steps_per_control`` when ``far_dt_s``
+        is 0)."""
+        if self.far_dt_s == 0.0:
+            return self.steps_per_control
+        return int(round(self.control_interval_s / self.far_dt_s))
 
 
 @dataclass(frozen=True)

@@ -27,7 +27,10 @@ Stevens-Lewis limits), commands to the same first-order rate-limited actuators t
 **Rollout**: per RK4 step of ``dt_s`` (0.02 s): actuators advance with the held command
 (``actuator_step``), then one classical RK4 step of the Stevens-Lewis derivative with the surfaces
 at their new positions and the row's mismatch biases (16 steps per 0.32 s interval).  The aileron
-and rudder deflections are multiplied by the row's control-power factors.
+and rudder deflections are multiplied by the row's control-power factors.  With
+``model.far_dt_s`` > 0 the intervals from ``model.far_from`` on (the far part of the horizon,
+re-planned before it is flown) take RK4 steps of ``far_dt_s`` instead; 0 (the default) keeps
+``dt_s`` throughout, with the same numbers as without the option.
 
 **Two replicate evaluations** (``model.replicates``):
 
@@ -141,13 +144,18 @@ class Actuators(NamedTuple):
 
 
 class RolloutParams(NamedTuple):
-    """The planner's model: RK4 step ``dt_s`` s, ``steps`` per control interval, ``structure``
-    (replicates = 'structure'), ``frozen_atmosphere``, ``reuse_prefix`` (the memo's prefix
-    reuse, module docstring), ``g_fps2``, the Stevens-Lewis ``model``
-    vector ``(sl.MODEL_SIZE,)`` and the ``actuators`` (the mismatch parameters are in the state)."""
+    """The planner's model: RK4 step ``dt_s`` s, ``steps`` per control interval, and from
+    interval ``far_from`` on ``far_dt_s`` s and ``far_steps`` (module docstring; the same as
+    ``dt_s`` and ``steps`` when the option is off), ``structure`` (replicates = 'structure'),
+    ``frozen_atmosphere``, ``reuse_prefix`` (the memo's prefix reuse, module docstring),
+    ``g_fps2``, the Stevens-Lewis ``model`` vector ``(sl.MODEL_SIZE,)`` and the ``actuators``
+    (the mismatch parameters are in the state)."""
 
     dt_s: float
     steps: int
+    far_from: int
+    far_dt_s: float
+    far_steps: int
     structure: bool
     frozen_atmosphere: bool
     reuse_prefix: bool
@@ -230,6 +238,9 @@ def pack_params(config: TFConfig, terrain, ref_east_m: np.ndarray, ref_north_m: 
     return TFParams(
         rollout=RolloutParams(
             dt_s=float(m.dt_s), steps=int(m.steps_per_control),
+            far_from=int(m.far_from) if m.far_dt_s > 0.0 else int(m.horizon),
+            far_dt_s=float(m.far_dt_s) if m.far_dt_s > 0.0 else float(m.dt_s),
+            far_steps=int(m.far_steps_per_control),
             structure=m.replicates == "structure", frozen_atmosphere=m.atmosphere == "frozen",
             reuse_prefix=bool(m.reuse_prefix), g_fps2=float(sl.G_FPS2),
             model=np.array(sl.model_vector(xcg=m.xcg)),
@@ -397,21 +408,24 @@ def rollout_intervals(x_init, v_row, add_noise, u, ro, states, nz, surfaces, pos
         x = states[start - 1].copy()
         for j in range(sl.NU):
             pos[j] = positions[start - 1, j]
-    decay = np.empty(sl.NU)
-    step_max = np.empty(sl.NU)
-    step_constants(dt, act.tau_s, act.rate, decay, step_max)
+    decay = np.empty((2, sl.NU))     # the actuator constants of dt_s (row 0) and far_dt_s (1)
+    step_max = np.empty((2, sl.NU))
+    step_constants(dt, act.tau_s, act.rate, decay[0], step_max[0])
+    step_constants(ro.far_dt_s, act.tau_s, act.rate, decay[1], step_max[1])
     ue = np.empty(sl.NU)
     work = np.empty((5, NX_SL))
     xd = np.empty(NX_SL)
     for i in range(start, stop):
         cmd = u[i]
-        for _ in range(steps):
-            actuator_row_step(pos, cmd, decay, step_max, act.lo, act.hi)
+        far = 1 if i >= ro.far_from else 0
+        dt_i, steps_i = (ro.far_dt_s, ro.far_steps) if far else (dt, steps)
+        for _ in range(steps_i):
+            actuator_row_step(pos, cmd, decay[far], step_max[far], act.lo, act.hi)
             ue[sl.THROTTLE] = pos[sl.THROTTLE]
             ue[sl.ELEVATOR] = pos[sl.ELEVATOR]
             ue[sl.AILERON] = pos[sl.AILERON] * ail
             ue[sl.RUDDER] = pos[sl.RUDDER] * rud
-            sl.rk4_step(x, ue, model, dt, x, work, h_atm, bias)
+            sl.rk4_step(x, ue, model, dt_i, x, work, h_atm, bias)
         if add_noise:
             x[sl.PN] += v_row[i, 0]
             x[sl.PE] += v_row[i, 1]
