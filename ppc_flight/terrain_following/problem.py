@@ -408,19 +408,21 @@ def rollout_intervals(x_init, v_row, add_noise, u, ro, states, nz, surfaces, pos
         x = states[start - 1].copy()
         for j in range(sl.NU):
             pos[j] = positions[start - 1, j]
-    decay = np.empty((2, sl.NU))     # the actuator constants of dt_s (row 0) and far_dt_s (1)
-    step_max = np.empty((2, sl.NU))
-    step_constants(dt, act.tau_s, act.rate, decay[0], step_max[0])
-    step_constants(ro.far_dt_s, act.tau_s, act.rate, decay[1], step_max[1])
+    near_decay, near_step_max = np.empty(sl.NU), np.empty(sl.NU)    # the actuator constants
+    far_decay, far_step_max = np.empty(sl.NU), np.empty(sl.NU)      # of dt_s and far_dt_s
+    step_constants(dt, act.tau_s, act.rate, near_decay, near_step_max)
+    step_constants(ro.far_dt_s, act.tau_s, act.rate, far_decay, far_step_max)
     ue = np.empty(sl.NU)
     work = np.empty((5, NX_SL))
     xd = np.empty(NX_SL)
     for i in range(start, stop):
         cmd = u[i]
-        far = 1 if i >= ro.far_from else 0
+        far = i >= ro.far_from
         dt_i, steps_i = (ro.far_dt_s, ro.far_steps) if far else (dt, steps)
+        # whole arrays, not rows of one: a row view per RK4 step cost ~4 % of a rollout
+        decay, step_max = (far_decay, far_step_max) if far else (near_decay, near_step_max)
         for _ in range(steps_i):
-            actuator_row_step(pos, cmd, decay[far], step_max[far], act.lo, act.hi)
+            actuator_row_step(pos, cmd, decay, step_max, act.lo, act.hi)
             ue[sl.THROTTLE] = pos[sl.THROTTLE]
             ue[sl.ELEVATOR] = pos[sl.ELEVATOR]
             ue[sl.AILERON] = pos[sl.AILERON] * ail
