@@ -3,12 +3,13 @@ evaluation, in-process vs pool evaluators, and the effect of the structure path'
 approximation.  Writes ``DIR/bench_f16_planner.json``; all ratios come from one run.
 
     python experiments/bench_f16_planner.py --out DIR [--iterations 4000] [--workers 2]
-                                            [--only-realtime]
+                                            [--only-realtime] [--step-scales 0.5,0.7,1,1.4]
 
 ``realtime`` (issue 11): for each configuration of :data:`REALTIME_CONFIGS` the per-horizon time,
 its speed-up over the baseline and its realtime factor (horizon time / 0.32 s control interval),
 the log-reward the plan reaches (scored by the reference model; mean over 3 seeds) and the
-chain's log-reward at each quarter of the iterations.
+chain's log-reward at each quarter of the iterations.  ``step_scale`` (with ``--step-scales``): the
+log-reward reached with the random-walk step scaled, after 3000 and 4000 iterations.
 
 Setting: the Jacksboro default route, the aircraft trimmed at 600 km/h on the reference start
 (the planner model's own trim), the shipped configuration; one "later" horizon = ``--iterations``
@@ -96,15 +97,54 @@ def _plan(problem, x0, u_trim, evaluator, rho, seed=0):
 
 
 #: the real-time configurations (issue 11), each a set of ``model`` fields over the shipped ones
-#: and the evaluator's helper threads; the first is the baseline of the speed-up ratios
+#: and the evaluator's helper threads; the first is the baseline of the speed-up ratios, the
+#: third the shipped settings
 REALTIME_CONFIGS = {
     "baseline": ({"reuse_prefix": False, "dt_s": 0.02, "far_dt_s": 0.0}, 0),
     "prefix_reuse": ({"reuse_prefix": True, "dt_s": 0.02, "far_dt_s": 0.0}, 0),
-    "prefix_reuse_helper_thread": ({"reuse_prefix": True, "dt_s": 0.02, "far_dt_s": 0.0}, 1),  # shipped
+    "prefix_reuse_helper_thread": ({"reuse_prefix": True, "dt_s": 0.02, "far_dt_s": 0.0}, 1),
     "prefix_reuse_rk4_0.04s": ({"reuse_prefix": True, "dt_s": 0.04, "far_dt_s": 0.0}, 0),
     "prefix_reuse_helper_thread_far_0.04s_from_12": (
         {"reuse_prefix": True, "dt_s": 0.02, "far_dt_s": 0.04, "far_from": 12}, 1),
 }
+
+
+def _reference(cfg, setup):
+    """The reference model (general path, RK4 at 0.02 s throughout, live atmosphere) and the
+    400 fixed replicates ``(xs, vs)`` that score a plan's log-reward exactly."""
+    x0 = setup[3]
+    reference = _problem(replace(cfg, model=replace(cfg.model, dt_s=0.02, far_dt_s=0.0)), setup,
+                         "general")
+    rng = np.random.default_rng(11)
+    xs = np.tile(x0, (400, 1))
+    xs[:, NAV] += rng.normal(0.0, 2.4, (400, 3))
+    return reference, xs, reference.sample_disturbances(400, rng)
+
+
+def _step_scales(cfg, setup, scales, iterations=(3000, 4000), seeds: int = 4) -> dict:
+    """Fewer, better iterations? The log-reward reached (scored as in :func:`_realtime`) after
+    each of ``iterations`` with the random-walk step (``planner.same.step_size``) scaled by each
+    of ``scales``, for seeds ``0 .. seeds - 1`` (no helper: the chain is the same with any)."""
+    x0, u_trim = setup[3], setup[4]
+    reference, xs, vs = _reference(cfg, setup)
+    out = {}
+    for scale in scales:
+        same = replace(cfg.planner.same,
+                       step_size=tuple(scale * s for s in cfg.planner.same.step_size))
+        c = replace(cfg, planner=replace(cfg.planner, same=same))
+        problem = _problem(c, setup, "structure")
+        evaluator = InProcessEvaluator(problem, 0)
+        for n in iterations:
+            rho = c.planner.later_schedule.rho_sequence(n)
+            plans = [_plan(problem, x0, u_trim, evaluator, rho, seed) for seed in range(seeds)]
+            reached = [float(np.mean(log_reward(reference, xs, vs, state.u)))
+                       for _, state, _ in plans]
+            out[f"{scale:g}x_{n}"] = {
+                "step_scale": scale, "iterations": n,
+                "log_reward_reached_exact": float(np.mean(reached)),
+                "log_reward_reached_exact_per_seed": reached,
+                "acceptance_control": float(np.mean([d.acceptance_control for _, _, d in plans]))}
+    return out
 
 
 def _realtime(cfg, setup, rho, repeats: int = 3) -> dict:
@@ -116,12 +156,7 @@ def _realtime(cfg, setup, rho, repeats: int = 3) -> dict:
     not rank configurations); ``model_error`` is the configuration's horizon log-reward minus
     the reference model's on the same plans and replicates."""
     x0, u_trim = setup[3], setup[4]
-    reference = _problem(replace(cfg, model=replace(cfg.model, dt_s=0.02, far_dt_s=0.0)), setup,
-                         "general")
-    rng = np.random.default_rng(11)
-    xs = np.tile(x0, (400, 1))
-    xs[:, NAV] += rng.normal(0.0, 2.4, (400, 3))
-    vs = reference.sample_disturbances(400, rng)
+    reference, xs, vs = _reference(cfg, setup)
     out = {}
     for name, (fields, helpers) in REALTIME_CONFIGS.items():
         c = replace(cfg, model=replace(cfg.model, **fields))
@@ -160,7 +195,16 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--only-realtime", action="store_true",
                     help="only the real-time configurations (issue 11)")
+    ap.add_argument("--step-scales", default="",
+                    help="comma-separated factors of the random-walk step, e.g. 0.5,1,1.4: the "
+                         "log-reward reached after 3000 and 4000 iterations, 4 seeds each")
     args = ap.parse_args()
+    try:
+        scales = [float(v) for v in args.step_scales.split(",") if v.strip()]
+    except ValueError:
+        ap.error(f"--step-scales = {args.step_scales!r}: expected comma-separated numbers")
+    if any(not 0.0 < v <= 10.0 for v in scales):
+        ap.error(f"--step-scales = {args.step_scales!r} is out of range: allowed (0, 10]")
     cfg = load_config()
     # planning cost does not depend on the filter: plan with the mismatch at its prior mean
     cfg = replace(cfg, mismatch=replace(cfg.mismatch, estimate=False))
@@ -171,6 +215,8 @@ def main() -> None:
               "cpu_count": os.cpu_count(), "load_average": list(os.getloadavg()),
               "kernel_ms": {}, "horizon_s": {}}
     result["realtime"] = _realtime(cfg, setup, rho)
+    if scales:
+        result["step_scale"] = _step_scales(cfg, setup, scales)
     if args.only_realtime:
         _write(args.out, result)
         return
