@@ -122,15 +122,14 @@ def run_benchmark(shipped: CarHillConfig, pool_workers: int = 2, quick: bool = F
         ev = InProcessEvaluator(CarHorizon(shipped), batch_iterations=batched)
         planner, inputs, rng = _planner_setup(shipped, ev)
         later_planner = SamePlanner(planner.problem, planner.model, shipped.planner.same_later, ev)
-        setups[batched] = planner, later_planner, inputs, rng
+        setups[batched] = planner, later_planner, inputs, _later_inputs(planner, inputs), rng
     first = shipped.planner.first_schedule.rho_sequence(shipped.planner.iterations_first)
     later = shipped.planner.later_schedule.rho_sequence(shipped.planner.iterations_later)
     for _ in range(1 if quick else 2):
-        for batched, (planner, later_planner, inputs, rng) in setups.items():
+        for batched, (planner, later_planner, inputs, later_inputs, rng) in setups.items():
             times[batched].append((
                 _best_time(lambda: planner.plan(*inputs, first, rng), 1),
-                _best_time(lambda: later_planner.plan(*_later_inputs(planner, inputs), later, rng),
-                           repeat)))
+                _best_time(lambda: later_planner.plan(*later_inputs, later, rng), repeat)))
     best = {k: np.min(np.array(v), axis=0) for k, v in times.items()}
     result["batched_iterations"] = {
         "first_horizon_s": {"batched": best[True][0], "one_call_per_set": best[False][0],

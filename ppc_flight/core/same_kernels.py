@@ -173,9 +173,10 @@ class IterationBatch(NamedTuple):
 class Scratch(NamedTuple):
     """Work space of :func:`run_block`: ``lr`` ``(R,)`` log-rewards of proposals, ``u``
     ``(N, nu)`` the proposed control trajectory, ``guesses`` ``(G, N, nu)`` the controls handed
-    to the problem's anticipation kernel (G = 0: none), ``replaced`` ``(R,)`` bool the replicates
-    an Algorithm-2 move replaced, ``batch`` the :class:`IterationBatch` of
-    :func:`run_block_batched` (empty for :func:`run_block`)."""
+    to the problem's anticipation kernel (G = 0: none), ``replaced`` ``(R,)`` bool where
+    :func:`state_step` writes the replicates an Algorithm-2 move replaced (``run_block`` does not
+    read it; :func:`run_block_batched` uses ``batch.replaced``), ``batch`` the
+    :class:`IterationBatch` of :func:`run_block_batched` (empty for :func:`run_block`)."""
 
     lr: np.ndarray
     u: np.ndarray
