@@ -58,6 +58,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 
@@ -198,13 +199,30 @@ def _bilinear(m, off, ncol, i, fi, j, fj):
     return v + fj * (w - v)
 
 
+class Atmosphere(NamedTuple):
+    """The book's atmosphere (``ADC``) at one altitude: ``h_ft`` (ft), ``sound_fps`` (speed of
+    sound, ft/s) and ``density`` (slug/ft^3).  Built by :func:`atmosphere`; a rollout that holds
+    the atmosphere at one altitude builds it once instead of once per derivative (the power
+    ``tfac ** 4.14`` was an eighth of a derivative's time)."""
+
+    h_ft: float
+    sound_fps: float
+    density: float
+
+
+@kernel
+def atmosphere(h_ft):
+    """The :class:`Atmosphere` at altitude ``h_ft`` (ft); NaN fields for a NaN altitude."""
+    tfac = 1.0 - 0.703e-5 * h_ft
+    temp = 390.0 if h_ft >= 35000.0 else 519.0 * tfac
+    return Atmosphere(h_ft, math.sqrt(1.4 * 1716.3 * temp), 2.377e-3 * tfac ** 4.14)
+
+
 @kernel
 def air_data(vt_fps, h_ft):
     """Mach number and dynamic pressure (lb/ft^2) of the book's atmosphere (``ADC``)."""
-    tfac = 1.0 - 0.703e-5 * h_ft
-    temp = 390.0 if h_ft >= 35000.0 else 519.0 * tfac
-    rho = 2.377e-3 * tfac ** 4.14
-    return vt_fps / math.sqrt(1.4 * 1716.3 * temp), 0.5 * rho * vt_fps * vt_fps
+    air = atmosphere(h_ft)
+    return vt_fps / air.sound_fps, 0.5 * air.density * vt_fps * vt_fps
 
 
 @kernel
@@ -258,10 +276,11 @@ def thrust(pow_level, h_ft, mach, model):
 
 # ----------------------------------------------------------------------------- the derivative
 @kernel
-def xdot_row(x, u, model, out, h_atm=np.nan, bias=None):
+def xdot_row(x, u, model, out, atm=None, bias=None):
     """State derivative of one row: ``x`` (13,), ``u`` (4,), ``model`` from :func:`model_vector`;
-    writes ``out`` (13,) (which may not alias ``x``).  ``h_atm`` (ft), if given, replaces the
-    altitude in the atmosphere and the engine (the only places h enters; NaN: ``x``'s own).
+    writes ``out`` (13,) (which may not alias ``x``).  ``atm``, an :class:`Atmosphere`, if given,
+    replaces the atmosphere at ``x``'s own altitude, in the air data and the engine (the only
+    places h enters; ``atmosphere(nan)`` or None: ``x``'s own).
     ``bias`` (7,), if given, corrects the model by unmodelled terms: ``bias[0]`` is added to
     ``udot`` (body-x specific force, ft/s^2: thrust minus drag), ``bias[1] + bias[2] alpha`` to
     ``-wdot`` (upward body-z specific force, ft/s^2, and its slope per rad of alpha: lift),
@@ -279,7 +298,6 @@ def xdot_row(x, u, model, out, h_atm=np.nan, bias=None):
     p = x[P]
     q = x[Q]
     r = x[R]
-    alt = x[H] if h_atm != h_atm else h_atm
     el = u[ELEVATOR]
     dail = u[AILERON] / 20.0
     drdr = u[RUDDER] / 30.0
@@ -291,11 +309,18 @@ def xdot_row(x, u, model, out, h_atm=np.nan, bias=None):
     he = model[_HE]
     g = model[_G]
 
-    mach, qbar = air_data(vt, alt)
+    if atm is None:
+        air = atmosphere(x[H])
+    elif atm.h_ft != atm.h_ft:
+        air = atmosphere(x[H])
+    else:
+        air = atm
+    mach = vt / air.sound_fps
+    qbar = 0.5 * air.density * vt * vt
     out[POW] = power_rate(x[POW], tgear(u[THROTTLE]))
     if bias is not None:
         out[POW] *= bias[5]
-    thr = thrust(x[POW], alt, mach, model)
+    thr = thrust(x[POW], air.h_ft, mach, model)
 
     # aerodynamic coefficients: one alpha cell for every table
     ka, fa = _index(0.2 * alpha + 2.0, 0, 10)
@@ -402,9 +427,9 @@ def _xdot_batch(x, u, model, out):
 
 
 @kernel
-def rk4_step(x, u, model, dt, out, work, h_atm=np.nan, bias=None):
+def rk4_step(x, u, model, dt, out, work, atm=None, bias=None):
     """One classical RK4 step of length ``dt`` s with ``u`` held: ``x`` (13,) -> ``out`` (13,)
-    (``out`` may be ``x``).  ``work`` is (5, 13) scratch; ``h_atm`` and ``bias`` as in
+    (``out`` may be ``x``).  ``work`` is (5, 13) scratch; ``atm`` and ``bias`` as in
     :func:`xdot_row`.
     Callable from other numba kernels."""
     k1 = work[0]
@@ -412,16 +437,16 @@ def rk4_step(x, u, model, dt, out, work, h_atm=np.nan, bias=None):
     k3 = work[2]
     k4 = work[3]
     xt = work[4]
-    xdot_row(x, u, model, k1, h_atm, bias)
+    xdot_row(x, u, model, k1, atm, bias)
     for j in range(NX):
         xt[j] = x[j] + 0.5 * dt * k1[j]
-    xdot_row(xt, u, model, k2, h_atm, bias)
+    xdot_row(xt, u, model, k2, atm, bias)
     for j in range(NX):
         xt[j] = x[j] + 0.5 * dt * k2[j]
-    xdot_row(xt, u, model, k3, h_atm, bias)
+    xdot_row(xt, u, model, k3, atm, bias)
     for j in range(NX):
         xt[j] = x[j] + dt * k3[j]
-    xdot_row(xt, u, model, k4, h_atm, bias)
+    xdot_row(xt, u, model, k4, atm, bias)
     h6 = dt / 6.0
     for j in range(NX):
         out[j] = x[j] + h6 * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j])

@@ -397,7 +397,7 @@ def rollout_intervals(x_init, v_row, add_noise, u, ro, states, nz, surfaces, pos
     dt, steps, ail, rud = ro.dt_s, ro.steps, x_init[AILERON_POWER], x_init[RUDDER_POWER]
     bias = x_init[BIAS_FIRST:BIAS_FIRST + N_BIAS].copy()
     bias[SPOOL_RATE - BIAS_FIRST] = math.exp(bias[SPOOL_RATE - BIAS_FIRST])
-    h_atm = x_init[H_ATM] if ro.frozen_atmosphere else np.nan
+    atm = sl.atmosphere(x_init[H_ATM] if ro.frozen_atmosphere else np.nan)
     pos = np.empty(sl.NU)
     if start == 0:
         x = x_init[:NX_SL].copy()
@@ -427,7 +427,7 @@ def rollout_intervals(x_init, v_row, add_noise, u, ro, states, nz, surfaces, pos
             ue[sl.ELEVATOR] = pos[sl.ELEVATOR]
             ue[sl.AILERON] = pos[sl.AILERON] * ail
             ue[sl.RUDDER] = pos[sl.RUDDER] * rud
-            sl.rk4_step(x, ue, model, dt_i, x, work, h_atm, bias)
+            sl.rk4_step(x, ue, model, dt_i, x, work, atm, bias)
         if add_noise:
             x[sl.PN] += v_row[i, 0]
             x[sl.PE] += v_row[i, 1]
@@ -436,7 +436,7 @@ def rollout_intervals(x_init, v_row, add_noise, u, ro, states, nz, surfaces, pos
             states[i, j] = x[j]
         for j in range(sl.NU):
             positions[i, j] = pos[j]
-        sl.xdot_row(x, ue, model, xd, h_atm, bias)
+        sl.xdot_row(x, ue, model, xd, atm, bias)
         nz[i] = load_factor(x, xd, ro.g_fps2)
     for j in range(N_SURFACES):
         surfaces[j] = pos[sl.ELEVATOR + j]
