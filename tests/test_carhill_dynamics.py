@@ -209,3 +209,22 @@ def test_dp_lattice_refinement_converges(tiny_car):
     values = [r["horizon_log_reward"] for r in rows]
     assert values[2] >= values[0] - 0.5  # no worse when refined (achievable plans)
     assert abs(values[2] - values[1]) < abs(values[1] - values[0]) + 0.5
+
+
+@pytest.mark.parametrize("coulomb", [False, True])
+def test_acceleration_is_the_printed_form_to_rounding(tiny_car, coulomb):
+    """(20) as printed, u/(m sqrt(1 + h'^2)) - g (h' + v s)/(1 + h'^2), on both sides of z = 0 and
+    across the hill top; the kernel's rearranged form agrees to a few units in the last place."""
+    model = replace(tiny_car.model, friction="coulomb" if coulomb else "position", mass_kg=1.3)
+    p = dynamics.pack_params(model, tiny_car.reward, "none")
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    for z in np.concatenate([rng.uniform(-1.2, 1.2, 2000), [-1.0, -0.5, -1e-12, 0.0, 1e-12, 1.0]]):
+        zd, u, v = rng.uniform(-2, 2), rng.uniform(-5, 5), rng.uniform(0, 0.2)
+        hp = dynamics.slope(z)
+        d = 1.0 + hp * hp
+        s = np.sign(zd) if coulomb else np.sign(z)
+        printed = u / (1.3 * np.sqrt(d)) - 9.81 * (hp + v * s) / d
+        scale = abs(u) / np.sqrt(d) + 9.81 * (abs(hp) + v) / d
+        worst = max(worst, abs(dynamics.acceleration(z, zd, u, v, p) - printed) / scale)
+    assert worst < 8 * np.finfo(float).eps, worst

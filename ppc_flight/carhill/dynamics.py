@@ -87,7 +87,7 @@ def height(z):
 
 @kernel
 def slope(z):
-    """h'(z)."""
+    """h'(z) of (19)."""
     if z < 0.0:
         return 2.0 * z + 1.0
     s = 1.0 + 5.0 * z * z
@@ -97,11 +97,23 @@ def slope(z):
 @kernel
 def acceleration(z, zd, u, fric, p):
     """zddot of (20) [m/s^2] for thrust ``u`` [N] and friction coefficient ``fric``; ``p.coulomb``
-    selects sign(zdot) instead of the printed sign(z)."""
-    hp = slope(z)
-    d = 1.0 + hp * hp
-    s = np.sign(zd) if p.coulomb else np.sign(z)
-    return u / (p.mass_kg * np.sqrt(d)) - p.g_mps2 * (hp + fric * s) / d
+    selects sign(zdot) instead of the printed sign(z).
+
+    Computed as ``a = (u/m) sqrt(1/d) - g (h'/d + fric s/d)``, ``d = 1 + h'^2``, where on the hill
+    (z >= 0, ``h' = c^(-1/2)`` with ``c = (1 + 5 z^2)^3``) ``1/d = c/(c + 1)`` and ``h'/d =
+    sqrt(c)/(c + 1)``: two square roots and one division on either side of z = 0, where the
+    printed form takes two and three (the divisions and roots bound the replicate loop's speed:
+    README, *Performance*).  Equal to the printed form with :func:`slope` to rounding (tests;
+    also against :mod:`ppc_flight.carhill.numpy_reference`)."""
+    hp_valley = 2.0 * z + 1.0
+    s = 1.0 + 5.0 * z * z
+    c = s * s * s
+    valley = z < 0.0
+    inv = 1.0 / (1.0 + hp_valley * hp_valley if valley else c + 1.0)
+    inv_d = inv if valley else c * inv                              # 1 / (1 + h'^2)
+    hp_inv_d = (hp_valley if valley else np.sqrt(c)) * inv          # h' / (1 + h'^2)
+    sg = np.sign(zd) if p.coulomb else np.sign(z)
+    return u * (1.0 / p.mass_kg) * np.sqrt(inv_d) - p.g_mps2 * (hp_inv_d + fric * sg * inv_d)
 
 
 @kernel
