@@ -136,15 +136,19 @@ class Trace(NamedTuple):
 
 
 class IterationBatch(NamedTuple):
-    """Work space of :func:`run_block_batched`, for K chains of R replicates (M = 2 K R rows).
+    """Work space of :func:`run_block_batched`, for K chains of R replicates (M = 2 max(K, 2) R
+    rows: a single chain's call also holds the next iteration's rows).
 
     The rows of one ``evaluate_each`` call: ``x0`` ``(M, nx)``, ``v`` ``(M, N, nv)``, ``which``
     ``(M,)`` int64 (the row of ``controls`` each is evaluated under) and ``out`` ``(M,)``;
-    ``controls`` ``(2K, N, nu)``: rows ``0..K-1`` the chains' ``u``, rows ``K..2K-1`` their
-    control proposals ``u'``; ``inside`` ``(K,)`` bool, whether ``u'`` is admissible;
-    ``replaced`` ``(K, R)`` bool, the replicates Algorithm 2 replaced; ``lq`` ``(K, R)`` the
-    replicates' log-rewards under ``u'``; ``fix_chain``, ``fix_replicate`` ``(M,)`` int64, the
-    chain and replicate of each row of the second call.  All sizes 0: not batched.
+    ``controls`` ``(max(2K, 3), N, nu)``: rows ``0..K-1`` the chains' ``u``, rows ``K..2K-1``
+    their control proposals ``u'``, row 2 of a single chain the next iteration's proposal;
+    ``inside`` ``(K,)`` bool, whether ``u'`` is admissible; ``replaced`` ``(K, R)`` bool, the
+    replicates Algorithm 2 replaced; ``lq`` ``(K, R)`` the replicates' log-rewards under ``u'``;
+    ``fix_chain``, ``fix_replicate`` ``(M,)`` int64, the chain and replicate of each row of the
+    second call; ``ahead`` ``(2, R)`` a single chain's next-iteration log-rewards (its
+    Algorithm-2 proposals under ``u``, its replicates under the next ``u'``).  All sizes 0: not
+    batched.
     """
 
     x0: np.ndarray
@@ -157,17 +161,19 @@ class IterationBatch(NamedTuple):
     lq: np.ndarray
     fix_chain: np.ndarray
     fix_replicate: np.ndarray
+    ahead: np.ndarray
 
     @classmethod
     def allocate(cls, chains: int, capacity: int, horizon: int, nx: int, nu: int,
                  nv: int) -> IterationBatch:
         """Buffers for ``chains`` chains of up to ``capacity`` replicates (0 chains: none)."""
-        m = 2 * chains * capacity
+        m = 2 * max(chains, 2) * capacity if chains else 0
+        n_controls = max(2 * chains, 3) if chains else 0
         return cls(np.empty((m, nx)), np.empty((m, horizon, nv)), np.empty(m, dtype=np.int64),
-                   np.empty(m), np.empty((2 * chains, horizon, nu)),
+                   np.empty(m), np.empty((n_controls, horizon, nu)),
                    np.zeros(chains, dtype=np.bool_), np.zeros((chains, capacity), dtype=np.bool_),
                    np.empty((chains, capacity)), np.empty(m, dtype=np.int64),
-                   np.empty(m, dtype=np.int64))
+                   np.empty(m, dtype=np.int64), np.empty((2, capacity if chains else 0)))
 
 
 class Scratch(NamedTuple):
@@ -411,6 +417,20 @@ def _copy_control(u, out):
             out[t, i] = u[t, i]
 
 
+#: when a single chain's call in :func:`run_block_batched` also evaluates the next iteration: up
+#: to this rho (while a call's few rows form one chain of dependent operations, twice the rows
+#: cost far less than a second call; at large rho they vectorise and cost in proportion), and
+#: while the share of recent iterations that changed nothing (:data:`LOOK_AHEAD_MIN_SHARE`, an
+#: exponential average with weight :data:`LOOK_AHEAD_WEIGHT`) says the rows will be used.
+#: Measured on the car (2026-12-17, one process, old and new alternating): hard's later horizons
+#: (rho 1-5, two thirds of the iterations change nothing) 26.0 -> 22.0 ms; looking ahead at every
+#: rho made its first horizon's cold chain (rho to 41) 7 % slower, and looking ahead whatever the
+#: share made paper's later horizons (a third change nothing) 12 % slower
+LOOK_AHEAD_MAX_RHO = 5
+LOOK_AHEAD_MIN_SHARE = 0.5
+LOOK_AHEAD_WEIGHT = 0.05
+
+
 @kernel(cache=False, nogil=True)
 def run_block_batched(evaluate, evaluate_each, params, memo, walk, chain, draws, trace, scratch):
     """:func:`run_block` (without anticipation) with the evaluations of one iteration of every
@@ -426,15 +446,27 @@ def run_block_batched(evaluate, evaluate_each, params, memo, walk, chain, draws,
     and every diagnostic is then taken exactly as in :func:`run_block`, on the same numbers: a
     row's log-reward depends on that row alone (the ``kernel_each`` contract), so the chains are
     bit-identical to :func:`run_block`'s (tested).  ``scratch.batch`` holds the rows.
+
+    At small rho, while most iterations change nothing (:data:`LOOK_AHEAD_MAX_RHO`), a single
+    chain's call also holds the next iteration's rows, as they will be if this iteration's
+    control move is rejected and no replicate is replaced (the next proposals under
+    the same ``u``, the same replicates under the next ``u'``; every number is drawn in advance):
+    when that happens, the next iteration makes no call of its own, and otherwise those rows are
+    discarded.  Each evaluated row is the same number either way.
     """
     u, x0, v, lr, ll, rho_cur = chain.u, chain.x0, chain.v, chain.lr, chain.ll, chain.rho_cur
     betas, u_sum = chain.betas, chain.u_sum
     b = scratch.batch
     rows_x0, rows_v, rows_which, rows_out = b.x0, b.v, b.which, b.out
     controls, inside, replaced, lq = b.controls, b.inside, b.replaced, b.lq
-    fix_chain, fix_replicate = b.fix_chain, b.fix_replicate
+    fix_chain, fix_replicate, ahead = b.fix_chain, b.fix_replicate, b.ahead
     n_chains = u.shape[0]
-    for l in range(draws.rho.shape[0]):
+    n_iter = draws.rho.shape[0]
+    single = n_chains == 1
+    from_ahead = False     # this iteration's rows were evaluated in the previous one's call
+    inside_next = False
+    unchanged_share = 1.0  # recent iterations that moved neither the control nor a replicate
+    for l in range(n_iter):
         r = draws.rho[l]
         o = draws.offsets[l]
         for c in range(n_chains):
@@ -445,8 +477,21 @@ def run_block_batched(evaluate, evaluate_each, params, memo, walk, chain, draws,
                 ll[c, n0:r] = draws.init_ll[c, n0:r]
                 evaluate(x0[c, n0:r], v[c, n0:r], u[c], params, memo, lr[c, n0:r])
                 rho_cur[c] = r
-            inside[c] = propose_control(u[c], draws.eps[c, l], walk, controls[n_chains + c])
-        if n_chains == 1 and not inside[0]:    # nothing to gather: the proposals alone
+            if from_ahead:
+                inside[0] = inside_next
+                _copy_control(controls[2], controls[1])
+            else:
+                inside[c] = propose_control(u[c], draws.eps[c, l], walk, controls[n_chains + c])
+        # a single chain's call also evaluates the next iteration, as it is if this one changes
+        # nothing (the same u and replicates, with the rho of this one)
+        ahead_made = (not from_ahead and single and r <= LOOK_AHEAD_MAX_RHO
+                      and unchanged_share > LOOK_AHEAD_MIN_SHARE and l + 1 < n_iter
+                      and draws.rho[l + 1] == r)
+        if from_ahead:
+            rows_out[:r] = ahead[0, :r]
+            if inside[0]:
+                rows_out[r:2 * r] = ahead[1, :r]
+        elif single and not inside[0] and not ahead_made:   # the proposals alone
             evaluate(draws.prop_x[0, o:o + r], draws.prop_v[0, o:o + r], u[0], params, memo,
                      rows_out[:r])
         else:
@@ -458,8 +503,20 @@ def run_block_batched(evaluate, evaluate_each, params, memo, walk, chain, draws,
                 if inside[c]:
                     m = _add_rows(rows_x0, rows_v, rows_which, m, x0[c, :r], v[c, :r],
                                   n_chains + c)
+            m_this = m
+            if ahead_made:
+                o1 = draws.offsets[l + 1]
+                inside_next = propose_control(u[0], draws.eps[0, l + 1], walk, controls[2])
+                m = _add_rows(rows_x0, rows_v, rows_which, m, draws.prop_x[0, o1:o1 + r],
+                              draws.prop_v[0, o1:o1 + r], 0)
+                if inside_next:
+                    m = _add_rows(rows_x0, rows_v, rows_which, m, x0[0, :r], v[0, :r], 2)
             evaluate_each(rows_x0[:m], rows_v[:m], controls, rows_which[:m], params, memo,
                           rows_out[:m])
+            if ahead_made:
+                ahead[0, :r] = rows_out[m_this:m_this + r]
+                if inside_next:
+                    ahead[1, :r] = rows_out[m_this + r:m_this + 2 * r]
         m = 0
         proposed = 0.0
         n_acc = 0
@@ -507,3 +564,6 @@ def run_block_batched(evaluate, evaluate_each, params, memo, walk, chain, draws,
             trace.accepted_swap[l] = swap_step(chain, draws.swap_pair[l], draws.log_u_swap[l], r)
         if draws.average[l]:
             u_sum += u[0]
+        unchanged = n_acc == 0 and not trace.accepted_control[l]
+        unchanged_share += LOOK_AHEAD_WEIGHT * (unchanged - unchanged_share)
+        from_ahead = ahead_made and unchanged
