@@ -202,8 +202,8 @@ def _bilinear(m, off, ncol, i, fi, j, fj):
 class Atmosphere(NamedTuple):
     """The book's atmosphere (``ADC``) at one altitude: ``h_ft`` (ft), ``sound_fps`` (speed of
     sound, ft/s) and ``density`` (slug/ft^3).  Built by :func:`atmosphere`; a rollout that holds
-    the atmosphere at one altitude builds it once instead of once per derivative (the power
-    ``tfac ** 4.14`` was an eighth of a derivative's time)."""
+    the atmosphere at one altitude builds it once instead of once per derivative (its power and
+    square root: a rollout about 1.03x faster, README *Towards real time*)."""
 
     h_ft: float
     sound_fps: float
@@ -218,11 +218,17 @@ def atmosphere(h_ft):
     return Atmosphere(h_ft, math.sqrt(1.4 * 1716.3 * temp), 2.377e-3 * tfac ** 4.14)
 
 
+@kernel(inline="always")
+def _mach_and_qbar(vt_fps, air):
+    """Mach number and dynamic pressure (lb/ft^2) at airspeed ``vt_fps`` in the
+    :class:`Atmosphere` ``air``."""
+    return vt_fps / air.sound_fps, 0.5 * air.density * vt_fps * vt_fps
+
+
 @kernel
 def air_data(vt_fps, h_ft):
     """Mach number and dynamic pressure (lb/ft^2) of the book's atmosphere (``ADC``)."""
-    air = atmosphere(h_ft)
-    return vt_fps / air.sound_fps, 0.5 * air.density * vt_fps * vt_fps
+    return _mach_and_qbar(vt_fps, atmosphere(h_ft))
 
 
 @kernel
@@ -315,8 +321,7 @@ def xdot_row(x, u, model, out, atm=None, bias=None):
         air = atmosphere(x[H])
     else:
         air = atm
-    mach = vt / air.sound_fps
-    qbar = 0.5 * air.density * vt * vt
+    mach, qbar = _mach_and_qbar(vt, air)
     out[POW] = power_rate(x[POW], tgear(u[THROTTLE]))
     if bias is not None:
         out[POW] *= bias[5]

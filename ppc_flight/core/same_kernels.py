@@ -423,7 +423,7 @@ def _copy_control(u, out):
 #: while the share of recent iterations that changed nothing (:data:`LOOK_AHEAD_MIN_SHARE`, an
 #: exponential average with weight :data:`LOOK_AHEAD_WEIGHT`) says the rows will be used.
 #: Measured on the car (2026-12-17, one process, old and new alternating): hard's later horizons
-#: (rho 1-5, two thirds of the iterations change nothing) 26.0 -> 22.0 ms; looking ahead at every
+#: (rho 1-5, two thirds of the iterations change nothing) 26.45 -> 22.22 ms; looking ahead at every
 #: rho made its first horizon's cold chain (rho to 41) 7 % slower, and looking ahead whatever the
 #: share made paper's later horizons (a third change nothing) 12 % slower
 LOOK_AHEAD_MAX_RHO = 5
