@@ -1,6 +1,6 @@
-"""Reproduce the car-up-the-hill results (paper Section 5.1): both shipped configurations with
-their shipped samplers, and the paper's sampler (Algorithms 1-3 as written) from each
-first-horizon start u0; >= 50 seeds; the DP grid-convergence table.
+"""Reproduce the car-up-the-hill results (paper Section 5.1): the shipped configurations as
+shipped, and with the paper's sampler (Algorithms 1-3 as written) from each first-horizon start
+u0; >= 50 seeds; the DP grid-convergence table.
 
     python experiments/carhill_reproduce.py --seeds 50 --out runs/carhill-reproduce
 
@@ -42,30 +42,38 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=50)
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
-    ap.add_argument("--configs", nargs="+", default=["paper", "hard"])
-    ap.add_argument("--samplers", nargs="+", default=["tempered", "paper"])
+    ap.add_argument("--configs", nargs="+", default=["paper", "paper-open", "hard"])
+    ap.add_argument("--samplers", nargs="+", default=["shipped", "paper"],
+                    choices=("shipped", "paper", "tempered"),
+                    help="'shipped': each configuration as shipped; 'paper': Algorithms 1-3 as "
+                         "written in every horizon, from each --u0; 'tempered': parallel "
+                         "tempering in the first horizon (ppc-flight carhill --sampler)")
     ap.add_argument("--u0", nargs="+", default=["zeros", "push", "restarts"],
-                    help="first-horizon starts tried with the paper's sampler (the shipped "
-                         "sampler runs from the configuration's u0)")
+                    help="first-horizon starts tried with the paper's sampler (the other "
+                         "samplers run from the configuration's u0)")
     ap.add_argument("--out", default="runs/carhill-reproduce")
     args = ap.parse_args()
     out = Path(args.out)
     for name in args.configs:
+        shipped = load_config(name)
         for sampler in args.samplers:
-            shipped = load_config(name)
             for u0 in (args.u0 if sampler == "paper" else [shipped.planner.u0]):
-                cfg = with_overrides(shipped, sampler=sampler)
+                cfg = with_overrides(shipped, sampler=None if sampler == "shipped" else sampler)
                 cfg = replace(cfg, planner=replace(cfg.planner, u0=u0))
+                # named by the first horizon's sampler: a configuration that ships the paper's
+                # sampler from u0 = zeros runs once for 'shipped' and 'paper'
                 run_experiment(cfg, list(range(args.seeds)), args.workers,
-                               out / f"{name}-{sampler}-u0_{u0}")
+                               out / f"{name}-{cfg.planner.same.sampler}-u0_{u0}")
     rows = []  # every run in OUT, also those of earlier invocations (e.g. fewer seeds of a sampler)
     for summary in sorted(out.glob("*/summary.json")):
         s = json.loads(summary.read_text())
         rows.append((s["config"], f"{s['sampler']}, u0 {s['u0']} ({len(s['seeds'])} seeds)", s))
     conv_file = out / "dp_convergence.json"
-    if not conv_file.exists():
-        write_json_atomic(conv_file, {n: dp.grid_convergence(load_config(n)) for n in args.configs})
-    conv = json.loads(conv_file.read_text())
+    conv = json.loads(conv_file.read_text()) if conv_file.exists() else {}
+    missing = [n for n in args.configs if n not in conv]
+    if missing:
+        conv |= {n: dp.grid_convergence(load_config(n)) for n in missing}
+        write_json_atomic(conv_file, conv)
     lines = ["| config | sampler | " + " | ".join(COLUMNS) + " |",
              "|---|---|" + "---|" * len(COLUMNS)]
     for name, sampler, s in rows:

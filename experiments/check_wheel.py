@@ -30,6 +30,8 @@ CHECKS = {
                       "summary.json"),
     "carhill_hard": (["carhill", "--config", "hard", "--seeds", "1", "--steps", "5", "--quiet"],
                      "summary.json"),
+    "carhill_paper_open": (["carhill", "--config", "paper-open", "--seeds", "1", "--steps", "5",
+                            "--quiet"], "summary.json"),
     "fly": (["fly", "--duration-s", "5", "--quiet"], "summary.json"),
     "terrain_ref": (["terrain-ref"], "summary.json"),
 }

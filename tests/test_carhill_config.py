@@ -8,17 +8,31 @@ import numpy as np
 import pytest
 
 from ppc_flight.carhill import dynamics
-from ppc_flight.carhill.config import load_config, with_overrides
+from ppc_flight.carhill.config import NAMED, load_config, with_overrides
 from ppc_flight.carhill.episode import closed_loop_metrics, initial_controls
 from ppc_flight.carhill.problem import CarHorizon
 
 
 def test_paper_sampler_is_algorithms_1_to_3_as_written():
-    for name in ("paper", "hard"):
+    for name in NAMED:
         cfg = with_overrides(load_config(name), sampler="paper")
         for same in (cfg.planner.same, cfg.planner.later_same):
             assert (same.sampler, same.proposal, same.step_scaling, same.estimate,
                     same.control_box) == ("paper", "all", "constant", "last", "reject")
+
+
+def test_paper_open_is_the_paper_car_with_the_open_top_the_sharper_q_and_the_papers_sampler():
+    paper, open_ = load_config("paper"), load_config("paper-open")
+    assert open_.model == paper.model and open_.experiment == paper.experiment
+    assert open_.reward == replace(paper.reward, box="open_top", q=(100.0, 1.0))
+    exact = with_overrides(paper, sampler="paper").planner
+    assert open_.planner.u0 == "zeros"
+    for same, as_written in ((open_.planner.same, exact.same),
+                             (open_.planner.same_later, exact.same_later)):
+        fields = ("sampler", "proposal", "step_size", "step_scaling", "estimate", "control_box")
+        assert [getattr(same, f) for f in fields] == [getattr(as_written, f) for f in fields]
+    assert replace(open_.planner, same=paper.planner.same,
+                   same_later=paper.planner.same_later) == paper.planner
 
 
 def test_open_top_drops_only_the_upper_position_bound():

@@ -1,13 +1,18 @@
-"""Closed-loop quality of the shipped hard configuration (STYLE 8): a planner regression fails here.
+"""Closed-loop quality of the shipped configurations that hold the goal, ``hard`` and
+``paper-open`` (STYLE 8): a planner regression fails here.
 
 Seeds 0-5 with the full shipped settings (60 steps = 6 s).  Thresholds from the measured baseline
-(`experiments/carhill_reproduce.py`, README): over 50 seeds every episode reaches the goal set,
-holds it for the tested 2 s and plans its first horizon within 5 % of the DP optimum, so here all
-six must reach it and plan near the optimum, and at least 5 of the 6 must hold it.  (With the
-later horizons' earlier block-only proposal 3 of these 6 held: this test fails on it.)
+(`experiments/carhill_reproduce.py`, README): over 50 seeds every episode of either configuration
+reaches the goal set and holds it for the tested 2 s, so here all six must reach it and at least 5
+of the 6 must hold it.  ``hard`` also plans every first horizon within 5 % of the DP optimum (50 of
+50; ``paper-open``'s first plans do not, README), so that is tested for ``hard`` only.  Checked to
+fail: ``hard`` with its earlier block-only later proposal (3 of these 6 held); ``paper-open`` with
+its later horizons cut to 20 iterations (2 reached), or with the state box's top not open (3 held).
 """
 
 from __future__ import annotations
+
+import functools
 
 import pytest
 
@@ -18,20 +23,27 @@ from ppc_flight.carhill.episode import run_seed
 SEEDS = range(6)
 
 
-@pytest.fixture(scope="module")
-def episodes():
-    cfg = load_config("hard")
-    optimum = dp.horizon_optimum(cfg, cells=(200, 200), levels=41).value
-    return cfg, optimum, [run_seed(cfg, s) for s in SEEDS]
+@functools.cache
+def episodes(name: str):
+    """The shipped configuration ``name`` and seeds 0-5's records."""
+    cfg = load_config(name)
+    return cfg, [run_seed(cfg, s) for s in SEEDS]
 
 
-def test_every_episode_reaches_the_goal_and_plans_near_the_dp_optimum(episodes):
-    cfg, optimum, records = episodes
+@pytest.mark.parametrize("name", ["hard", "paper-open"])
+def test_every_episode_reaches_the_goal(name):
+    _, records = episodes(name)
     assert all(r["time_to_goal_s"] is not None for r in records)
+
+
+def test_hard_plans_every_first_horizon_near_the_dp_optimum():
+    cfg, records = episodes("hard")
+    optimum = dp.horizon_optimum(cfg, cells=(200, 200), levels=41).value
     tol = cfg.experiment.optimal_rel_tol
     assert all(r["first_plan_log_reward_det"] >= optimum - tol * abs(optimum) for r in records)
 
 
-def test_enough_episodes_hold_the_goal(episodes):
-    _, _, records = episodes
+@pytest.mark.parametrize("name", ["hard", "paper-open"])
+def test_enough_episodes_hold_the_goal(name):
+    _, records = episodes(name)
     assert sum(r["success"] for r in records) >= 5

@@ -11,8 +11,9 @@ Every ambiguity of the paper is an explicit field:
   ``"none"`` (the hills go on) or ``"clamp"``.
 * ``reward.q`` (the diagonal of Q in (21), "e.g. the identity") and ``reward.goal``.
 
-Two configurations ship as package data in ``ppc_flight/configs/``: ``carhill_paper.toml`` and
-``carhill_hard.toml``.
+Three configurations ship as package data in ``ppc_flight/configs/``: ``carhill_paper.toml`` (the
+paper read literally), ``carhill_paper_open.toml`` (the paper's car with the state box open beyond
+the hill top and a sharper Q: the reading that holds the goal) and ``carhill_hard.toml``.
 """
 
 from __future__ import annotations
@@ -26,7 +27,10 @@ from ppc_flight.core.same import SameConfig
 from ppc_flight.errors import ConfigError
 from ppc_flight.util.validation import load_toml, new_default, param, validate
 
-NAMED = {"paper": "carhill_paper.toml", "hard": "carhill_hard.toml"}
+NAMED = {"paper": "carhill_paper.toml", "paper-open": "carhill_paper_open.toml",
+         "hard": "carhill_hard.toml"}
+#: how the named configurations are listed in messages and help
+NAMED_LIST = ", ".join(repr(n) for n in NAMED)
 
 
 @dataclass(frozen=True)
@@ -144,11 +148,12 @@ class CarHillConfig:
 
 
 def load_config(spec: str) -> CarHillConfig:
-    """``"paper"``, ``"hard"`` or a path to a TOML file with the same tables."""
+    """A name of ``NAMED`` (``"paper"``, ``"paper-open"``, ``"hard"``) or a path to a TOML file
+    with the same tables."""
     if spec in NAMED:
         return load_toml(CarHillConfig, shipped(NAMED[spec]))
     if Path(spec).suffix != ".toml":
-        raise ConfigError(f"--config {spec!r}: use 'paper', 'hard' or a path to a .toml file")
+        raise ConfigError(f"--config {spec!r}: use {NAMED_LIST} or a path to a .toml file")
     return load_toml(CarHillConfig, Path(spec))
 
 

@@ -15,7 +15,8 @@ INTERRUPTED = ("finished seeds are kept in --out (runs.jsonl, summary.json) and 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", default="paper",
-                   help="'paper' (default), 'hard' or a path to a TOML file")
+                   help="'paper' (default: the paper read literally), 'paper-open' (the "
+                        "reading that holds the goal), 'hard' or a path to a TOML file")
     p.add_argument("--seeds", type=integer("--seeds"), default=10,
                    help="number of seeds, run as seeds 0..S-1 (default 10; bounded by the memory)")
     p.add_argument("--steps", type=integer("--steps"), default=None,

@@ -3,8 +3,8 @@
 A spec::
 
     problem = "carhill"              # or "f16" (terrain following with the stock JSBSim f16)
-    config = "paper"                 # car-hill: 'paper', 'hard' or a TOML file (relative to the
-                                     # spec); f16: 'paper' (the shipped f16_paper.toml) or a TOML file
+    config = "paper"                 # car-hill: 'paper', 'paper-open', 'hard' or a TOML file (relative
+                                     # to the spec); f16: 'paper' (the shipped f16_paper.toml) or a TOML file
     seeds = 10                       # seeds 0..9, or a list [0, 3, 7]
     controllers = ["ppc", "mppi"]    # from the registry (ppc_flight.baselines.registry)
     knob = { mppi = 2000 }           # fixed knob per controller (or one integer for all);
@@ -50,13 +50,13 @@ from ppc_flight.util.validation import from_mapping, to_dict, tomllib
 KEYS = ("problem", "config", "seeds", "controllers", "knob", "base", "grid", "points", "routes")
 def _load_f16(name: str):
     """The F-16 base config: 'paper' (the shipped one) or a TOML file."""
-    if name == "hard":
-        raise PPCInputError("config = 'hard' is a car-hill config: for problem = 'f16' give "
+    if name in carhill_config.NAMED and name != "paper":
+        raise PPCInputError(f"config = {name!r} is a car-hill config: for problem = 'f16' give "
                             "'paper' (the shipped f16_paper.toml) or a TOML file")
     return tf_config.load_config(None if name == "paper" else name)
 
 
-#: problem -> (its config class, its loader of 'paper'/'hard'/TOML)
+#: problem -> (its config class, its loader of a shipped name or a TOML file)
 PROBLEMS = {
     "carhill": (carhill_config.CarHillConfig, carhill_config.load_config),
     "f16": (tf_config.TFConfig, _load_f16),
@@ -246,8 +246,8 @@ def parse_spec(data: dict, folder: Path) -> SweepSpec:
     cls, load = PROBLEMS[problem]
     config = data.get("config", "paper")
     if not isinstance(config, str):
-        raise PPCInputError(f"config = {config!r} must be 'paper', 'hard' or a TOML file")
-    if config not in ("paper", "hard") and not Path(config).is_absolute():
+        raise PPCInputError(f"config = {config!r} must be {carhill_config.NAMED_LIST} or a TOML file")
+    if config not in carhill_config.NAMED and not Path(config).is_absolute():
         config = str(folder / config)
     base = to_dict(load(config))
     overrides = data.get("base", {})
