@@ -29,8 +29,9 @@ def test_paper_open_is_the_paper_car_with_the_open_top_the_sharper_q_and_the_pap
     assert open_.planner.u0 == "zeros"
     for same, as_written in ((open_.planner.same, exact.same),
                              (open_.planner.same_later, exact.same_later)):
-        fields = ("sampler", "proposal", "step_size", "step_scaling", "estimate", "control_box")
+        fields = ("sampler", "proposal", "step_scaling", "estimate", "control_box")
         assert [getattr(same, f) for f in fields] == [getattr(as_written, f) for f in fields]
+    assert (open_.planner.same.step_size, open_.planner.same_later.step_size) == ((0.1,), (0.25,))
     assert replace(open_.planner, same=paper.planner.same,
                    same_later=paper.planner.same_later) == paper.planner
 

@@ -6,8 +6,9 @@ Seeds 0-5 with the full shipped settings (60 steps = 6 s).  Thresholds from the 
 reaches the goal set and holds it for the tested 2 s, so here all six must reach it and at least 5
 of the 6 must hold it.  ``hard`` also plans every first horizon within 5 % of the DP optimum (50 of
 50; ``paper-open``'s first plans do not, README), so that is tested for ``hard`` only.  Checked to
-fail: ``hard`` with its earlier block-only later proposal (3 of these 6 held); ``paper-open`` with
-its later horizons cut to 20 iterations (2 reached), or with the state box's top not open (3 held).
+fail: ``hard`` with its earlier block-only later proposal (3 of these 6 held); ``paper-open`` (with
+the paper's step 0.5, before its steps 0.1 / 0.25) with its later horizons cut to 20 iterations (2
+reached), or with the state box's top not open (3 held).
 """
 
 from __future__ import annotations
