@@ -36,8 +36,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--problem", choices=("carhill", "f16"), default="carhill",
                    help="'carhill' (default) or 'f16' (terrain following on a short Jacksboro flight)")
     p.add_argument("--config", default=None,
-                   help="car-hill: 'paper' (default), 'paper-open', 'hard' or a TOML file; f16: a TOML file "
-                        "(default: the shipped f16_paper.toml)")
+                   help="car-hill: 'paper' (default), 'paper-open', 'hard' or a TOML file; f16: a "
+                        "TOML file (default: the shipped f16_paper.toml)")
     p.add_argument("--controllers", type=controller_list, default=("ppc", "mppi", "cem"),
                    help="comma-separated, from ppc,mppi,cem,nmpc (default ppc,mppi,cem)")
     p.add_argument("--budget-ms", nargs="+", type=number("--budget-ms", 0.0, MAX_BUDGET_MS,
