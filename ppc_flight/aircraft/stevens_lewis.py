@@ -281,7 +281,7 @@ def thrust(pow_level, h_ft, mach, model):
 
 
 # ----------------------------------------------------------------------------- the derivative
-@kernel
+@kernel(inline="always")
 def xdot_row(x, u, model, out, atm=None, bias=None):
     """State derivative of one row: ``x`` (13,), ``u`` (4,), ``model`` from :func:`model_vector`;
     writes ``out`` (13,) (which may not alias ``x``).  ``atm``, an :class:`Atmosphere`, if given,
@@ -294,7 +294,11 @@ def xdot_row(x, u, model, out, atm=None, bias=None):
     of alpha: pitch stiffness), the engine's power rate is multiplied by ``bias[5]`` (spool
     speed factor) and ``bias[6] p`` is added to ``pdot`` (roll damping, 1/s); the forces enter VTdot,
     alphadot, betadot through the force equations.
-    Callable from other numba kernels."""
+    Callable from other numba kernels, into which numba inlines it (``inline="always"``): a
+    compiled function that calls another one taking arrays increments and decrements the
+    reference count of each array around the call (atomic operations, about 20 per RK4 step,
+    14 % of the planner's time); inlined, :func:`rk4_step` calls nothing and numba removes them
+    all.  The same operations, so the same numbers."""
     vt = x[VT]
     alpha = x[ALPHA] * 57.29577951308232
     beta = x[BETA] * 57.29577951308232
