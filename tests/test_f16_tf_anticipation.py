@@ -147,7 +147,7 @@ def test_a_paused_task_resumed_by_another_claimant_gives_the_fresh_numbers(pause
     for i in range(a.progress[t], paused_at):              # a first claimant's intervals
         tfp.rollout_intervals(a.key[t], np.zeros((ps.horizon, 3)), False, a.control[t],
                               ps.params.rollout, a.states[t], nz, np.empty(3), a.positions[t],
-                              i, i + 1, tfp.new_rollout_work())
+                              i, i + 1)
     a.progress[t] = paused_at
     assert tb.claim(a.board, t, tb.MAIN)
     assert tfp._advance(t, ps.params, a, tb.MAIN, -1) == tfp.COMPLETED

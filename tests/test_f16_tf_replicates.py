@@ -178,7 +178,7 @@ def test_far_intervals_take_their_own_step_continued_from_the_fine_ones():
         positions = np.zeros((n, sl.NU)) if positions is None else positions.copy()
         nz, surfaces = np.zeros(n), np.zeros(3)
         tfp.rollout(x0, v0, False, u, problem.params.rollout, states, nz, surfaces, positions,
-                    start, tfp.new_rollout_work())
+                    start)
         return states, positions
 
     fine_states, fine_positions = run(fine)

@@ -79,7 +79,7 @@ class ActuatorConfig:
         return np.array([1.0, self.elevator_max_deg, self.aileron_max_deg, self.rudder_max_deg])
 
 
-@kernel(inline="always")
+@kernel
 def step_constants(dt, tau_s, rate, decay, step_max):
     """The per-step constants of :func:`actuator_row_step` for a step of ``dt`` s: ``decay``
     ``exp(-dt / tau)`` (0 where tau = 0) and ``step_max`` ``rate * dt``, each (4,), written."""

@@ -210,7 +210,7 @@ class Atmosphere(NamedTuple):
     density: float
 
 
-@kernel(inline="always")
+@kernel
 def atmosphere(h_ft):
     """The :class:`Atmosphere` at altitude ``h_ft`` (ft); NaN fields for a NaN altitude."""
     tfac = 1.0 - 0.703e-5 * h_ft
@@ -435,12 +435,12 @@ def _xdot_batch(x, u, model, out):
         xdot_row(x[i], u[i], model, out[i])
 
 
-@kernel(inline="always")
+@kernel
 def rk4_step(x, u, model, dt, out, work, atm=None, bias=None):
     """One classical RK4 step of length ``dt`` s with ``u`` held: ``x`` (13,) -> ``out`` (13,)
     (``out`` may be ``x``).  ``work`` is (5, 13) scratch; ``atm`` and ``bias`` as in
     :func:`xdot_row`.
-    Callable from other numba kernels, into which numba inlines it (as :func:`xdot_row`)."""
+    Callable from other numba kernels."""
     k1 = work[0]
     k2 = work[1]
     k3 = work[2]

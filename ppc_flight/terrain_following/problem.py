@@ -356,7 +356,7 @@ def new_memo(horizon: int) -> RolloutMemo:
 
 
 # ----------------------------------------------------------------------------- dynamics
-@kernel(inline="always")
+@kernel
 def load_factor(x, xdot, g):
     """Normal load factor ``nz`` (g, +1 in level flight) of state ``x`` (13,) with derivative
     ``xdot`` (13,): ``-(body-z specific force) / g``, with ``wdot`` from ``VTdot, alphadot, betadot``."""
@@ -370,49 +370,19 @@ def load_factor(x, xdot, g):
     return -fz / g
 
 
-class RolloutWork(NamedTuple):
-    """The scratch space of :func:`rollout_intervals` (:func:`new_rollout_work`), so that a call
-    allocates nothing: the Stevens-Lewis state ``x`` and derivative ``xdot`` (NX_SL,), the
-    actuator positions ``pos`` and the deflections the model sees ``deflection`` (4,), the RK4
-    stages ``rk4`` (5, NX_SL), the row's model corrections ``bias`` (N_BIAS,) and the actuator
-    step constants of ``dt_s`` and ``far_dt_s`` (``near_decay``, ``near_step_max``,
-    ``far_decay``, ``far_step_max``, each (4,): whole arrays, not rows of one, since a row view
-    per RK4 step cost ~4 % of a rollout).  Its contents between calls mean nothing."""
-
-    x: np.ndarray
-    xdot: np.ndarray
-    pos: np.ndarray
-    deflection: np.ndarray
-    rk4: np.ndarray
-    bias: np.ndarray
-    near_decay: np.ndarray
-    near_step_max: np.ndarray
-    far_decay: np.ndarray
-    far_step_max: np.ndarray
-
-
 @kernel
-def new_rollout_work():
-    """A :class:`RolloutWork` (callable from kernels and from Python)."""
-    return RolloutWork(np.empty(NX_SL), np.empty(NX_SL), np.empty(sl.NU), np.empty(sl.NU),
-                       np.empty((5, NX_SL)), np.empty(N_BIAS), np.empty(sl.NU), np.empty(sl.NU),
-                       np.empty(sl.NU), np.empty(sl.NU))
-
-
-@kernel
-def rollout(x_init, v_row, add_noise, u, ro, states, nz, surfaces, positions, start, work):
+def rollout(x_init, v_row, add_noise, u, ro, states, nz, surfaces, positions, start):
     """Sample-and-hold rollout of one row ``x_init`` (NX_TF,) under ``u`` (N, 4) with the
     :class:`RolloutParams` ``ro``: :func:`rollout_intervals` from ``start`` to the horizon's end."""
     rollout_intervals(x_init, v_row, add_noise, u, ro, states, nz, surfaces, positions, start,
-                      u.shape[0], work)
+                      u.shape[0])
 
 
 @kernel
 def rollout_intervals(x_init, v_row, add_noise, u, ro, states, nz, surfaces, positions, start,
-                      stop, work):
+                      stop):
     """Intervals ``start .. stop - 1`` of the sample-and-hold rollout of one row ``x_init``
-    (NX_TF,) under ``u`` (N, 4) with the :class:`RolloutParams` ``ro``, in the
-    :class:`RolloutWork` ``work``.
+    (NX_TF,) under ``u`` (N, 4) with the :class:`RolloutParams` ``ro``.
 
     Writes the Stevens-Lewis state at the control instants ``i = 1..N`` into ``states`` (N, NX_SL)
     (with ``v_row`` (N, 3) added to pn, pe, h at each instant when ``add_noise``), the actuator
@@ -422,38 +392,34 @@ def rollout_intervals(x_init, v_row, add_noise, u, ro, states, nz, surfaces, pos
     sequence equal to ``u`` on them: prefix reuse, or the intervals before ``start`` of this very
     rollout); their ``nz`` are not written.  The numbers are the same as from ``start = 0``: the
     same operations from the same state.  ``surfaces`` are those at ``stop``.
-
-    It allocates nothing and calls nothing that numba does not inline, so that numba prunes the
-    reference counts of its arrays (each array a compiled call receives is otherwise counted up
-    and down, atomically): it is called once per interval by the helpers and the bounded
-    rollout.
     """
     model, act = ro.model, ro.actuators
     dt, steps, ail, rud = ro.dt_s, ro.steps, x_init[AILERON_POWER], x_init[RUDDER_POWER]
-    x, xd, pos, ue, rk4, bias = work.x, work.xdot, work.pos, work.deflection, work.rk4, work.bias
-    for j in range(N_BIAS):
-        bias[j] = x_init[BIAS_FIRST + j]
+    bias = x_init[BIAS_FIRST:BIAS_FIRST + N_BIAS].copy()
     bias[SPOOL_RATE - BIAS_FIRST] = math.exp(bias[SPOOL_RATE - BIAS_FIRST])
     atm = sl.atmosphere(x_init[H_ATM] if ro.frozen_atmosphere else np.nan)
+    pos = np.empty(sl.NU)
     if start == 0:
-        for j in range(NX_SL):
-            x[j] = x_init[j]
+        x = x_init[:NX_SL].copy()
         pos[sl.THROTTLE] = u[0, sl.THROTTLE]
         for j in range(N_SURFACES):
             pos[sl.ELEVATOR + j] = x_init[ACT_ELEVATOR + j]
     else:
-        for j in range(NX_SL):
-            x[j] = states[start - 1, j]
+        x = states[start - 1].copy()
         for j in range(sl.NU):
             pos[j] = positions[start - 1, j]
-    near_decay, near_step_max = work.near_decay, work.near_step_max
-    far_decay, far_step_max = work.far_decay, work.far_step_max
+    near_decay, near_step_max = np.empty(sl.NU), np.empty(sl.NU)    # the actuator constants
+    far_decay, far_step_max = np.empty(sl.NU), np.empty(sl.NU)      # of dt_s and far_dt_s
     step_constants(dt, act.tau_s, act.rate, near_decay, near_step_max)
     step_constants(ro.far_dt_s, act.tau_s, act.rate, far_decay, far_step_max)
+    ue = np.empty(sl.NU)
+    work = np.empty((5, NX_SL))
+    xd = np.empty(NX_SL)
     for i in range(start, stop):
         cmd = u[i]
         far = i >= ro.far_from
         dt_i, steps_i = (ro.far_dt_s, ro.far_steps) if far else (dt, steps)
+        # whole arrays, not rows of one: a row view per RK4 step cost ~4 % of a rollout
         decay, step_max = (far_decay, far_step_max) if far else (near_decay, near_step_max)
         for _ in range(steps_i):
             actuator_row_step(pos, cmd, decay, step_max, act.lo, act.hi)
@@ -461,7 +427,7 @@ def rollout_intervals(x_init, v_row, add_noise, u, ro, states, nz, surfaces, pos
             ue[sl.ELEVATOR] = pos[sl.ELEVATOR]
             ue[sl.AILERON] = pos[sl.AILERON] * ail
             ue[sl.RUDDER] = pos[sl.RUDDER] * rud
-            sl.rk4_step(x, ue, model, dt_i, x, rk4, atm, bias)
+            sl.rk4_step(x, ue, model, dt_i, x, work, atm, bias)
         if add_noise:
             x[sl.PN] += v_row[i, 0]
             x[sl.PE] += v_row[i, 1]
@@ -666,14 +632,13 @@ def _advance(t, params, a, claimant, awaited):
     n = u.shape[0]
     surf = np.empty(N_SURFACES)
     v0 = np.zeros((n, 3))
-    work = new_rollout_work()
     for i in range(a.progress[t], n):
         if claimant == HELPER and taskboard.cancelled(board, t):
             return ABANDONED
         if awaited >= 0 and taskboard.status_of(board, awaited) != HELPER:
             return PAUSED
         rollout_intervals(a.key[t], v0, False, u, params.rollout, a.states[t], a.nz[t], surf,
-                          a.positions[t], i, i + 1, work)
+                          a.positions[t], i, i + 1)
         a.progress[t] = i + 1
     a.shared[t] = shared_penalty(a.states[t], a.nz[t], params.reward, a.penalty[t], a.prefix[t])
     return COMPLETED
@@ -849,7 +814,6 @@ def _rollout_unless_rejected(xn, x0, v, u, params, states, nz, positions, penalt
     n = u.shape[0]
     ro, rw = params.rollout, params.reward
     surf = np.empty(N_SURFACES)
-    work = new_rollout_work()
     offset = _replicate_offsets(x0, xn)
     upper = np.empty(x0.shape[0])
     _position_costs(x0, v, states, params, 0, prefix, offset, costs)
@@ -859,7 +823,7 @@ def _rollout_unless_rejected(xn, x0, v, u, params, states, nz, positions, penalt
     done = prefix
     while done < n:
         end = max(prefix + 1, n - BOUNDED_TAIL) if done == prefix else done + 1
-        rollout_intervals(xn, v[0], False, u, ro, states, nz, surf, positions, done, end, work)
+        rollout_intervals(xn, v[0], False, u, ro, states, nz, surf, positions, done, end)
         _position_costs(x0, v, states, params, done, end, offset, costs)
         for j in range(done, end):
             penalty[j] = state_penalty(states[j], nz[j], rw)
@@ -919,17 +883,15 @@ def tf_log_reward(x0, v, u, params, memo, out):
                         return
                     costs_done = True    # and every penalty: shared_penalty only sums them
                 else:
-                    rollout(xn, v[0], False, u, ro, states, nz, surf, positions, prefix,
-                            new_rollout_work())
+                    rollout(xn, v[0], False, u, ro, states, nz, surf, positions, prefix)
                 shared = shared_penalty(states, nz, rw, penalty, n if costs_done else prefix)
             _memo_store(xn, u, states, positions, penalty, shared, memo)
         if not costs_done:
             _position_costs(x0, v, states, params, 0, n, _replicate_offsets(x0, xn), costs)
         _replicate_log_rewards(shared, costs, n, out)
     else:
-        work = new_rollout_work()
         for b in range(nb):
-            rollout(x0[b], v[b], True, u, ro, states, nz, surf, positions, 0, work)
+            rollout(x0[b], v[b], True, u, ro, states, nz, surf, positions, 0)
             c = 0.0
             for i in range(n):
                 c += state_penalty(states[i], nz[i], rw)
@@ -957,10 +919,9 @@ def predict_batch(x, u, params, per_row, out):
     surf = np.empty(N_SURFACES)
     dtc = ro.dt_s * ro.steps
     v0 = np.zeros((1, 3))
-    work = new_rollout_work()
     if ro.structure and not per_row:
         xn = _shared_states(x[0])
-        rollout(xn, v0, False, u1, ro, states, nz, surf, positions, 0, work)
+        rollout(xn, v0, False, u1, ro, states, nz, surf, positions, 0)
         for b in range(nb):
             for j in range(NX_TF):
                 out[b, j] = x[b, j]
@@ -974,7 +935,7 @@ def predict_batch(x, u, params, per_row, out):
             out[b, T_S] = x[b, T_S] + dtc
     else:
         for b in range(nb):
-            rollout(x[b], v0, False, u1, ro, states, nz, surf, positions, 0, work)
+            rollout(x[b], v0, False, u1, ro, states, nz, surf, positions, 0)
             for j in range(NX_TF):
                 out[b, j] = x[b, j]
             for j in range(NX_SL):
