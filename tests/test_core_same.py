@@ -179,3 +179,66 @@ def test_figure2_statistic_is_taken_under_the_control_after_the_move():
         assert trace.proposed[0] == sum(expected.tolist()) / rho
         moved += bool(trace.accepted_control[0]) and not np.array_equal(u_before, chain.u[0])
     assert 20 < moved < 180       # both cases, moved and not, were exercised
+
+
+def test_guesses_follow_the_likely_outcome_of_each_move():
+    """The controls anticipated for the coming iterations: each from the previous guess where
+    moves starting at its first changed interval were mostly accepted so far, else from the
+    control before it; a proposal outside the box is never evaluated and not guessed."""
+    from ppc_flight.core.same_kernels import _guess_next
+    n = 4
+    walk = ControlWalk(np.full(1, 0.5), np.full(1, -3.0), np.full(1, 3.0), False, False)
+    u = np.zeros((n, 1))
+    firsts = [0, 3, 3, 2, 1, 2]
+    eps = np.zeros((len(firsts), n, 1))
+    for l, f in enumerate(firsts):
+        eps[l, f:, 0] = 1.0 + 0.1 * l
+    eps[4, 1:, 0] = 100.0                        # iteration 4 leaves the box: never evaluated
+    tried = np.array([5, 5, 5, 4], dtype=np.int64)
+    accepted = np.array([1, 0, 2, 3], dtype=np.int64)  # only moves from interval 3 mostly accepted
+    guesses = np.empty((6, n, 1))
+    count = _guess_next(u, eps, 0, walk, tried, accepted, guesses)
+    g0 = u + 0.5 * eps[0]                        # from 0: likely rejected, the chain stays at u
+    g1 = u + 0.5 * eps[1]                        # from 3: likely accepted
+    g2 = g1 + 0.5 * eps[2]                       # from 3 again: likely accepted
+    g3 = g2 + 0.5 * eps[3]                       # from 2 (2 of 5 accepted): likely rejected
+    g5 = g2 + 0.5 * eps[5]
+    assert count == 5
+    for got, want in zip(guesses, (g0, g1, g2, g3, g5)):
+        np.testing.assert_array_equal(got, want)
+    assert _guess_next(u, eps, 4, walk, tried, accepted, guesses) == 1   # the block's end
+    np.testing.assert_array_equal(guesses[0], u + 0.5 * eps[5])
+
+
+def test_run_block_counts_the_control_moves_by_their_first_changed_interval():
+    rng = np.random.default_rng(6)
+    p = np.array([A, Q, LAM])
+    rho, n, n_iter = 3, 3, 400
+    chain = _single_chain(n, rho, np.zeros((n, 1)), rng.standard_normal((rho, 1)),
+                          SV * rng.standard_normal((rho, n, 1)), p)
+    walk = ControlWalk(np.full(1, 0.4), np.full(1, -0.6), np.full(1, 0.6), False, False)
+    px = (M_PRED + S_PRED * rng.standard_normal((n_iter * rho, 1)))[None]
+    eps = rng.standard_normal((1, n_iter, n, 1))
+    first = rng.integers(0, n, n_iter)
+    eps[0, np.arange(n) < first[:, None]] = 0.0
+    draws = Draws(np.full(n_iter, rho), np.arange(n_iter) * rho, np.zeros(n_iter, dtype=np.bool_),
+                  chain.x0, chain.v, chain.ll, px, SV * rng.standard_normal((1, n_iter * rho, n, 1)),
+                  LinearModel().log_likelihood(Y, px[0])[None], np.log(rng.random((1, n_iter * rho))),
+                  eps, np.log(rng.random((1, n_iter))), np.zeros(n_iter, dtype=np.int64),
+                  np.zeros(n_iter))
+    u_before = chain.u[0].copy()
+    trace, scratch = Trace.zeros(n_iter), Scratch.allocate(rho, n, 1, 1, 1)
+    run_block(linear_kernel, no_anticipation, p, no_memo(), walk, chain, draws, trace, scratch)
+    # replay the chain's controls to find which proposals stayed inside the box
+    inside = np.zeros(n_iter, dtype=bool)
+    u = u_before
+    for l in range(n_iter):
+        proposal = u + 0.4 * eps[0, l]
+        inside[l] = np.all(np.abs(proposal) <= 0.6)
+        if trace.accepted_control[l]:
+            u = proposal
+    np.testing.assert_array_equal(u, chain.u[0])
+    assert 50 < inside.sum() < n_iter and trace.accepted_control.sum() > 20
+    np.testing.assert_array_equal(scratch.moves_tried, np.bincount(first[inside], minlength=n))
+    np.testing.assert_array_equal(scratch.moves_accepted,
+                                  np.bincount(first[trace.accepted_control], minlength=n))

@@ -104,8 +104,9 @@ class Anticipation(NamedTuple):
     ``kernel(x0, v, u, guesses, n_guesses, bound, params, memo)`` (njit) is called by
     :func:`~ppc_flight.core.same_kernels.run_block` before each control evaluation of a single
     chain resting at ``u`` (N, nu) with replicates ``x0`` (B, nx), ``v`` (B, N, nv):
-    ``guesses[:n_guesses]`` (G, N, nu) are the controls the chain will evaluate next, earliest
-    first, if no proposal is accepted meanwhile (the first is the one about to be evaluated, and
+    ``guesses[:n_guesses]`` (G, N, nu) are the controls the chain most likely evaluates next,
+    earliest first, each move taken to end as most such moves did so far (the first is the one
+    about to be evaluated, and
     ``bound``, an :class:`~ppc_flight.core.same_kernels.AcceptanceBound`, decides its move: the
     log-reward kernel may return -inf for that evaluation once
     :func:`~ppc_flight.core.same_kernels.rejected_by` proves the move rejected).  It

@@ -182,13 +182,18 @@ class Scratch(NamedTuple):
     to the problem's anticipation kernel (G = 0: none), ``replaced`` ``(R,)`` bool where
     :func:`state_step` writes the replicates an Algorithm-2 move replaced (``run_block`` does not
     read it; :func:`run_block_batched` uses ``batch.replaced``), ``batch`` the
-    :class:`IterationBatch` of :func:`run_block_batched` (empty for :func:`run_block`)."""
+    :class:`IterationBatch` of :func:`run_block_batched` (empty for :func:`run_block`);
+    ``moves_tried``, ``moves_accepted`` ``(N,)`` int64: the cold chain's control moves evaluated
+    so far and those accepted, by the first interval the move changes (the acceptance
+    estimate :func:`_guess_next` follows; it decides only which controls are anticipated)."""
 
     lr: np.ndarray
     u: np.ndarray
     guesses: np.ndarray
     replaced: np.ndarray
     batch: IterationBatch
+    moves_tried: np.ndarray
+    moves_accepted: np.ndarray
 
     @classmethod
     def allocate(cls, capacity: int, horizon: int, nx: int, nu: int, nv: int, guesses: int = 0,
@@ -197,7 +202,8 @@ class Scratch(NamedTuple):
         for :func:`run_block_batched`, ``batch_chains`` chains (0: :func:`run_block`)."""
         return cls(np.empty(capacity), np.empty((horizon, nu)), np.empty((guesses, horizon, nu)),
                    np.zeros(capacity, dtype=np.bool_),
-                   IterationBatch.allocate(batch_chains, capacity, horizon, nx, nu, nv))
+                   IterationBatch.allocate(batch_chains, capacity, horizon, nx, nu, nv),
+                   np.zeros(horizon, dtype=np.int64), np.zeros(horizon, dtype=np.int64))
 
 
 class AcceptanceBound(NamedTuple):
@@ -312,17 +318,46 @@ def _swap_rows(a, i):
 
 
 @kernel
-def _guess_next(u, eps, l, walk, guesses):
-    """The controls a single chain resting at ``u`` evaluates from iteration ``l`` on while it
-    rejects: the proposals ``u + step * eps[l + k]`` inside the control box (the others are
-    never evaluated), ``k < G``, within the block (``eps`` ``(L, N, nu)``), into ``guesses``
-    ``(G, N, nu)``; returns how many.  (Adding the next proposal after an acceptance as well was
-    measured slower: 1.29x instead of 1.34x over no helper on the bench's later horizon.)"""
+def _first_moved(eps):
+    """The first interval a control increment ``eps`` ``(N, nu)`` changes (N: none)."""
+    for t in range(eps.shape[0]):
+        for i in range(eps.shape[1]):
+            if eps[t, i] != 0.0:
+                return t
+    return eps.shape[0]
+
+
+@kernel
+def _likely_accepted(eps, tried, accepted):
+    """Whether a control move with increment ``eps`` ``(N, nu)`` is more likely accepted than
+    not, by the acceptance so far of the moves that start at the same interval (``tried``,
+    ``accepted`` ``(N,)``, :class:`Scratch`; no move of that kind yet: rejected)."""
+    first = _first_moved(eps)
+    if first >= tried.shape[0]:
+        return False
+    return 2 * accepted[first] > tried[first]
+
+
+@kernel
+def _guess_next(u, eps, l, walk, tried, accepted, guesses):
+    """The controls a single chain at ``u`` most likely evaluates from iteration ``l`` on, into
+    ``guesses`` ``(G, N, nu)``; returns how many.  ``guesses[0]`` is iteration ``l``'s proposal
+    ``u + step * eps[l]``; each next one is the proposal of the following iteration
+    (``eps`` ``(L, N, nu)``, within the block) from the control the chain most likely holds then:
+    the previous guess where :func:`_likely_accepted` expects that move to be accepted, else the
+    control before it.  Proposals outside the control box are never evaluated and rejected
+    (skipped).  Measured on the bench's later horizon (seeds 0-2): a block move's acceptance
+    ranges from 0.03 (first interval 0) to 0.99 (interval 15) with 0.47 overall, so following the
+    likely outcome guesses the next iteration's control right in 83 % of the iterations, against
+    53 % for assuming every move rejected."""
     n = 0
+    base = u
     for k in range(guesses.shape[0]):
         if l + k >= eps.shape[0]:
             break
-        if propose_control(u, eps[l + k], walk, guesses[n]):
+        if propose_control(base, eps[l + k], walk, guesses[n]):
+            if _likely_accepted(eps[l + k], tried, accepted):
+                base = guesses[n]
             n += 1
     return n
 
@@ -366,7 +401,8 @@ def run_block(evaluate, anticipate, params, memo, walk, chain, draws, trace, scr
             accepted = False
             if propose_control(u[c], draws.eps[c, l], walk, scratch.u):
                 if n_chains == 1 and scratch.guesses.shape[0] > 0:
-                    n_guesses = _guess_next(u[0], draws.eps[0], l, walk, scratch.guesses)
+                    n_guesses = _guess_next(u[0], draws.eps[0], l, walk, scratch.moves_tried,
+                                            scratch.moves_accepted, scratch.guesses)
                     anticipate(x0[0, :r], v[0, :r], u[0], scratch.guesses, n_guesses,
                                AcceptanceBound(chain.betas[0], draws.log_u_control[0, l],
                                                _ordered_sum(lr[0, :r])), params, memo)
@@ -377,6 +413,11 @@ def run_block(evaluate, anticipate, params, memo, walk, chain, draws, trace, scr
                     u[c] = scratch.u
                     lr[c, :r] = lq
                     accepted = True
+                if c == 0:
+                    first = _first_moved(draws.eps[0, l])
+                    if first < scratch.moves_tried.shape[0]:
+                        scratch.moves_tried[first] += 1
+                        scratch.moves_accepted[first] += accepted
             if c == 0:
                 trace.accepted_state[l] = n_acc / r
                 trace.accepted_control[l] = accepted

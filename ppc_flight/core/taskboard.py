@@ -1,9 +1,11 @@
 """A lock-free board of anticipated control evaluations, shared by the planner's thread and helper
 threads (issue 11: the second core).
 
-While the SAME chain rests at a control ``u``, the controls it will evaluate next are known in
-advance: the proposals of the coming iterations from the same ``u`` (every random increment is
-pre-drawn, :class:`~ppc_flight.core.same_kernels.Draws`), valid until a proposal is accepted.
+The controls the SAME chain evaluates next are known in advance for each outcome of the moves
+before them (every random increment is pre-drawn, :class:`~ppc_flight.core.same_kernels.Draws`):
+the proposals of the coming iterations from the control the chain will hold then, the most likely
+outcome of each move taken (:func:`~ppc_flight.core.same_kernels._guess_next`), valid until a move
+ends otherwise.
 :func:`~ppc_flight.core.same_kernels.run_block` hands them to the problem's ``anticipate`` kernel
 (:class:`~ppc_flight.core.model.Anticipation`), which posts them here as *tasks*; helper threads
 (``nogil`` kernels started by :class:`~ppc_flight.core.evaluators.InProcessEvaluator`) claim and
@@ -38,7 +40,7 @@ from ppc_flight.util.jit import kernel
 
 EMPTY, OPEN, HELPER, MAIN, DONE, CANCEL = -1, 0, 1, 2, 3, 4
 STOP, NEXT_ORDER = 0, 1
-#: task slots per board: the next proposals of a resting chain, and one a helper may still be
+#: task slots per board: the chain's likely next proposals, and one a helper may still be
 #: letting go of
 TASKS = 4
 

@@ -58,13 +58,16 @@ half of a rollout (the block's first index is uniform over the horizon).  A hit 
 exactly the numbers a recomputation would (tested), so the memo never changes a result; a pool
 worker keeps its own.
 
-**Anticipation** (issue 11, :class:`~ppc_flight.core.model.Anticipation`): while the chain rests
-at ``u``, the controls of its coming iterations are known (the proposals from ``u`` of the
-pre-drawn increments).  :func:`tf_anticipate` posts the nominal rollouts of the next ones as
+**Anticipation** (issue 11, :class:`~ppc_flight.core.model.Anticipation`): the controls of the
+chain's coming iterations are known for each outcome of the moves before them (the proposals of
+the pre-drawn increments); the planner guesses the likely outcomes (a block move that starts late
+in the horizon is mostly accepted, one that starts early mostly rejected:
+:func:`~ppc_flight.core.same_kernels._guess_next`).  :func:`tf_anticipate` posts the nominal
+rollouts of the next guesses as
 tasks on the memo's :class:`~ppc_flight.core.taskboard.TaskBoard` (each with its inputs and the
 rest's rollout over the leading intervals it shares); helper threads (:func:`tf_helper`) compute
-them earliest first, interval by interval, and give up a task as soon as an accepted proposal
-makes it moot.  On a miss, :func:`tf_log_reward` takes a finished task, computes an open one
+them earliest first, interval by interval, and give up a task as soon as a move that ended
+otherwise than guessed makes it moot.  On a miss, :func:`tf_log_reward` takes a finished task, computes an open one
 itself, or, while a helper is on it, works on the next open task and pauses that (to be resumed
 by any thread) the moment the helper is done.  Each task is computed by the same operations as
 the planner's own rollout, so a plan is bit-identical with any number of helpers (tested).
@@ -683,7 +686,7 @@ def _take_anticipated(xn, u, params, a):
 def tf_anticipate(x0, v, u, guesses, n_guesses, bound, params, memo):
     """The :class:`~ppc_flight.core.model.Anticipation` kernel: the chain rests at ``u`` (N, 4)
     with replicates ``x0`` (B, NX_TF), ``v``; ``guesses[:n_guesses]`` (G, N, 4) are the controls
-    it evaluates next while it rejects, the first one now (structure path).  Withdraws every
+    it most likely evaluates next, the first one now (structure path).  Withdraws every
     task no guess asks for, then posts the nominal rollouts of the later guesses that are not on
     the board yet, each starting from the rest's rollout (in the memo) over the leading intervals
     where its control agrees with ``u``.  Keeps ``bound`` (an
