@@ -13,7 +13,8 @@ from linear_problem import (LAM, M_PRED, S_PRED, SV, A, Gaussian1D, LinearHorizo
                             Q, linear_kernel, marginal_map, posterior_of_x)
 from ppc_flight.core import FilterState, InProcessEvaluator, SameConfig, SamePlanner, StepSchedule
 from ppc_flight.core.model import no_anticipation, no_memo
-from ppc_flight.core.same_kernels import Chain, ControlWalk, Draws, Scratch, Trace, run_block
+from ppc_flight.core.same_kernels import (Chain, ControlWalk, Draws, Scratch, Trace, _guess_next,
+                                          run_block)
 
 Y = np.array([1.2])
 
@@ -185,7 +186,6 @@ def test_guesses_follow_the_likely_outcome_of_each_move():
     """The controls anticipated for the coming iterations: each from the previous guess where
     moves starting at its first changed interval were mostly accepted so far, else from the
     control before it; a proposal outside the box is never evaluated and not guessed."""
-    from ppc_flight.core.same_kernels import _guess_next
     n = 4
     walk = ControlWalk(np.full(1, 0.5), np.full(1, -3.0), np.full(1, 3.0), False, False)
     u = np.zeros((n, 1))
@@ -221,9 +221,10 @@ def test_run_block_counts_the_control_moves_by_their_first_changed_interval():
     eps = rng.standard_normal((1, n_iter, n, 1))
     first = rng.integers(0, n, n_iter)
     eps[0, np.arange(n) < first[:, None]] = 0.0
+    pv = SV * rng.standard_normal((1, n_iter * rho, n, 1))
+    pll = LinearModel().log_likelihood(Y, px[0])[None]
     draws = Draws(np.full(n_iter, rho), np.arange(n_iter) * rho, np.zeros(n_iter, dtype=np.bool_),
-                  chain.x0, chain.v, chain.ll, px, SV * rng.standard_normal((1, n_iter * rho, n, 1)),
-                  LinearModel().log_likelihood(Y, px[0])[None], np.log(rng.random((1, n_iter * rho))),
+                  chain.x0, chain.v, chain.ll, px, pv, pll, np.log(rng.random((1, n_iter * rho))),
                   eps, np.log(rng.random((1, n_iter))), np.zeros(n_iter, dtype=np.int64),
                   np.zeros(n_iter))
     u_before = chain.u[0].copy()

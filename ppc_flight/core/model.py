@@ -106,15 +106,15 @@ class Anticipation(NamedTuple):
     chain resting at ``u`` (N, nu) with replicates ``x0`` (B, nx), ``v`` (B, N, nv):
     ``guesses[:n_guesses]`` (G, N, nu) are the controls the chain most likely evaluates next,
     earliest first, each move taken to end as most such moves did so far (the first is the one
-    about to be evaluated, and
-    ``bound``, an :class:`~ppc_flight.core.same_kernels.AcceptanceBound`, decides its move: the
-    log-reward kernel may return -inf for that evaluation once
-    :func:`~ppc_flight.core.same_kernels.rejected_by` proves the move rejected).  It
-    may post them to the memo's :class:`~ppc_flight.core.taskboard.TaskBoard`
-    (``board(memo)``), whose tasks ``helper(params, memo)`` (njit, ``nogil``) computes on each
-    helper thread until the board's stop flag is set.  The log-reward kernel then uses a finished
-    task instead of computing it, so the results are exactly those without helpers.  ``depth``
-    is G, the most guesses one call receives.
+    about to be evaluated, and ``bound``, an
+    :class:`~ppc_flight.core.same_kernels.AcceptanceBound`, decides its move: the log-reward kernel
+    may return -inf for that evaluation once :func:`~ppc_flight.core.same_kernels.rejected_by`
+    proves the move rejected).  It may post them to the memo's
+    :class:`~ppc_flight.core.taskboard.TaskBoard` (``board(memo)``), whose tasks
+    ``helper(params, memo)`` (njit, ``nogil``) computes on each helper thread until the board's stop
+    flag is set.  The log-reward kernel then uses a finished task instead of computing it, so the
+    results are exactly those without helpers.  ``depth`` is G, the most guesses one call
+    receives.
     """
 
     kernel: Any

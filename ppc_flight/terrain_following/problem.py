@@ -59,18 +59,18 @@ exactly the numbers a recomputation would (tested), so the memo never changes a 
 worker keeps its own.
 
 **Anticipation** (issue 11, :class:`~ppc_flight.core.model.Anticipation`): the controls of the
-chain's coming iterations are known for each outcome of the moves before them (the proposals of
-the pre-drawn increments); the planner guesses the likely outcomes (a block move that starts late
-in the horizon is mostly accepted, one that starts early mostly rejected:
+chain's coming iterations are known for each outcome of the moves before them (the proposals of the
+pre-drawn increments); the planner guesses the likely outcomes (a block move that starts late in the
+horizon is mostly accepted, one that starts early mostly rejected:
 :func:`~ppc_flight.core.same_kernels._guess_next`).  :func:`tf_anticipate` posts the nominal
-rollouts of the next guesses as
-tasks on the memo's :class:`~ppc_flight.core.taskboard.TaskBoard` (each with its inputs and the
-rest's rollout over the leading intervals it shares); helper threads (:func:`tf_helper`) compute
-them earliest first, interval by interval, and give up a task as soon as a move that ended
-otherwise than guessed makes it moot.  On a miss, :func:`tf_log_reward` takes a finished task, computes an open one
-itself, or, while a helper is on it, works on the next open task and pauses that (to be resumed
-by any thread) the moment the helper is done.  Each task is computed by the same operations as
-the planner's own rollout, so a plan is bit-identical with any number of helpers (tested).
+rollouts of the next guesses as tasks on the memo's :class:`~ppc_flight.core.taskboard.TaskBoard`
+(each with its inputs and the rest's rollout over the leading intervals it shares); helper threads
+(:func:`tf_helper`) compute them earliest first, interval by interval, and give up a task as soon as
+a move that ended otherwise than guessed makes it moot.  On a miss, :func:`tf_log_reward` takes a
+finished task, computes an open one itself, or, while a helper is on it, works on the next open task
+and pauses that (to be resumed by any thread) the moment the helper is done.  Each task is computed
+by the same operations as the planner's own rollout, so a plan is bit-identical with any number of
+helpers (tested).
 **Early rejection**: every reward term is a non-negative cost, so the log-rewards of a rollout
 only fall as it goes on.  With the helpers, the planner's own rollout of the proposal about to be
 decided (:func:`_rollout_unless_rejected`) checks after each of its last intervals whether the
