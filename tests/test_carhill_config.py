@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import replace
 
 import numpy as np
@@ -10,7 +11,8 @@ import pytest
 from ppc_flight.carhill import dynamics
 from ppc_flight.carhill.config import NAMED, load_config, with_overrides
 from ppc_flight.carhill.episode import closed_loop_metrics, initial_controls
-from ppc_flight.carhill.problem import CarHorizon
+from ppc_flight.carhill.problem import CarHorizon, CarModel, horizon_problems
+from ppc_flight.core import RecedingHorizonController
 
 
 def test_paper_sampler_is_algorithms_1_to_3_as_written():
@@ -21,19 +23,54 @@ def test_paper_sampler_is_algorithms_1_to_3_as_written():
                     same.control_box) == ("paper", "all", "constant", "last", "reject")
 
 
-def test_paper_open_is_the_paper_car_with_the_open_top_the_sharper_q_and_the_papers_sampler():
+def test_paper_open_is_the_paper_car_with_the_open_top_its_q_and_the_papers_later_sampler():
     paper, open_ = load_config("paper"), load_config("paper-open")
     assert open_.model == paper.model and open_.experiment == paper.experiment
-    assert open_.reward == replace(paper.reward, box="open_top", q=(100.0, 1.0))
-    exact = with_overrides(paper, sampler="paper").planner
-    assert open_.planner.u0 == "zeros"
-    for same, as_written in ((open_.planner.same, exact.same),
-                             (open_.planner.same_later, exact.same_later)):
-        fields = ("sampler", "proposal", "step_scaling", "estimate", "control_box")
-        assert [getattr(same, f) for f in fields] == [getattr(as_written, f) for f in fields]
-    assert (open_.planner.same.step_size, open_.planner.same_later.step_size) == ((0.1,), (0.25,))
+    assert open_.reward == replace(paper.reward, box="open_top", q=(1.0, 0.01),
+                                   q_scale_later=100.0)
+    # the tempered first horizon with fewer chains over fewer iterations
+    assert replace(open_.planner.same, chains=12, temper_fraction=0.26) == paper.planner.same
+    assert (open_.planner.same.chains, open_.planner.same.temper_fraction) == (8, 0.2)
+    exact = with_overrides(paper, sampler="paper").planner.same_later
+    fields = ("sampler", "proposal", "step_scaling", "estimate", "control_box")
+    assert [getattr(open_.planner.same_later, f) for f in fields] == [getattr(exact, f)
+                                                                      for f in fields]
+    assert open_.planner.same_later.step_size == (0.25,)
     assert replace(open_.planner, same=paper.planner.same,
                    same_later=paper.planner.same_later) == paper.planner
+
+
+def test_later_horizons_plan_with_q_scaled_and_the_first_with_q():
+    cfg = load_config("paper-open")
+    first, later = horizon_problems(cfg)
+    assert first.config is cfg and later.config.reward.q == (100.0, 1.0)
+    rng = np.random.default_rng(3)
+    x0 = np.column_stack([rng.uniform(-0.6, 0.9, 40), rng.uniform(-1.0, 1.0, 40)])
+    v = first.sample_disturbances(40, rng)
+    u = rng.uniform(-5.0, 5.0, (20, 1))
+    r = {}
+    for name, p in (("first", first), ("later", later)):
+        r[name] = np.empty(40)
+        p.kernel(x0, v, u, p.params, p.new_memo(), r[name])
+    finite = np.isfinite(r["first"])
+    assert finite.sum() > 10 and np.array_equal(finite, np.isfinite(r["later"]))
+    # the later reward is (21) raised to the power 100: log r scaled, the same box rejections
+    np.testing.assert_allclose(r["later"][finite], 100.0 * r["first"][finite], rtol=1e-12)
+    one, two = horizon_problems(load_config("hard"))
+    assert one is two                                      # factor 1: one problem
+
+
+def test_the_controller_plans_later_horizons_with_the_later_problem():
+    cfg = load_config("paper-open")
+    problems = horizon_problems(cfg)
+    with contextlib.ExitStack() as stack:
+        evaluators = cfg.planner.open_evaluators(problems, stack)
+        assert evaluators[0] is not evaluators[1]
+        controller = RecedingHorizonController.from_config(cfg.planner, CarModel(cfg), problems,
+                                                           evaluators, np.zeros((20, 1)))
+    planners = controller.first_planner, controller.later_planner
+    assert [p.problem for p in planners] == list(problems)
+    assert [p.evaluator for p in planners] == list(evaluators)
 
 
 def test_open_top_drops_only_the_upper_position_bound():

@@ -4,11 +4,12 @@
 Seeds 0-5 with the full shipped settings (60 steps = 6 s).  Thresholds from the measured baseline
 (`experiments/carhill_reproduce.py`, README): over 50 seeds every episode of either configuration
 reaches the goal set and holds it for the tested 2 s, so here all six must reach it and at least 5
-of the 6 must hold it.  ``hard`` also plans every first horizon within 5 % of the DP optimum (50 of
-50; ``paper-open``'s first plans do not, README), so that is tested for ``hard`` only.  Checked to
-fail: ``hard`` with its earlier block-only later proposal (3 of these 6 held); ``paper-open`` (with
-the paper's step 0.5, before its steps 0.1 / 0.25) with its later horizons cut to 20 iterations (2
-reached), or with the state box's top not open (3 held).
+of the 6 must hold it; and either plans (nearly) every first horizon within 5 % of the DP optimum
+of its first-horizon problem, so here all six must.  Checked to fail: ``hard`` with its earlier
+block-only later proposal (3 of these 6 held); ``paper-open`` with its later horizons cut to 20
+iterations, with the state box's top not open, or with the later horizons' Q not scaled
+(``q_scale_later`` ignored), and its first plans with the later horizons' 100 Q in the first
+horizon as well.
 """
 
 from __future__ import annotations
@@ -37,8 +38,9 @@ def test_every_episode_reaches_the_goal(name):
     assert all(r["time_to_goal_s"] is not None for r in records)
 
 
-def test_hard_plans_every_first_horizon_near_the_dp_optimum():
-    cfg, records = episodes("hard")
+@pytest.mark.parametrize("name", ["hard", "paper-open"])
+def test_every_first_horizon_is_planned_near_the_dp_optimum(name):
+    cfg, records = episodes(name)
     optimum = dp.horizon_optimum(cfg, cells=(200, 200), levels=41).value
     tol = cfg.experiment.optimal_rel_tol
     assert all(r["first_plan_log_reward_det"] >= optimum - tol * abs(optimum) for r in records)

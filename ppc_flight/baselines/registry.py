@@ -64,6 +64,13 @@ class Setting:
     wrap_filter: Callable | None = None
     mppi: MPPIConfig = MPPIConfig()
     cem: CEMConfig = CEMConfig()
+    #: the later horizons' problem, where it differs from the first horizon's ``problem``
+    later_problem: HorizonProblem | None = None
+
+    @property
+    def problems(self) -> tuple[HorizonProblem, HorizonProblem]:
+        """(first horizon's problem, later horizons' problem)."""
+        return self.problem, self.later_problem or self.problem
 
 
 @dataclass(frozen=True)
@@ -97,8 +104,8 @@ def _build_ppc(s: Setting, units: int | None, stack: contextlib.ExitStack) -> Co
     config = s.planner if units is None else ppc_config(s.planner, units)
     # one core per controller: the baselines plan on one thread, so PPC runs no helper threads
     config = replace(config, helper_threads=0)
-    evaluator = stack.enter_context(config.make_evaluator(s.problem))
-    return RecedingHorizonController.from_config(config, s.model, s.problem, evaluator, s.u_init,
+    evaluators = config.open_evaluators(s.problems, stack)
+    return RecedingHorizonController.from_config(config, s.model, s.problems, evaluators, s.u_init,
                                                  proposal=s.proposal, replicates=s.replicates,
                                                  wrap_filter=s.wrap_filter)
 
@@ -112,13 +119,13 @@ def _baseline(s: Setting, first, later) -> Controller:
 def _build_mppi(s: Setting, units: int, stack: contextlib.ExitStack) -> Controller:
     later = replace(s.mppi, samples=units, sigma=tuple(s.noise_scale))
     first = replace(later, iterations=FIRST_FACTOR * later.iterations)
-    return _baseline(s, MPPIPlanner(s.problem, first), MPPIPlanner(s.problem, later))
+    return _baseline(s, MPPIPlanner(s.problems[0], first), MPPIPlanner(s.problems[1], later))
 
 
 def _build_cem(s: Setting, units: int, stack: contextlib.ExitStack) -> Controller:
     later = replace(s.cem, population=units, init_std=tuple(s.noise_scale))
     first = replace(later, iterations=FIRST_FACTOR * later.iterations)
-    return _baseline(s, CEMPlanner(s.problem, first), CEMPlanner(s.problem, later))
+    return _baseline(s, CEMPlanner(s.problems[0], first), CEMPlanner(s.problems[1], later))
 
 
 def nmpc_module() -> Any:
@@ -137,8 +144,10 @@ def _build_nmpc(s: Setting, units: int, stack: contextlib.ExitStack) -> Controll
     if s.problem_name != "carhill":
         raise PPCInputError(f"--controllers nmpc: built for car-hill only, not {s.problem_name}")
     nmpc = nmpc_module()
-    planner = nmpc.NMPCPlanner(s.problem, nmpc.NMPCConfig(max_iterations=units))
-    return _baseline(s, planner, planner)
+    first, later = s.problems
+    config = nmpc.NMPCConfig(max_iterations=units)
+    planner = nmpc.NMPCPlanner(first, config)
+    return _baseline(s, planner, planner if later is first else nmpc.NMPCPlanner(later, config))
 
 
 #: the largest IPOPT iteration cap a budget may buy (IPOPT's own default is 3000)

@@ -9,7 +9,9 @@ Measured in one run, so that ratios are meaningful on a noisy shared machine:
 * the first horizon (paper schedule, 50000 iterations, replicates from the prior) and a later
   horizon (4000 iterations, replicates from the filter's predictive mixture, as in an episode) in
   wall time, and the real-time factor = planning time / control interval (0.1 s), for the paper's
-  exact sampler and for the shipped configuration's samplers;
+  exact sampler and for the shipped configuration's samplers, with and without the paper's
+  Figure-2 statistic (``figure2_statistic = "paper"``: a diagnostic, one more evaluation of the
+  proposals per accepted control move, that the controller does not need);
 * the shipped configuration's horizons again with one kernel call per set of replicates
   (``run_block``, the path before batched iterations), alternating with the batched path
   (``run_block_batched``, the default), and the ratio of the two.
@@ -20,12 +22,13 @@ from __future__ import annotations
 import os
 import platform
 import time
+from dataclasses import replace
 
 import numpy as np
 
 from ppc_flight.carhill.config import CarHillConfig, with_overrides
 from ppc_flight.carhill.numpy_reference import log_reward_numpy
-from ppc_flight.carhill.problem import CarHorizon, CarModel
+from ppc_flight.carhill.problem import CarHorizon, CarModel, horizon_problems
 from ppc_flight.core import (FilterState, InProcessEvaluator, PoolEvaluator, PredictiveMixture,
                              PriorMixture, SamePlanner, log_reward)
 from ppc_flight.errors import PPCInputError
@@ -52,6 +55,15 @@ def _planner_setup(cfg, evaluator):
     planner = SamePlanner(problem, model, cfg.planner.same, evaluator)
     u0 = np.zeros((problem.horizon, 1))
     return planner, (u0, y, PriorMixture(model), posterior), rng
+
+
+def _later_planner(cfg, first_planner, **evaluator_options) -> SamePlanner:
+    """The later horizons' planner of ``cfg``: ``first_planner``'s evaluator, or a new
+    in-process one where the later horizons plan with another reward (``reward.q_scale_later``)."""
+    first, later = horizon_problems(cfg)
+    evaluator = (first_planner.evaluator if later is first
+                 else InProcessEvaluator(later, **evaluator_options))
+    return SamePlanner(later, first_planner.model, cfg.planner.same_later, evaluator)
 
 
 def _later_inputs(planner, inputs):
@@ -101,10 +113,14 @@ def run_benchmark(shipped: CarHillConfig, pool_workers: int = 2, quick: bool = F
 
     # 3. first and later horizons: the paper's exact sampler and the shipped configuration
     horizons = {}
-    for variant, c in (("paper_sampler", cfg), ("shipped_config", shipped)):
+    pl = shipped.planner
+    without_figure2 = replace(shipped, planner=replace(
+        pl, same=replace(pl.same, figure2_statistic="previous"),
+        same_later=replace(pl.later_same, figure2_statistic="previous")))
+    for variant, c in (("paper_sampler", cfg), ("shipped_config", shipped),
+                       ("shipped_config_without_figure2_statistic", without_figure2)):
         planner, inputs, rng = _planner_setup(c, InProcessEvaluator(CarHorizon(c)))
-        later_planner = SamePlanner(planner.problem, planner.model, c.planner.same_later,
-                                    planner.evaluator)
+        later_planner = _later_planner(c, planner)
         first = c.planner.first_schedule.rho_sequence(c.planner.iterations_first)
         later = c.planner.later_schedule.rho_sequence(c.planner.iterations_later)
         t_first = _best_time(lambda: planner.plan(*inputs, first, rng), 1 if quick else 2)
@@ -121,7 +137,7 @@ def run_benchmark(shipped: CarHillConfig, pool_workers: int = 2, quick: bool = F
     for batched in (True, False):
         ev = InProcessEvaluator(CarHorizon(shipped), batch_iterations=batched)
         planner, inputs, rng = _planner_setup(shipped, ev)
-        later_planner = SamePlanner(planner.problem, planner.model, shipped.planner.same_later, ev)
+        later_planner = _later_planner(shipped, planner, batch_iterations=batched)
         setups[batched] = planner, later_planner, inputs, _later_inputs(planner, inputs), rng
     first = shipped.planner.first_schedule.rho_sequence(shipped.planner.iterations_first)
     later = shipped.planner.later_schedule.rho_sequence(shipped.planner.iterations_later)

@@ -26,16 +26,19 @@ from ppc_flight.baselines.registry import Setting, build_controller
 from ppc_flight.carhill.config import CarHillConfig
 from ppc_flight.carhill.episode import closed_loop_metrics, run_episode, seed_streams
 from ppc_flight.carhill.experiment import wilson_interval
-from ppc_flight.carhill.problem import CarHorizon, CarModel
+from ppc_flight.carhill.problem import CarModel, horizon_problems
 
 #: the seed of the budget calibration's short episodes (no comparison uses it)
 CALIBRATION_SEED = 1_000_003
 
 
 def setting(cfg: CarHillConfig) -> Setting:
-    """Car-hill as every controller sees it; the baselines explore with std ``u_max / 2``."""
-    return Setting("carhill", CarModel(cfg), CarHorizon(cfg), cfg.planner,
-                   np.zeros((cfg.planner.horizon, 1)), (0.5 * cfg.model.u_max,))
+    """Car-hill as every controller sees it (the later horizons' reward as PPC's,
+    ``reward.q_scale_later``); the baselines explore with std ``u_max / 2``."""
+    first, later = horizon_problems(cfg)
+    return Setting("carhill", CarModel(cfg), first, cfg.planner,
+                   np.zeros((cfg.planner.horizon, 1)), (0.5 * cfg.model.u_max,),
+                   later_problem=later)
 
 
 def closed_loop_cost(cfg: CarHillConfig, states: np.ndarray) -> float:

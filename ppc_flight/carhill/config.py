@@ -9,11 +9,14 @@ Every ambiguity of the paper is an explicit field:
   squared excursion, per model step), ``"clamp"`` (the box is a wall) or ``"none"``.
 * ``model.plant_bounds``: what the true car (and the filter's model of it) does at the box:
   ``"none"`` (the hills go on) or ``"clamp"``.
-* ``reward.q`` (the diagonal of Q in (21), "e.g. the identity") and ``reward.goal``.
+* ``reward.q`` (the diagonal of Q in (21), "e.g. the identity") and ``reward.goal``;
+  ``reward.q_scale_later`` scales Q in the later horizons only (a sharper target for the short,
+  warm-started re-plans, while the first horizon solves the problem DP solves).
 
 Three configurations ship as package data in ``ppc_flight/configs/``: ``carhill_paper.toml`` (the
 paper read literally), ``carhill_paper_open.toml`` (the paper's car with the state box open beyond
-the hill top and a sharper Q: the reading that holds the goal) and ``carhill_hard.toml``.
+the hill top, Q = diag(1, 0.01) and 100 Q in the later horizons: the reading that holds the goal)
+and ``carhill_hard.toml``.
 """
 
 from __future__ import annotations
@@ -86,6 +89,11 @@ class CarRewardConfig:
                      doc="the planner's state box: 'full' (-1 <= z <= 1, -2 <= zdot <= 2, as "
                          "printed) or 'open_top' (no position bound beyond the hill top: z >= -1 "
                          "and the velocity box only)")
+    q_scale_later: float = param(1.0, lo=0.0, lo_open=True, hi=1e6,
+                                 doc="factor on Q in the later (warm-started) horizons: their "
+                                     "reward is (21) raised to this power, which ranks the plans "
+                                     "of the deterministic problem alike and sharpens the "
+                                     "stochastic target")
 
     def __post_init__(self):
         validate(self)
@@ -145,6 +153,15 @@ class CarHillConfig:
 
     def __post_init__(self):
         validate(self)
+
+    def later_horizons(self) -> "CarHillConfig":
+        """The configuration the later horizons plan with: ``reward.q`` scaled by
+        ``reward.q_scale_later`` (``self`` where the factor is 1)."""
+        r = self.reward
+        if r.q_scale_later == 1.0:
+            return self
+        q = tuple(r.q_scale_later * w for w in r.q)
+        return replace(self, reward=replace(r, q=q, q_scale_later=1.0))
 
 
 def load_config(spec: str) -> CarHillConfig:

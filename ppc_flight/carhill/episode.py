@@ -7,6 +7,7 @@ seed gives the same run whatever else runs beside it (any number of worker proce
 
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import replace
 
@@ -14,7 +15,7 @@ import numpy as np
 
 from ppc_flight.carhill.config import CarHillConfig
 from ppc_flight.carhill.plant import CarPlant
-from ppc_flight.carhill.problem import CarHorizon, CarModel
+from ppc_flight.carhill.problem import CarHorizon, CarModel, horizon_problems
 from ppc_flight.core import (ClosedLoop, Controller, FilterState, RecedingHorizonController,
                              SamePlanner, run_closed_loop)
 
@@ -137,14 +138,15 @@ def run_seed(cfg: CarHillConfig, seed: int) -> dict:
     """One closed-loop episode of ``experiment.steps`` control steps plus the deterministic
     first-horizon run; returns the JSON-ready record of ``runs.jsonl``."""
     plant_rng, ctrl_rng, det_rng, u0_rng = seed_streams(seed)
-    model, problem = CarModel(cfg), CarHorizon(cfg)
-    pl = cfg.planner
-    with pl.make_evaluator(problem) as evaluator:
+    model, problems = CarModel(cfg), horizon_problems(cfg)
+    problem, pl = problems[0], cfg.planner
+    with contextlib.ExitStack() as stack:
+        evaluators = pl.open_evaluators(problems, stack)
         t0 = time.perf_counter()
-        u0 = initial_controls(cfg, u0_rng, evaluator)
+        u0 = initial_controls(cfg, u0_rng, evaluators[0])
         u0_s = time.perf_counter() - t0
-        det = deterministic_first_horizon(cfg, u0, det_rng, evaluator)
-        controller = RecedingHorizonController.from_config(pl, model, problem, evaluator, u0)
+        det = deterministic_first_horizon(cfg, u0, det_rng, evaluators[0])
+        controller = RecedingHorizonController.from_config(pl, model, problems, evaluators, u0)
         t_episode = time.perf_counter()
         plant, loop = run_episode(cfg, controller, plant_rng, ctrl_rng)
     episode_s = time.perf_counter() - t_episode - loop.compile_s

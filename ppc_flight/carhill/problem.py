@@ -5,7 +5,8 @@ horizon problem for the SAME planner (paper Section 5.1).
   friction draw ``v ~ N(0.05, 0.02^2)``, observation ``y = x + w``,
   ``w ~ N(0, diag(0.01^2, 0.001^2))``, prior ``p(x_0) = N(start, diag(prior_std^2))``.
 * :class:`CarHorizon`: N intervals, the replicate disturbance ``v`` is the friction sequence
-  ``(N, 1)``, control box ``|u| <= u_max`` and the log-reward kernel (21).
+  ``(N, 1)``, control box ``|u| <= u_max`` and the log-reward kernel (21);
+  :func:`horizon_problems` gives the first horizon's and the later horizons' (``reward.q_scale_later``).
 """
 
 from __future__ import annotations
@@ -107,3 +108,11 @@ class CarHorizon:
         the DP reference solves)."""
         v = np.full((1, self.horizon, 1), self.config.model.friction_mean)
         return float(log_reward(self, np.asarray(x0, dtype=np.float64)[None], v, u)[0])
+
+
+def horizon_problems(cfg: CarHillConfig) -> tuple[CarHorizon, CarHorizon]:
+    """The first horizon's problem and the later horizons' (:meth:`CarHillConfig.later_horizons`:
+    Q scaled by ``reward.q_scale_later``); one object twice where the factor is 1."""
+    first = CarHorizon(cfg)
+    later = cfg.later_horizons()
+    return first, first if later is cfg else CarHorizon(later)

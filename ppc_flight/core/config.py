@@ -12,6 +12,7 @@ problem) and to add what only it has; the core reads only the fields declared he
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -105,3 +106,11 @@ class PlannerConfig:
         if self.evaluator == "pool":
             return PoolEvaluator(problem, self.pool_workers, self.capacity())
         return InProcessEvaluator(problem, self.helper_threads)
+
+    def open_evaluators(self, problems: tuple, stack: contextlib.ExitStack) -> tuple:
+        """The evaluators of ``problems`` (first horizon's, later horizons'), opened on ``stack``:
+        one, twice, where the two are one object."""
+        first, later = problems
+        evaluator = stack.enter_context(self.make_evaluator(first))
+        return evaluator, (evaluator if later is first
+                           else stack.enter_context(self.make_evaluator(later)))

@@ -154,7 +154,8 @@ class RecedingHorizonController:
         return posterior, self.filter.predictive(previous, u_prev)
 
     @classmethod
-    def from_config(cls, config: PlannerConfig, model: StateSpaceModel, problem: HorizonProblem,
+    def from_config(cls, config: PlannerConfig, model: StateSpaceModel,
+                    problem: HorizonProblem | tuple[HorizonProblem, HorizonProblem],
                     evaluator, u_init: np.ndarray, *, proposal: Proposal | None = None,
                     replicates: ReplicateHook | None = None,
                     wrap_filter: Callable[[ParticleFilter], Any] | None = None
@@ -163,10 +164,14 @@ class RecedingHorizonController:
         ``evaluator`` runs the replicate rewards (``config.make_evaluator(problem)``), ``proposal``
         is the filter's importance density (default: bootstrap); ``wrap_filter`` turns the particle
         filter into the one the controller runs (same ``initialise``/``update``/``predictive``/
-        ``model``; e.g. one that also estimates parameters marginally)."""
+        ``model``; e.g. one that also estimates parameters marginally).  ``problem`` and
+        ``evaluator`` may each be a pair (first horizon, later horizons), for a problem whose
+        later horizons plan with another reward (e.g. a sharper one)."""
         pf = particle_filter_for(config, model, proposal=proposal, wrap_filter=wrap_filter)
-        planners = (SamePlanner(problem, model, config.same, evaluator),
-                    SamePlanner(problem, model, config.later_same, evaluator))
+        problems = problem if isinstance(problem, tuple) else (problem, problem)
+        evaluators = evaluator if isinstance(evaluator, tuple) else (evaluator, evaluator)
+        planners = (SamePlanner(problems[0], model, config.same, evaluators[0]),
+                    SamePlanner(problems[1], model, config.later_same, evaluators[1]))
         return cls(pf, planners, config.rho_first(), config.rho_later(),
                    WARM_STARTS[config.warm_start], u_init, replicates=replicates)
 
