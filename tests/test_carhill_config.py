@@ -28,9 +28,11 @@ def test_paper_open_is_the_paper_car_with_the_open_top_its_q_and_the_papers_late
     assert open_.model == paper.model and open_.experiment == paper.experiment
     assert open_.reward == replace(paper.reward, box="open_top", q=(1.0, 0.01),
                                    q_scale_later=100.0)
-    # the tempered first horizon with fewer chains over fewer iterations
-    assert replace(open_.planner.same, chains=12, temper_fraction=0.26) == paper.planner.same
-    assert (open_.planner.same.chains, open_.planner.same.temper_fraction) == (8, 0.2)
+    # the tempered first horizon with fewer chains over fewer iterations, its plan on the box faces
+    assert replace(open_.planner.same, chains=12, temper_fraction=0.26,
+                   estimate="final_mean") == paper.planner.same
+    assert (open_.planner.same.chains, open_.planner.same.temper_fraction,
+            open_.planner.same.estimate) == (8, 0.2, "final_mean_faces")
     exact = with_overrides(paper, sampler="paper").planner.same_later
     fields = ("sampler", "proposal", "step_scaling", "estimate", "control_box")
     assert [getattr(open_.planner.same_later, f) for f in fields] == [getattr(exact, f)

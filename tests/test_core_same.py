@@ -12,6 +12,7 @@ from scipy import stats
 from linear_problem import (LAM, M_PRED, S_PRED, SV, A, Gaussian1D, LinearHorizon, LinearModel,
                             Q, linear_kernel, marginal_map, posterior_of_x)
 from ppc_flight.core import FilterState, InProcessEvaluator, SameConfig, SamePlanner, StepSchedule
+from ppc_flight.core.same import HALF_NORMAL_FACE_RATIO, mean_at_faces
 from ppc_flight.core.model import no_anticipation, no_memo
 from ppc_flight.core.same_kernels import (Chain, ControlWalk, Draws, Scratch, Trace, _guess_next,
                                           run_block)
@@ -52,11 +53,13 @@ def _single_chain(horizon, rho, u0, x0, v0, p):
     linear_kernel(x0, v0, u0, p, no_memo(), lr[0])
     ll = LinearModel().log_likelihood(Y, x0)[None].copy()
     return Chain(u0[None].copy(), x0[None].copy(), v0[None].copy(), lr, ll,
-                 np.array([rho], dtype=np.int64), np.ones(1), np.zeros_like(u0))
+                 np.array([rho], dtype=np.int64), np.ones(1), np.zeros_like(u0), np.zeros_like(u0))
 
 
-def _iterate(chain, rng, n_iter, proposal_x, proposal_ll, u_low, u_high, step, p, reflect=False):
-    """Drive the compiled ``run_block`` one iteration per call; yields the chain state."""
+def _iterate(chain, rng, n_iter, proposal_x, proposal_ll, u_low, u_high, step, p, reflect=False,
+             average=False):
+    """Drive the compiled ``run_block`` one iteration per call (each flagged ``average``: added to
+    the chain's sums); yields the chain state."""
     rho, n = int(chain.rho_cur[0]), chain.u.shape[1]
     walk = ControlWalk(step, u_low, u_high, reflect, False)
     trace = Trace.zeros(1)
@@ -65,7 +68,7 @@ def _iterate(chain, rng, n_iter, proposal_x, proposal_ll, u_low, u_high, step, p
         px = proposal_x(rng, rho)[None]
         pv = SV * rng.standard_normal((1, rho, n, 1))
         pll = proposal_ll(px[0])[None]
-        draws = Draws(np.array([rho]), np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.bool_),
+        draws = Draws(np.array([rho]), np.zeros(1, dtype=np.int64), np.full(1, average),
                       chain.x0, chain.v, chain.ll, px, pv, pll, np.log(rng.random((1, rho))),
                       rng.standard_normal((1, 1, n, 1)), np.log(rng.random((1, 1))),
                       np.zeros(1, dtype=np.int64), np.zeros(1))
@@ -133,6 +136,60 @@ def test_control_walk_in_a_box_samples_the_truncated_target(reflect):
     exact = stats.truncnorm(-0.5, 1.5, loc=mean, scale=sd)
     assert abs(u.mean() - exact.mean()) < 0.1 * sd
     assert stats.kstest(u[::10], exact.cdf).pvalue > 1e-3
+
+
+@pytest.mark.parametrize("lo_sd,hi_sd,expected", [
+    (-0.5, 1.5, "mean"),   # the mode inside, half a standard deviation from the lower face
+    (0.5, 3.0, "low"),     # the mode below the lower face: the target truncated beyond its mode
+    (-3.0, -0.3, "high"),  # the mode above the upper face
+    (-0.6, 0.6, "mean")])  # spread over the whole box: both faces within reach, the mean kept
+def test_the_chains_mean_moves_onto_a_face_exactly_where_the_truncated_mode_lies(lo_sd, hi_sd,
+                                                                                  expected):
+    """The control walk in a box samples the truncated target (test above); fed with its chain's
+    sums, ``mean_at_faces`` returns the face that holds the truncated target's mode (or beyond
+    which the mode lies), else the mean.  And the half-normal ratio is the boundary of that test
+    (scipy's truncated normal, mode on the face)."""
+    edge = stats.truncnorm(0.0, np.inf)
+    assert edge.mean() / edge.std() == pytest.approx(HALF_NORMAL_FACE_RATIO, rel=1e-12)
+    for inside in (0.05, 0.5):  # the ratio grows as the mode moves inside, shrinks beyond
+        for a, above in ((-inside, True), (inside, False)):
+            d = stats.truncnorm(a, 8.0)
+            assert bool((d.mean() - a) / d.std() > HALF_NORMAL_FACE_RATIO) is above
+    rng = np.random.default_rng(4)
+    p = np.array([A, Q, LAM])
+    x0 = np.array([[0.3], [-0.5], [1.0]])
+    v0 = np.array([[[0.2]], [[0.1]], [[-0.4]]])
+    b = A * x0[:, 0] + v0[:, 0, 0]
+    sd = np.sqrt(1 / (2 * (3 * Q + 3 * LAM)))
+    mode = -Q * b.sum() / (3 * (Q + LAM))
+    lo, hi = np.full(1, mode + lo_sd * sd), np.full(1, mode + hi_sd * sd)
+    chain = _single_chain(1, 3, np.full((1, 1), np.clip(mode, lo, hi)), x0, v0, p)
+    samples = np.array([u[0, 0] for u, _, _ in _iterate(
+        chain, rng, 20000, lambda r, n: np.zeros((n, 1)), lambda x: np.full(x.shape[0], -np.inf),
+        lo, hi, np.full(1, 1.5 * sd), p, reflect=True, average=True)])
+    n = samples.size
+    assert chain.u_sum[0, 0] == pytest.approx(samples.sum(), rel=1e-12)
+    assert chain.u_sq_sum[0, 0] == pytest.approx(np.sum(samples ** 2), rel=1e-12)
+    mean = chain.u_sum / n
+    estimate = mean_at_faces(mean, chain.u_sq_sum / n, lo, hi)
+    want = {"mean": mean, "low": np.full((1, 1), lo[0]), "high": np.full((1, 1), hi[0])}[expected]
+    np.testing.assert_array_equal(estimate, want)
+
+
+def test_the_faces_estimate_is_the_plain_mean_where_no_control_is_near_a_face():
+    """The same chain (same seed) with ``final_mean`` and ``final_mean_faces``: on the linear
+    problem, whose optimum lies far inside the box, the two plans are identical."""
+    problem = LinearHorizon()
+    rho = StepSchedule(hold=200, every=20, rho_max=1000).rho_sequence(2000)
+    plans = []
+    for estimate in ("final_mean", "final_mean_faces"):
+        rng = np.random.default_rng(5)
+        planner = SamePlanner(problem, LinearModel(), SameConfig(estimate=estimate),
+                              InProcessEvaluator(problem))
+        state, _ = planner.plan(np.zeros((3, 1)), Y, Gaussian1D(M_PRED, S_PRED),
+                                _posterior_particles(rng), rho, rng)
+        plans.append(state.u)
+    np.testing.assert_array_equal(plans[0], plans[1])
 
 
 def test_log_domain_rewards_far_below_exp_minus_700_still_move_the_chain(tiny_car):

@@ -77,10 +77,12 @@ class SameConfig:
     chains: int = param(8, lo=2, doc="tempered sampler: number of chains")
     min_beta: float = param(0.02, lo=0.0, hi=1.0, lo_open=True, hi_open=True,
                             doc="tempered sampler: inverse temperature of the hottest chain")
-    estimate: str = param("final_mean", choices=("last", "final_mean"),
+    estimate: str = param("final_mean", choices=("last", "final_mean", "final_mean_faces"),
                           doc="the plan u*: 'last' = u^[L] (paper); 'final_mean' = the mean of the "
                               "cold chain over the iterations at the final rho (the concentrated "
-                              "target's mean, a lower-variance estimate of its mode)")
+                              "target's mean, a lower-variance estimate of its mode); "
+                              "'final_mean_faces' = that mean with each control whose mode lies on "
+                              "a face of the control box put on the face (mean_at_faces)")
     control_box: str = param("reject", choices=("reject", "reflect"),
                              doc="'reject': proposals outside the control box are rejected (paper "
                                  "Section 4); 'reflect': folded back in at its faces (symmetric)")
@@ -178,6 +180,37 @@ class Evaluator(Protocol):
         """``out[b] = log r((x0[b], v[b]), u)``."""
 
 
+#: ``(face - mean) / sd`` of a half-normal distribution, ``sqrt(2/pi) / sqrt(1 - 2/pi)``: the
+#: distribution of a control whose target is a normal truncated at a face of the box with its mode
+#: on that face.  A mode inside the box gives a larger ratio, one beyond the face (truncated
+#: further) a smaller one, down to 1 (exponential).
+HALF_NORMAL_FACE_RATIO = float(np.sqrt(2.0 / np.pi) / np.sqrt(1.0 - 2.0 / np.pi))
+
+
+def mean_at_faces(mean: np.ndarray, mean_square: np.ndarray, u_low: np.ndarray,
+                  u_high: np.ndarray) -> np.ndarray:
+    """The chain's mean ``(N, nu)`` with each control whose mode lies on a face of the control box
+    set onto that face (``estimate = "final_mean_faces"``).
+
+    Near a face, the final-rho marginal of a control is its target truncated by the box, and its
+    mean lies inside by about one standard deviation even where the mode (what SAME's annealing
+    aims at, (16)) is the face itself, as for the saturated controls of the car.  Per component,
+    with the chain's ``mean`` and ``mean_square`` (of ``u`` and ``u**2``, the same iterations): a
+    normal truncated at the face and fitted to these two moments has its mode on (or beyond) the
+    face exactly when ``face - mean <= HALF_NORMAL_FACE_RATIO * sd``; such a component is set to
+    the face.  A component that passes this test at both faces (a marginal spread over the whole
+    box) keeps its mean.
+    """
+    sd = np.sqrt(np.maximum(mean_square - mean * mean, 0.0))
+    bound = HALF_NORMAL_FACE_RATIO * sd
+    at_high = (u_high - mean) <= bound
+    at_low = (mean - u_low) <= bound
+    out = mean.copy()
+    out[at_high & ~at_low] = np.broadcast_to(u_high, mean.shape)[at_high & ~at_low]
+    out[at_low & ~at_high] = np.broadcast_to(u_low, mean.shape)[at_low & ~at_high]
+    return out
+
+
 class SamePlanner:
     """Plans a control trajectory for one horizon with SAME (Algorithm 1).
 
@@ -228,7 +261,7 @@ class SamePlanner:
                       v=np.zeros((n_chains, capacity, p.horizon, p.nv)),
                       lr=np.zeros((n_chains, capacity)), ll=np.zeros((n_chains, capacity)),
                       rho_cur=np.zeros(n_chains, dtype=np.int64), betas=betas,
-                      u_sum=np.zeros((p.horizon, p.nu)))
+                      u_sum=np.zeros((p.horizon, p.nu)), u_sq_sum=np.zeros((p.horizon, p.nu)))
         init_x = posterior.particles[multinomial(posterior.weights, rng, n_chains * capacity)]
         init_x = np.ascontiguousarray(init_x.reshape(n_chains, capacity, p.nx))
         init_v = p.sample_disturbances(n_chains * capacity, rng).reshape(chain.v.shape)
@@ -238,7 +271,7 @@ class SamePlanner:
         scratch = Scratch.allocate(capacity, p.horizon, p.nx, p.nu, p.nv,
                                    guesses=getattr(self.evaluator, "anticipation_depth", 0),
                                    batch_chains=n_chains if batched else 0)
-        average = (rho == rho[-1]) if cfg.estimate == "final_mean" else np.zeros(n_iter, np.bool_)
+        average = (rho == rho[-1]) if cfg.estimate != "last" else np.zeros(n_iter, np.bool_)
 
         start = 0
         for stop in self._block_ends(rho, hold if tempered else n_iter, n_chains):
@@ -268,6 +301,9 @@ class SamePlanner:
         x0_star, v_star = chain.x0[0, :n].copy(), chain.v[0, :n].copy()
         if average.any():
             u_star = chain.u_sum / average.sum()
+            if cfg.estimate == "final_mean_faces":
+                u_star = mean_at_faces(u_star, chain.u_sq_sum / average.sum(), walk.u_low,
+                                       walk.u_high)
             self.evaluator.evaluate(x0_star, v_star, u_star, lr_star)
         state = ChainState(u_star, x0_star, v_star, lr_star, chain.ll[0, :n].copy())
         diag = SameDiagnostics(rho, trace.proposed, trace.chain, trace.accepted_control,

@@ -65,8 +65,8 @@ class Chain(NamedTuple):
     ``u`` ``(K, N, nu)``; replicates ``x0`` ``(K, R, nx)``, ``v`` ``(K, R, N, nv)`` (R: capacity,
     rho_max); ``lr`` / ``ll`` ``(K, R)`` their log-rewards under the chain's ``u`` / their
     log-likelihoods; ``rho_cur`` ``(K,)`` int64 replicates in use; ``betas`` ``(K,)`` inverse
-    temperatures (1 for the cold chain); ``u_sum`` ``(N, nu)`` the sum of the cold chain's ``u``
-    over the iterations flagged in :attr:`Draws.average` so far.
+    temperatures (1 for the cold chain); ``u_sum`` / ``u_sq_sum`` ``(N, nu)`` the sums of the cold
+    chain's ``u`` and of its square over the iterations flagged in :attr:`Draws.average` so far.
     """
 
     u: np.ndarray
@@ -77,11 +77,13 @@ class Chain(NamedTuple):
     rho_cur: np.ndarray
     betas: np.ndarray
     u_sum: np.ndarray
+    u_sq_sum: np.ndarray
 
     def cold(self) -> Chain:
-        """A copy of the cold chain alone (K = 1, beta = 1), sharing ``u_sum``."""
+        """A copy of the cold chain alone (K = 1, beta = 1), sharing ``u_sum`` and ``u_sq_sum``."""
         return Chain(*(a[:1].copy() for a in (self.u, self.x0, self.v, self.lr, self.ll,
-                                               self.rho_cur)), betas=np.ones(1), u_sum=self.u_sum)
+                                               self.rho_cur)), betas=np.ones(1), u_sum=self.u_sum,
+                     u_sq_sum=self.u_sq_sum)
 
 
 class Draws(NamedTuple):
@@ -89,7 +91,8 @@ class Draws(NamedTuple):
 
     Schedule: ``rho`` ``(L,)`` int64 replicates of each iteration; ``offsets`` ``(L,)`` int64
     where iteration ``l``'s proposals start (``cumsum`` of ``rho``); ``average`` ``(L,)`` bool,
-    iterations whose cold-chain ``u`` is added to :attr:`Chain.u_sum`.
+    iterations whose cold-chain ``u`` is added to :attr:`Chain.u_sum` (and its square to
+    :attr:`Chain.u_sq_sum`).
     New replicates (Algorithm 2 line 1), indexed by slot: ``init_x`` ``(K, R, nx)``, ``init_v``
     ``(K, R, N, nv)``, ``init_ll`` ``(K, R)``.  Independent state proposals, iteration ``l`` at
     ``offsets[l]:offsets[l] + rho[l]`` (S = sum of ``rho``): ``prop_x`` ``(K, S, nx)``, ``prop_v``
@@ -377,7 +380,7 @@ def run_block(evaluate, anticipate, params, memo, walk, chain, draws, trace, scr
     Released from the GIL, so that helper threads run beside it.
     """
     u, x0, v, lr, ll, rho_cur = chain.u, chain.x0, chain.v, chain.lr, chain.ll, chain.rho_cur
-    u_sum = chain.u_sum
+    u_sum, u_sq_sum = chain.u_sum, chain.u_sq_sum
     n_chains = u.shape[0]
     for l in range(draws.rho.shape[0]):
         r = draws.rho[l]
@@ -431,6 +434,7 @@ def run_block(evaluate, anticipate, params, memo, walk, chain, draws, trace, scr
             trace.accepted_swap[l] = swap_step(chain, draws.swap_pair[l], draws.log_u_swap[l], r)
         if draws.average[l]:
             u_sum += u[0]
+            u_sq_sum += u[0] * u[0]
 
 
 @kernel(inline="always")
@@ -496,7 +500,7 @@ def run_block_batched(evaluate, evaluate_each, params, memo, walk, chain, draws,
     discarded.  Each evaluated row is the same number either way.
     """
     u, x0, v, lr, ll, rho_cur = chain.u, chain.x0, chain.v, chain.lr, chain.ll, chain.rho_cur
-    betas, u_sum = chain.betas, chain.u_sum
+    betas, u_sum, u_sq_sum = chain.betas, chain.u_sum, chain.u_sq_sum
     b = scratch.batch
     rows_x0, rows_v, rows_which, rows_out = b.x0, b.v, b.which, b.out
     controls, inside, replaced, lq = b.controls, b.inside, b.replaced, b.lq
@@ -605,6 +609,7 @@ def run_block_batched(evaluate, evaluate_each, params, memo, walk, chain, draws,
             trace.accepted_swap[l] = swap_step(chain, draws.swap_pair[l], draws.log_u_swap[l], r)
         if draws.average[l]:
             u_sum += u[0]
+            u_sq_sum += u[0] * u[0]
         unchanged = n_acc == 0 and not trace.accepted_control[l]
         unchanged_share += LOOK_AHEAD_WEIGHT * (unchanged - unchanged_share)
         from_ahead = ahead_made and unchanged
