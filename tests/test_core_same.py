@@ -95,20 +95,28 @@ def test_algorithm2_state_sampler_leaves_its_target_invariant():
     assert stats.kstest(x[::10], stats.norm(mean[0], np.sqrt(cov[0, 0])).cdf).pvalue > 1e-3
 
 
+def _three_fixed_replicates():
+    """N = 1 with three fixed replicates: the kernel's parameters ``p``, the replicates ``x0``,
+    ``v0``, and the mean and sd of the control's target
+    prod_j r(c_j, u) ∝ exp(-sum_j Q (b_j + u)^2 - rho LAM u^2), b_j = A x_j + v_j."""
+    x0 = np.array([[0.3], [-0.5], [1.0]])
+    v0 = np.array([[[0.2]], [[0.1]], [[-0.4]]])
+    b = A * x0[:, 0] + v0[:, 0, 0]
+    sd = np.sqrt(1 / (2 * (3 * Q + 3 * LAM)))
+    mean = -Q * b.sum() / (3 * (Q + LAM))
+    return np.array([A, Q, LAM]), x0, v0, mean, sd
+
+
 def test_algorithm3_control_sampler_leaves_its_target_invariant():
     """N = 1, three fixed replicates (their proposals are impossible): u must sample
     prod_j r(c_j, u) ∝ exp(-sum_j Q (b_j + u)^2 - rho LAM u^2), b_j = A x_j + v_j."""
     rng = np.random.default_rng(2)
-    p = np.array([A, Q, LAM])
-    x0 = np.array([[0.3], [-0.5], [1.0]])
-    v0 = np.array([[[0.2]], [[0.1]], [[-0.4]]])
+    p, x0, v0, mean, sd = _three_fixed_replicates()
     chain = _single_chain(1, 3, np.zeros((1, 1)), x0, v0, p)
     samples = [u[0, 0] for u, _, _ in _iterate(
         chain, rng, 30000, lambda r, n: np.zeros((n, 1)), lambda x: np.full(x.shape[0], -np.inf),
         np.full(1, -50.0), np.full(1, 50.0), np.full(1, 0.6), p)]
-    b = A * x0[:, 0] + v0[:, 0, 0]
-    var = 1 / (2 * (3 * Q + 3 * LAM))
-    mean = -Q * b.sum() / (3 * (Q + LAM))
+    var = sd ** 2
     u = np.array(samples[1000:])
     assert abs(u.mean() - mean) < 0.02
     assert abs(u.var() / var - 1) < 0.08
@@ -120,12 +128,7 @@ def test_control_walk_in_a_box_samples_the_truncated_target(reflect):
     """As above, with a control box cutting the Gaussian at mean - 0.5 sd and mean + 1.5 sd: the
     reflected walk and the rejecting (paper) walk must both sample the truncated normal."""
     rng = np.random.default_rng(3)
-    p = np.array([A, Q, LAM])
-    x0 = np.array([[0.3], [-0.5], [1.0]])
-    v0 = np.array([[[0.2]], [[0.1]], [[-0.4]]])
-    b = A * x0[:, 0] + v0[:, 0, 0]
-    sd = np.sqrt(1 / (2 * (3 * Q + 3 * LAM)))
-    mean = -Q * b.sum() / (3 * (Q + LAM))
+    p, x0, v0, mean, sd = _three_fixed_replicates()
     lo, hi = mean - 0.5 * sd, mean + 1.5 * sd
     chain = _single_chain(1, 3, np.full((1, 1), mean), x0, v0, p)
     samples = [u[0, 0] for u, _, _ in _iterate(
@@ -156,12 +159,7 @@ def test_the_chains_mean_moves_onto_a_face_exactly_where_the_truncated_mode_lies
             d = stats.truncnorm(a, 8.0)
             assert bool((d.mean() - a) / d.std() > HALF_NORMAL_FACE_RATIO) is above
     rng = np.random.default_rng(4)
-    p = np.array([A, Q, LAM])
-    x0 = np.array([[0.3], [-0.5], [1.0]])
-    v0 = np.array([[[0.2]], [[0.1]], [[-0.4]]])
-    b = A * x0[:, 0] + v0[:, 0, 0]
-    sd = np.sqrt(1 / (2 * (3 * Q + 3 * LAM)))
-    mode = -Q * b.sum() / (3 * (Q + LAM))
+    p, x0, v0, mode, sd = _three_fixed_replicates()
     lo, hi = np.full(1, mode + lo_sd * sd), np.full(1, mode + hi_sd * sd)
     chain = _single_chain(1, 3, np.full((1, 1), np.clip(mode, lo, hi)), x0, v0, p)
     samples = np.array([u[0, 0] for u, _, _ in _iterate(
