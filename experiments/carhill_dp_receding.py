@@ -25,6 +25,7 @@ from tqdm import tqdm
 
 from ppc_flight.carhill import dp, dynamics
 from ppc_flight.carhill.config import load_config
+from ppc_flight.carhill.episode import closed_loop_metrics, in_goal_set
 from ppc_flight.errors import ConfigError
 from ppc_flight.util.io import write_json_atomic
 
@@ -33,21 +34,21 @@ def receding_horizon(cfg, cells: tuple[int, int], levels: int, max_steps: int) -
     """The receding-horizon DP controller from the start until the goal set (at most
     ``max_steps`` control instants): its states ``(k + 1, 2)``, controls, time to goal [s]."""
     plant = dynamics.pack_params(cfg.model, cfg.reward, cfg.model.plant_bounds)
-    e, (goal_z, goal_zdot) = cfg.experiment, cfg.reward.goal
     later = cfg.later_horizons()
     x = np.asarray(cfg.model.start, dtype=float)
-    states, controls, time_to_goal = [x.tolist()], [], None
+    states, controls = [x], []
     for k in tqdm(range(max_steps), desc=f"dp-receding[{cfg.name}]", file=sys.stderr):
         plan = dp.horizon_optimum(cfg if k == 0 else later, x, cells=cells, levels=levels)
         u = float(plan.u[0, 0])
         z, zdot, _ = dynamics.interval(x[0], x[1], u, cfg.model.friction_mean, plant)
         x = np.array([z, zdot])
-        states.append(x.tolist())
+        states.append(x)
         controls.append(u)
-        if abs(z - goal_z) <= e.goal_z_tol and abs(zdot - goal_zdot) <= e.goal_zdot_tol:
-            time_to_goal = round((k + 1) * cfg.model.control_interval_s, 9)
+        if in_goal_set(cfg, x):
             break
-    return {"states": states, "controls": controls, "time_to_goal_s": time_to_goal}
+    time_to_goal = closed_loop_metrics(cfg, np.array(states))["time_to_goal_s"]
+    return {"states": np.array(states).tolist(), "controls": controls,
+            "time_to_goal_s": None if time_to_goal is None else round(time_to_goal, 9)}
 
 
 def main(argv=None) -> int:

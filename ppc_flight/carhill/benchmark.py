@@ -28,7 +28,7 @@ import numpy as np
 
 from ppc_flight.carhill.config import CarHillConfig, with_overrides
 from ppc_flight.carhill.numpy_reference import log_reward_numpy
-from ppc_flight.carhill.problem import CarHorizon, CarModel
+from ppc_flight.carhill.problem import CarHorizon, CarModel, horizon_problems
 from ppc_flight.core import (FilterState, InProcessEvaluator, PoolEvaluator, PredictiveMixture,
                              PriorMixture, SamePlanner, log_reward)
 from ppc_flight.errors import PPCInputError
@@ -60,11 +60,10 @@ def _planner_setup(cfg, evaluator):
 def _later_planner(cfg, first_planner, **evaluator_options) -> SamePlanner:
     """The later horizons' planner of ``cfg``: ``first_planner``'s problem and evaluator, or a new
     in-process one where the later horizons plan with another reward (``reward.q_scale_later``)."""
-    later_cfg = cfg.later_horizons()
-    if later_cfg is cfg:
+    first, problem = horizon_problems(cfg)
+    if problem is first:
         problem, evaluator = first_planner.problem, first_planner.evaluator
     else:
-        problem = CarHorizon(later_cfg)
         evaluator = InProcessEvaluator(problem, **evaluator_options)
     return SamePlanner(problem, first_planner.model, cfg.planner.same_later, evaluator)
 

@@ -82,7 +82,9 @@ def deterministic_first_horizon(cfg: CarHillConfig, u_init: np.ndarray, rng: np.
     return {"u": u[:, 0].tolist(), "log_reward": value, "wall_s": time.perf_counter() - t0}
 
 
-def _in_goal(cfg: CarHillConfig, x: np.ndarray) -> bool:
+def in_goal_set(cfg: CarHillConfig, x: np.ndarray) -> bool:
+    """Whether the state ``x`` ``(2,)`` lies in the goal set ``|z - z_g| <= goal_z_tol``,
+    ``|zdot - zdot_g| <= goal_zdot_tol``."""
     e, g = cfg.experiment, cfg.reward.goal
     return abs(x[0] - g[0]) <= e.goal_z_tol and abs(x[1] - g[1]) <= e.goal_zdot_tol
 
@@ -98,7 +100,7 @@ def closed_loop_metrics(cfg: CarHillConfig, states: np.ndarray) -> dict:
     * ``trapped_in_valley``: never entered and the episode ends in the valley (z < 0).
     """
     e, dt = cfg.experiment, cfg.model.control_interval_s
-    inside = [k for k in range(states.shape[0]) if _in_goal(cfg, states[k])]
+    inside = [k for k in range(states.shape[0]) if in_goal_set(cfg, states[k])]
     trapped = bool(not inside and states[-1, 0] < 0.0)
     if not inside:
         return {"time_to_goal_s": None, "success": False, "trapped_in_valley": trapped}

@@ -205,10 +205,7 @@ def mean_at_faces(mean: np.ndarray, mean_square: np.ndarray, u_low: np.ndarray,
     bound = HALF_NORMAL_FACE_RATIO * sd
     at_high = (u_high - mean) <= bound
     at_low = (mean - u_low) <= bound
-    out = mean.copy()
-    out[at_high & ~at_low] = np.broadcast_to(u_high, mean.shape)[at_high & ~at_low]
-    out[at_low & ~at_high] = np.broadcast_to(u_low, mean.shape)[at_low & ~at_high]
-    return out
+    return np.where(at_high & ~at_low, u_high, np.where(at_low & ~at_high, u_low, mean))
 
 
 class SamePlanner:
@@ -299,11 +296,11 @@ class SamePlanner:
         n = int(chain.rho_cur[0])
         u_star, lr_star = chain.u[0].copy(), chain.lr[0, :n].copy()
         x0_star, v_star = chain.x0[0, :n].copy(), chain.v[0, :n].copy()
-        if average.any():
-            u_star = chain.u_sum / average.sum()
+        n_averaged = int(average.sum())
+        if n_averaged:
+            u_star = chain.u_sum / n_averaged
             if cfg.estimate == "final_mean_faces":
-                u_star = mean_at_faces(u_star, chain.u_sq_sum / average.sum(), walk.u_low,
-                                       walk.u_high)
+                u_star = mean_at_faces(u_star, chain.u_sq_sum / n_averaged, walk.u_low, walk.u_high)
             self.evaluator.evaluate(x0_star, v_star, u_star, lr_star)
         state = ChainState(u_star, x0_star, v_star, lr_star, chain.ll[0, :n].copy())
         diag = SameDiagnostics(rho, trace.proposed, trace.chain, trace.accepted_control,
