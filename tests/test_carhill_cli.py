@@ -6,6 +6,7 @@ import json
 
 import pytest
 
+from ppc_flight.carhill.config import load_config
 from ppc_flight.cli import main
 from ppc_flight.util.io import JsonLines
 
@@ -105,3 +106,13 @@ def test_out_folder_of_another_configuration_is_refused(tiny_toml, tmp_path, cap
     assert main(["carhill", "--config", str(tiny_toml), "--seeds", "1", "--steps", "2",
                  "--out", str(out), "--quiet"]) == 2
     assert "different configuration" in capsys.readouterr().err
+
+
+def test_without_config_carhill_and_compare_run_the_reading_that_holds_the_goal():
+    from ppc_flight.cli import build_parser
+    from ppc_flight.commands.compare import _carhill
+
+    parser = build_parser()
+    assert load_config(parser.parse_args(["carhill"]).config) == load_config("paper-open")
+    _, name, _ = _carhill(parser.parse_args(["compare"]))
+    assert name == "paper-open"

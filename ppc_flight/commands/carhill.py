@@ -8,15 +8,19 @@ import os
 
 from ppc_flight.commands.options import add_quiet, integer, workers
 
+#: the configuration run without ``--config`` (here and in ``ppc-flight compare``): the paper's car
+#: under the reading that holds the goal (50 seeds: held 50, against 1 for the literal ``paper``;
+#: README, *Reproducing the paper's car-up-the-hill results*)
+DEFAULT_CONFIG = "paper-open"
 HELP = "car up the hill: PPC closed loop over seeds, DP reference, Figures 2-3"
 INTERRUPTED = ("finished seeds are kept in --out (runs.jsonl, summary.json) and a re-run with the "
                "same --out resumes")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", default="paper",
-                   help="'paper' (default: the paper read literally), 'paper-open' (the "
-                        "reading that holds the goal), 'hard' or a path to a TOML file")
+    p.add_argument("--config", default=DEFAULT_CONFIG,
+                   help="'paper-open' (default: the paper's car under the reading that holds the "
+                        "goal), 'paper' (the paper read literally), 'hard' or a path to a TOML file")
     p.add_argument("--seeds", type=integer("--seeds"), default=10,
                    help="number of seeds, run as seeds 0..S-1 (default 10; bounded by the memory)")
     p.add_argument("--steps", type=integer("--steps"), default=None,

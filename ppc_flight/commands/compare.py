@@ -12,6 +12,7 @@ import argparse
 import json
 import os
 
+from ppc_flight.commands.carhill import DEFAULT_CONFIG as CARHILL_DEFAULT_CONFIG
 from ppc_flight.commands.options import add_quiet, integer, number, workers
 
 HELP = "PPC vs MPPI / CEM / NMPC on car-hill or the F-16: quality against measured compute per step"
@@ -36,7 +37,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--problem", choices=("carhill", "f16"), default="carhill",
                    help="'carhill' (default) or 'f16' (terrain following on a short Jacksboro flight)")
     p.add_argument("--config", default=None,
-                   help="car-hill: 'paper' (default), 'paper-open', 'hard' or a TOML file; f16: a "
+                   help="car-hill: 'paper-open' (default), 'paper', 'hard' or a TOML file; f16: a "
                         "TOML file (default: the shipped f16_paper.toml)")
     p.add_argument("--controllers", type=controller_list, default=("ppc", "mppi", "cem"),
                    help="comma-separated, from ppc,mppi,cem,nmpc (default ppc,mppi,cem)")
@@ -61,7 +62,7 @@ def _carhill(args):
     from ppc_flight.carhill.config import load_config, with_overrides
     from ppc_flight.util.validation import to_dict
 
-    cfg = with_overrides(load_config(args.config or "paper"), steps=args.steps)
+    cfg = with_overrides(load_config(args.config or CARHILL_DEFAULT_CONFIG), steps=args.steps)
     return CarHillComparison(cfg), cfg.name, to_dict(cfg)
 
 
