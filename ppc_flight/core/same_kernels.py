@@ -320,6 +320,16 @@ def _swap_rows(a, i):
     a[i + 1] = tmp
 
 
+@kernel(inline="always")
+def _accumulate_moments(u, u_sum, u_sq_sum):
+    """Adds the control trajectory ``u`` ``(N, nu)`` to ``u_sum`` and its square to ``u_sq_sum``
+    (:class:`Chain`), element by element (no temporary array)."""
+    for t in range(u.shape[0]):
+        for i in range(u.shape[1]):
+            u_sum[t, i] += u[t, i]
+            u_sq_sum[t, i] += u[t, i] * u[t, i]
+
+
 @kernel
 def _first_moved(eps):
     """The first interval a control increment ``eps`` ``(N, nu)`` changes (N: none)."""
@@ -433,8 +443,7 @@ def run_block(evaluate, anticipate, params, memo, walk, chain, draws, trace, scr
         if n_chains > 1:
             trace.accepted_swap[l] = swap_step(chain, draws.swap_pair[l], draws.log_u_swap[l], r)
         if draws.average[l]:
-            u_sum += u[0]
-            u_sq_sum += u[0] * u[0]
+            _accumulate_moments(u[0], u_sum, u_sq_sum)
 
 
 @kernel(inline="always")
@@ -608,8 +617,7 @@ def run_block_batched(evaluate, evaluate_each, params, memo, walk, chain, draws,
         if n_chains > 1:
             trace.accepted_swap[l] = swap_step(chain, draws.swap_pair[l], draws.log_u_swap[l], r)
         if draws.average[l]:
-            u_sum += u[0]
-            u_sq_sum += u[0] * u[0]
+            _accumulate_moments(u[0], u_sum, u_sq_sum)
         unchanged = n_acc == 0 and not trace.accepted_control[l]
         unchanged_share += LOOK_AHEAD_WEIGHT * (unchanged - unchanged_share)
         from_ahead = ahead_made and unchanged
