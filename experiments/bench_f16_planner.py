@@ -30,6 +30,7 @@ import numpy as np
 from ppc_flight.core.evaluators import InProcessEvaluator, PoolEvaluator
 from ppc_flight.core.filter import ParticleFilter, PriorMixture
 from ppc_flight.core.model import log_reward
+from ppc_flight.core.planner import Replicates
 from ppc_flight.core.same import SamePlanner
 from ppc_flight.aircraft import stevens_lewis as sl
 from ppc_flight.aircraft.trim import trim_level
@@ -38,7 +39,7 @@ from ppc_flight.aircraft.frames import LocalFrame
 from ppc_flight.aircraft.jsbsim_plant import PlantConfig
 from ppc_flight.terrain_following.config import load_config
 from ppc_flight.terrain_following.filter import OptimalProposal, state_space
-from ppc_flight.terrain_following.problem import NAV, mismatch_prior_mean, planner_state
+from ppc_flight.terrain_following.state import NAV, mismatch_prior_mean, planner_state
 from ppc_flight.terrain.jacksboro import DEFAULT_ROUTE
 from ppc_flight.terrain.reference import ReferenceConfig, make_reference
 from ppc_flight.terrain.route import terrain_for_route
@@ -89,10 +90,10 @@ def _plan(problem, x0, u_trim, evaluator, rho, seed=0):
     pf = ParticleFilter(model, problem.config.planner.particles, proposal=OptimalProposal(model))
     rng = np.random.default_rng(seed)
     post = pf.initialise(x0, rng)
-    planner = SamePlanner(problem, model, problem.config.planner.same, evaluator)
+    planner = SamePlanner(problem, model, problem.config.planner.same, evaluator, rho)
     t = time.perf_counter()
-    state, diag = planner.plan(np.tile(u_trim, (problem.horizon, 1)), x0, PriorMixture(model), post,
-                               rho, rng)
+    state, diag = planner.run(np.tile(u_trim, (problem.horizon, 1)),
+                              Replicates(post, PriorMixture(model)), x0, rng)
     return time.perf_counter() - t, state, diag
 
 

@@ -35,9 +35,9 @@ from ppc_flight.aircraft.jsbsim_plant import LOG_COLUMNS
 from ppc_flight.terrain.dem import Terrain
 from ppc_flight.terrain_following.config import TFConfig
 from ppc_flight.terrain_following.filter import INNOVATION_STATES, MismatchPrior
-from ppc_flight.terrain_following.problem import (MISMATCH_NAMES, TerrainFollowingProblem,
-                                                  mismatch_prior_mean, pack_params,
-                                                  planner_state)
+from ppc_flight.terrain_following.params import pack_params
+from ppc_flight.terrain_following.problem import TerrainFollowingProblem
+from ppc_flight.terrain_following.state import MISMATCH_NAMES, mismatch_prior_mean, planner_state
 from ppc_flight.util.io import read_json, write_json_atomic
 from ppc_flight.util.validation import from_mapping
 

@@ -2,8 +2,8 @@
 
 Both run in the same closed loop (:func:`ppc_flight.carhill.episode.run_episode`: the same true
 car, friction draws and observation noise per seed) on the same particle filter
-(:class:`~ppc_flight.baselines.planner.PlannerController`), warm-started the same way (shift by
-one, append zero); only the MPPI differs.  Matching settings: K samples, horizon N = 20 control
+(:class:`~ppc_flight.core.controller.RecedingHorizonController`), warm-started the same way (shift
+by one, append zero); only the MPPI differs.  Matching settings: K samples, horizon N = 20 control
 intervals, noise std sigma, temperature lambda, one update per control step (the first step too),
 Williams' control-cost term on (pytorch_mppi always has it: ``control_cost = 1`` in ours), one
 stochastic rollout per sample (ours: R = 1 replicate; pytorch_mppi: its dynamics draws the
@@ -29,12 +29,14 @@ import sys
 import numpy as np
 
 from ppc_flight.baselines.mppi import MPPIConfig, MPPIPlanner
-from ppc_flight.baselines.planner import PlannerController, PlanResult
 from ppc_flight.carhill import dynamics
-from ppc_flight.carhill.compare import closed_loop_cost, setting
+from ppc_flight.carhill.entry import closed_loop_cost
+from ppc_flight.carhill.problem import setting
+from ppc_flight.core.controller import RecedingHorizonController
+from ppc_flight.core.planner import Plan
 from ppc_flight.carhill.config import load_config, with_overrides
 from ppc_flight.carhill.episode import closed_loop_metrics, run_episode, seed_streams
-from ppc_flight.carhill.experiment import wilson_interval
+from ppc_flight.core.stats import wilson_interval
 
 
 def torch_car(p: dynamics.CarParams, cfg, torch, generator):
@@ -73,8 +75,8 @@ def torch_car(p: dynamics.CarParams, cfg, torch, generator):
 
 
 class TorchMPPIPlanner:
-    """pytorch_mppi as a :class:`~ppc_flight.baselines.planner.Planner`: its nominal set to our
-    warm start, one ``command`` from the posterior mean, the updated nominal as the plan."""
+    """pytorch_mppi as a :class:`~ppc_flight.core.planner.Planner`: its nominal set to our warm
+    start, one ``command`` from the posterior mean, the updated nominal as the plan."""
 
     def __init__(self, cfg, config: MPPIConfig, seed: int):
         import torch
@@ -90,15 +92,17 @@ class TorchMPPIPlanner:
                          lambda_=config.temperature, u_min=torch.tensor([-cfg.model.u_max]),
                          u_max=torch.tensor([cfg.model.u_max]), device="cpu")
 
-    def plan(self, u_init, posterior, y, rng) -> PlanResult:
+    def plan(self, u_init, replicates, y, rng) -> Plan:
         t = self.torch
         self.mppi.U = t.tensor(u_init, dtype=t.float64)
-        x = posterior.mean()
+        x = replicates.start.mean()
         self.mppi.command(t.tensor([x[0], x[1], 0.0], dtype=t.float64),
                           shift_nominal_trajectory=False)
         u = self.mppi.U.numpy().copy()
-        return PlanResult(np.clip(u, -self.mppi.u_max.item(), self.mppi.u_max.item()),
-                          self.mppi.K, {})
+        return Plan(np.clip(u, -self.mppi.u_max.item(), self.mppi.u_max.item()), {}, self.mppi.K)
+
+    def warm_up(self, u_init, replicates, y, rng) -> None:
+        """Nothing to compile (pytorch_mppi runs in torch)."""
 
 
 def run(cfg, name: str, config: MPPIConfig, seeds: int) -> dict:
@@ -107,7 +111,7 @@ def run(cfg, name: str, config: MPPIConfig, seeds: int) -> dict:
     for seed in range(seeds):
         planner = (MPPIPlanner(s.problem, config) if name == "ours"
                    else TorchMPPIPlanner(cfg, config, seed))
-        controller = PlannerController.from_config(cfg.planner, s.model, planner, s.u_init)
+        controller = RecedingHorizonController.for_setting(s, planner)
         plant_rng, ctrl_rng, _, _ = seed_streams(seed)
         plant, loop = run_episode(cfg, controller, plant_rng, ctrl_rng)
         states = np.array(plant.states)

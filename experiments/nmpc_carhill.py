@@ -26,13 +26,15 @@ from ppc_flight.carhill.episode import closed_loop_metrics
 from ppc_flight.carhill.plant import CarPlant
 from ppc_flight.carhill.problem import CarHorizon, CarModel
 from ppc_flight.core.filter import FilterState
+from ppc_flight.core.planner import Replicates
 from ppc_flight.core.warmstart import shift_append_zero
 from ppc_flight.util.io import write_json_atomic
 
 
-def point_posterior(y: np.ndarray) -> FilterState:
-    """The observation ``y`` ``(2,)`` as a one-particle posterior."""
-    return FilterState(np.asarray(y, float)[None], np.ones(1), 0.0, 1.0)
+def point_replicates(y: np.ndarray) -> Replicates:
+    """The observation ``y`` ``(2,)`` as a one-particle posterior (the replicates' start)."""
+    point = FilterState(np.asarray(y, float)[None], np.ones(1), 0.0, 1.0)
+    return Replicates(point, None)
 
 
 def episode(cfg, planner: NMPCPlanner, seed: int, steps: int | None = None) -> dict:
@@ -44,13 +46,13 @@ def episode(cfg, planner: NMPCPlanner, seed: int, steps: int | None = None) -> d
     solve_s, feasible = [], []
     for _ in range(cfg.experiment.steps if steps is None else steps):
         y = plant.observe()
-        res = planner.plan(u, point_posterior(y), y, plan_rng)
-        solve_s.append(res.diagnostics["solve_s"])
-        feasible.append(res.diagnostics["feasible"])
+        res = planner.plan(u, point_replicates(y), y, plan_rng)
+        solve_s.append(res.info["solve_s"])
+        feasible.append(res.info["feasible"])
         plant.apply(res.u[0])
         u = shift_append_zero(res.u)
     states = np.array(plant.states)
-    return {"seed": seed, "states": states.tolist(), "controls": plant.controls,
+    return {"seed": seed, "states": states.tolist(), "controls": [u[0] for u in plant.controls],
             "solve_s": solve_s, "infeasible_steps": int(np.sum(~np.array(feasible))),
             **closed_loop_metrics(cfg, states)}
 
@@ -58,7 +60,7 @@ def episode(cfg, planner: NMPCPlanner, seed: int, steps: int | None = None) -> d
 def first_horizon(cfg, planner: NMPCPlanner, dp_value: float) -> dict:
     """The deterministic first-horizon plan from each constant guess and 20 uniform ones."""
     prob, x0 = planner.problem, np.asarray(cfg.model.start, float)
-    post, um, n = point_posterior(x0), cfg.model.u_max, cfg.planner.horizon
+    post, um, n = point_replicates(x0), cfg.model.u_max, cfg.planner.horizon
     rows = []
     rng = np.random.default_rng(0)
     guesses = [("constant", c, np.full((n, 1), c)) for c in np.linspace(-um, um, 17)]
@@ -68,7 +70,7 @@ def first_horizon(cfg, planner: NMPCPlanner, dp_value: float) -> dict:
         lr = prob.deterministic_log_reward(x0, res.u)
         rows.append({"guess": kind, "label": float(label), "log_reward": lr,
                      "rel_to_dp": (lr - dp_value) / abs(dp_value), "iterations": res.evaluations,
-                     "solve_s": res.diagnostics["solve_s"]})
+                     "solve_s": res.info["solve_s"]})
     return {"dp_log_reward": dp_value, "rows": rows}
 
 

@@ -25,6 +25,7 @@ COMMANDS = {
     "fly": "ppc_flight.commands.fly",
     "carhill": "ppc_flight.commands.carhill",
     "bench": "ppc_flight.commands.bench",
+    "run": "ppc_flight.commands.run",
     "compare": "ppc_flight.commands.compare",
     "terrain-ref": "ppc_flight.commands.terrain_ref",
     "sweep": "ppc_flight.commands.sweep",

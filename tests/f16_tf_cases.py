@@ -10,7 +10,9 @@ from ppc_flight.aircraft import stevens_lewis as sl
 from ppc_flight.aircraft.trim import trim_level
 from ppc_flight.aircraft.actuators import ActuatorConfig
 from ppc_flight.terrain_following.config import TFConfig, load_config
-from ppc_flight.terrain_following.problem import (TerrainFollowingProblem, pack_params, mismatch_prior_mean, planner_state)
+from ppc_flight.terrain_following.params import pack_params
+from ppc_flight.terrain_following.problem import TerrainFollowingProblem
+from ppc_flight.terrain_following.state import mismatch_prior_mean, planner_state
 from ppc_flight.terrain.dem import Terrain
 from ppc_flight.terrain.reference import ReferenceConfig, make_reference
 

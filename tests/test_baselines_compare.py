@@ -1,23 +1,24 @@
-"""The baselines' controller obeys the Controller protocol and is deterministic for a seed; the
-registry builds every controller; ``ppc-flight compare`` on car-hill writes its three files and a
-re-run recomputes nothing; bad options are one line, exit 2."""
+"""Every registered controller is the one receding-horizon controller, obeys the Controller
+protocol and is deterministic for a seed; ``ppc-flight compare`` on car-hill writes its three files
+and a re-run recomputes nothing; bad options are one line, exit 2."""
 
 from __future__ import annotations
 
 import contextlib
 import json
 
-import numpy as np
 import pytest
 from test_carhill_cli import TINY
 from test_cli_bad_input import assert_one_line_error, run_cli
 
-from ppc_flight.baselines import registry
-from ppc_flight.baselines.planner import PlannerController
-from ppc_flight.carhill.compare import CarHillComparison, setting
 from ppc_flight.carhill.config import load_config
+from ppc_flight.carhill.problem import setting
 from ppc_flight.cli import main
-from ppc_flight.core.controller import Controller
+from ppc_flight.core.controller import Controller, RecedingHorizonController
+from ppc_flight.errors import PPCInputError
+from ppc_flight.harness import registry
+from ppc_flight.harness.controllers import FIRST_FACTOR, ppc_config
+from ppc_flight.harness.experiment import Experiment
 from ppc_flight.util.io import JsonLines
 
 
@@ -29,12 +30,12 @@ def tiny_cfg(tmp_path):
 
 
 @pytest.mark.parametrize("name", ["mppi", "cem"])
-def test_planner_controller_obeys_the_protocol_and_repeats_for_a_seed(tiny_cfg, name):
+def test_baseline_controller_obeys_the_protocol_and_repeats_for_a_seed(tiny_cfg, name):
     cfg, _ = tiny_cfg
     with contextlib.ExitStack() as stack:
         controller = registry.build_controller(name, setting(cfg), 16, stack)
-    assert isinstance(controller, PlannerController) and isinstance(controller, Controller)
-    episode = CarHillComparison(cfg).episode
+    assert isinstance(controller, RecedingHorizonController) and isinstance(controller, Controller)
+    episode = Experiment("carhill", cfg).episode
     a, b = episode(name, 16, 3), episode(name, 16, 3)
     assert a["controls"] == b["controls"] and a["states"] == b["states"]
     assert len(a["controls"]) == cfg.experiment.steps
@@ -45,14 +46,15 @@ def test_planner_controller_obeys_the_protocol_and_repeats_for_a_seed(tiny_cfg, 
 def test_every_controller_meets_the_same_plant(tiny_cfg):
     """Same seed, any controller: the first observation (the plant's first draw) is the same."""
     cfg, _ = tiny_cfg
-    first = {n: CarHillComparison(cfg).episode(n, 8, 0, 1)["states"][0] for n in ("ppc", "mppi")}
+    first = {n: Experiment("carhill", cfg).episode(n, 8, 0, steps=1)["states"][0]
+             for n in ("ppc", "mppi")}
     assert first["ppc"] == first["mppi"]
 
 
 def test_ppc_knob_scales_iterations_and_schedules(tiny_cfg):
     cfg, _ = tiny_cfg
-    scaled = registry.ppc_config(cfg.planner, 30)
-    assert scaled.iterations_later == 30 and scaled.iterations_first == 30 * registry.FIRST_FACTOR
+    scaled = ppc_config(cfg.planner, 30)
+    assert scaled.iterations_later == 30 and scaled.iterations_first == 30 * FIRST_FACTOR
     assert scaled.rho_later()[-1] == cfg.planner.rho_later()[-1]
 
 
@@ -66,8 +68,8 @@ def test_compare_writes_its_files_and_resumes(tiny_cfg, tmp_path, capsys):
     assert len(summary["rows"]) == 6
     for row in summary["rows"]:
         assert row["episodes"] == 2 and row["seeds"] == [0, 1]
-        for key in ("success_rate", "success_rate_ci95", "median_time_to_goal_s", "mean_cost",
-                    "median_step_ms", "p95_step_ms", "mean_violations", "units"):
+        for key in ("success_rate", "success_rate_lo", "success_rate_hi", "time_to_goal_s_mean",
+                    "cost_mean", "median_step_ms", "p95_step_ms", "violations_mean", "units"):
             assert key in row
     assert "| ppc | 3 |" in (out / "compare.md").read_text()
     assert (out / "compare.png").stat().st_size > 5000
@@ -110,18 +112,32 @@ def test_compare_refuses_another_configuration_in_the_same_folder(tiny_cfg, tmp_
     (["compare", "--seeds", "0"], ["--seeds = 0", "allowed [1, 100000]"]),
     (["compare", "--workers", "0"], ["--workers = 0", "allowed [1, 64]"]),
     (["compare", "--problem", "moon"], ["--problem", "moon"]),
-    (["compare", "--duration-s", "-1"], ["--duration-s = -1", "allowed (0, 3600]"]),
-    (["compare", "--problem", "f16", "--controllers", "nmpc"], ["nmpc", "car-hill only"]),
-    (["compare", "--problem", "f16", "--steps", "3"], ["--steps", "--problem carhill"]),
+    (["compare", "--steps", "-1"], ["--steps = -1", "allowed [1, 100000]"]),
+    (["compare", "--problem", "f16", "--controllers", "nmpc"],
+     ["nmpc", "CasADi model", "problem f16 does not offer"]),
+    (["compare", "--config", "nope.toml"], ["nope.toml"]),
 ])
 def test_bad_options_are_one_line(argv, needles, tmp_path):
     assert_one_line_error(run_cli(*argv, "--out", str(tmp_path / "o")), *needles)
 
 
-def test_missing_nmpc_is_one_line(monkeypatch):
-    """Without the NMPC module (None in sys.modules: its import fails), asking for it is a
-    one-line input error naming the option."""
+def test_missing_casadi_is_one_line(monkeypatch):
+    """Without CasADi (None in sys.modules: its import fails), asking for NMPC is a one-line
+    input error naming the option and how to install it."""
     import sys
-    monkeypatch.setitem(sys.modules, "ppc_flight.baselines.nmpc", None)
-    with pytest.raises(registry.PPCInputError, match="--controllers nmpc: the NMPC baseline"):
-        registry.check_available(["ppc", "nmpc"], "carhill")
+    monkeypatch.setitem(sys.modules, "casadi", None)
+    with pytest.raises(PPCInputError, match="--controllers nmpc: the NMPC baseline needs CasADi"):
+        registry.check_controllers(["ppc", "nmpc"], registry.problem("carhill"))
+
+
+def test_an_entry_point_that_cannot_be_loaded_is_one_line(monkeypatch):
+    """A registered controller whose module fails to import is a one-line error naming the entry
+    point, not a traceback."""
+    from importlib.metadata import EntryPoint
+
+    registry.refresh()
+    broken = EntryPoint("broken", "no_such_module_here:CONTROLLER", registry.CONTROLLERS_GROUP)
+    monkeypatch.setitem(registry._entry_points(registry.CONTROLLERS_GROUP), "broken", broken)
+    with pytest.raises(PPCInputError, match="ppc_flight.controllers:broken .* cannot be loaded"):
+        registry.controller("broken")
+    registry.refresh()

@@ -20,6 +20,7 @@ from ppc_flight.carhill.config import load_config  # noqa: E402
 from ppc_flight.carhill.problem import CarHorizon  # noqa: E402
 from ppc_flight.core.filter import FilterState  # noqa: E402
 from ppc_flight.core.model import log_reward  # noqa: E402
+from ppc_flight.core.planner import Replicates  # noqa: E402
 from ppc_flight.errors import ConfigError  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
@@ -37,7 +38,7 @@ CONFIGS = _configs()
 
 
 def _point(x0):
-    return FilterState(np.asarray(x0, float)[None], np.ones(1), 0.0, 1.0)
+    return Replicates(FilterState(np.asarray(x0, float)[None], np.ones(1), 0.0, 1.0), None)
 
 
 @pytest.mark.parametrize("name", ["paper", "hard"])
@@ -109,9 +110,9 @@ def test_first_plan_from_rest_reaches_the_dp_optimum(name, dp_optimum):
     x0 = np.asarray(cfg.model.start)
     res = NMPCPlanner(prob, NMPCConfig()).plan(np.zeros((prob.horizon, 1)), _point(x0), x0,
                                                np.random.default_rng(0))
-    assert res.diagnostics["solved"] and res.diagnostics["feasible"]
+    assert res.info["solved"] and res.info["feasible"]
     lr = prob.deterministic_log_reward(x0, res.u)
-    assert lr == pytest.approx(-res.diagnostics["cost"], rel=1e-6)   # IPOPT's gaps ~1e-8
+    assert lr == pytest.approx(-res.info["cost"], rel=1e-6)   # IPOPT's gaps ~1e-8
     assert lr >= dp_optimum[name] - cfg.experiment.optimal_rel_tol * abs(dp_optimum[name])
     if name == "hard":
         assert res.u[0, 0] < 0.0           # the push-back first
@@ -129,9 +130,9 @@ def test_hard_car_from_the_saturated_push_is_stuck_and_restarts_escape(dp_optimu
     assert prob.deterministic_log_reward(x0, stuck.u) < opt - tol
     escaped = NMPCPlanner(prob, NMPCConfig(restarts=2)).plan(push, _point(x0), x0,
                                                              np.random.default_rng(0))
-    assert escaped.diagnostics["best_start"] == 2
+    assert escaped.info["best_start"] == 2
     assert prob.deterministic_log_reward(x0, escaped.u) >= opt - tol
-    assert escaped.evaluations == sum(escaped.diagnostics["iterations"])
+    assert escaped.evaluations == sum(escaped.info["iterations"])
 
 
 def test_closed_loop_is_deterministic_for_a_seed_and_climbs():

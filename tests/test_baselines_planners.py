@@ -16,6 +16,7 @@ from ppc_flight.baselines.cem import CEMConfig, CEMPlanner
 from ppc_flight.baselines.mppi import MPPIConfig, MPPIPlanner, moving_average
 from ppc_flight.baselines.planner import ExpectedCost
 from ppc_flight.core.filter import FilterState
+from ppc_flight.core.planner import Replicates
 
 Y = np.array([1.5])
 
@@ -50,18 +51,19 @@ def test_expected_cost_is_minus_the_log_reward_of_a_deterministic_problem():
 def test_mppi_weighted_mean_approaches_the_minimiser():
     problem, post, target = NoNoise(), point_posterior(), optimum()
     config = MPPIConfig(samples=2000, iterations=40, replicates=1, sigma=(0.3,), temperature=0.05)
-    result = MPPIPlanner(problem, config).plan(np.zeros((problem.horizon, 1)), post, Y,
+    result = MPPIPlanner(problem, config).plan(np.zeros((problem.horizon, 1)), Replicates(post, None), Y,
                                               np.random.default_rng(0))
     start_error = np.abs(target).max()
     assert np.abs(result.u[:, 0] - target).max() < 0.02 * start_error + 0.01
     assert result.evaluations == 2000 * 40
-    assert result.diagnostics["best_cost"][-1] <= result.diagnostics["best_cost"][0]
+    assert result.info["best_cost"][-1] <= result.info["best_cost"][0]
 
 
 def test_mppi_smoothing_and_clipping_keep_the_plan_in_the_box():
     problem = replace(NoNoise(), u_box=0.1)
     config = MPPIConfig(samples=200, iterations=5, sigma=(1.0,), smoothing=3)
-    u = MPPIPlanner(problem, config).plan(np.zeros((problem.horizon, 1)), point_posterior(), Y,
+    u = MPPIPlanner(problem, config).plan(np.zeros((problem.horizon, 1)),
+                                         Replicates(point_posterior(), None), Y,
                                          np.random.default_rng(0)).u
     assert np.all(np.abs(u) <= 0.1)
     assert moving_average(np.ones((4, 1)), 3).ravel().tolist() == [1.0] * 4
@@ -71,18 +73,18 @@ def test_cem_elites_shrink_onto_the_minimiser():
     problem, post, target = NoNoise(), point_posterior(), optimum()
     config = CEMConfig(population=400, elite_fraction=0.1, iterations=30, replicates=1,
                        init_std=(2.0,), std_floor=1e-4)
-    result = CEMPlanner(problem, config).plan(np.zeros((problem.horizon, 1)), post, Y,
+    result = CEMPlanner(problem, config).plan(np.zeros((problem.horizon, 1)), Replicates(post, None), Y,
                                              np.random.default_rng(0))
     assert np.abs(result.u[:, 0] - target).max() < 0.01
-    spread = result.diagnostics["std"]
+    spread = result.info["std"]
     assert spread[-1] < 0.01 * spread[0]
 
 
 def test_cem_std_floor_holds():
     config = CEMConfig(population=100, iterations=20, replicates=1, std_floor=0.2)
-    result = CEMPlanner(NoNoise(), config).plan(np.zeros((3, 1)), point_posterior(), Y,
+    result = CEMPlanner(NoNoise(), config).plan(np.zeros((3, 1)), Replicates(point_posterior(), None), Y,
                                                np.random.default_rng(0))
-    assert min(result.diagnostics["std"]) >= 0.2
+    assert min(result.info["std"]) >= 0.2
 
 
 @pytest.mark.parametrize("fixed, per_unit", [(1e-3, 1e-5), (0.0, 2e-4), (5e-3, 1e-6)])

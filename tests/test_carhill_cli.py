@@ -108,11 +108,12 @@ def test_out_folder_of_another_configuration_is_refused(tiny_toml, tmp_path, cap
     assert "different configuration" in capsys.readouterr().err
 
 
-def test_without_config_carhill_and_compare_run_the_reading_that_holds_the_goal():
+def test_without_config_carhill_run_and_compare_run_the_reading_that_holds_the_goal():
     from ppc_flight.cli import build_parser
-    from ppc_flight.commands.compare import _carhill
+    from ppc_flight.commands.problem_options import experiment_of
 
     parser = build_parser()
     assert load_config(parser.parse_args(["carhill"]).config) == load_config("paper-open")
-    _, name, _ = _carhill(parser.parse_args(["compare"]))
-    assert name == "paper-open"
+    for argv in (["compare"], ["run", "--problem", "carhill"]):
+        _, name, experiment = experiment_of(parser.parse_args(argv))
+        assert name == "paper-open" and experiment.config == load_config("paper-open")

@@ -11,7 +11,7 @@ import pytest
 from ppc_flight.carhill import dynamics
 from ppc_flight.carhill.config import NAMED, load_config, with_overrides
 from ppc_flight.carhill.episode import closed_loop_metrics, initial_controls
-from ppc_flight.carhill.problem import CarHorizon, CarModel, horizon_problems
+from ppc_flight.carhill.problem import CarHorizon, horizon_problems, setting
 from ppc_flight.core import RecedingHorizonController
 
 
@@ -68,8 +68,7 @@ def test_the_controller_plans_later_horizons_with_the_later_problem():
     with contextlib.ExitStack() as stack:
         evaluators = cfg.planner.open_evaluators(problems, stack)
         assert evaluators[0] is not evaluators[1]
-        controller = RecedingHorizonController.from_config(cfg.planner, CarModel(cfg), problems,
-                                                           evaluators, np.zeros((20, 1)))
+        controller = RecedingHorizonController.ppc(setting(cfg), evaluators)
     planners = controller.first_planner, controller.later_planner
     assert [p.problem for p in planners] == list(problems)
     assert [p.evaluator for p in planners] == list(evaluators)

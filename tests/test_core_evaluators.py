@@ -13,7 +13,7 @@ import pytest
 
 from ppc_flight.carhill.problem import CarHorizon, CarModel
 from ppc_flight.core import (FilterState, InProcessEvaluator, PoolEvaluator, PriorMixture,
-                             SamePlanner, StepSchedule, log_reward)
+                             Replicates, SamePlanner, StepSchedule, log_reward)
 from ppc_flight.errors import ConfigError
 
 
@@ -21,10 +21,10 @@ def _plan(cfg, evaluator, seed=5):
     model, problem = CarModel(cfg), CarHorizon(cfg)
     rng = np.random.default_rng(seed)
     post = FilterState(model.sample_initial(20, rng), np.full(20, 0.05), 0.0, 20.0)
-    planner = SamePlanner(problem, model, cfg.planner.same, evaluator)
     rho = StepSchedule(hold=50, every=40).rho_sequence(300)
-    return planner.plan(np.zeros((20, 1)), model.observe(np.array(cfg.model.start), rng),
-                        PriorMixture(model), post, rho, rng)
+    planner = SamePlanner(problem, model, cfg.planner.same, evaluator, rho)
+    y = model.observe(np.array(cfg.model.start), rng)
+    return planner.run(np.zeros((20, 1)), Replicates(post, PriorMixture(model)), y, rng)
 
 
 def test_inprocess_and_pool_evaluators_are_bit_identical(tiny_car):

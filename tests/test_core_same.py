@@ -11,7 +11,8 @@ from scipy import stats
 
 from linear_problem import (LAM, M_PRED, S_PRED, SV, A, Gaussian1D, LinearHorizon, LinearModel,
                             Q, linear_kernel, marginal_map, posterior_of_x)
-from ppc_flight.core import FilterState, InProcessEvaluator, SameConfig, SamePlanner, StepSchedule
+from ppc_flight.core import (FilterState, InProcessEvaluator, Replicates, SameConfig, SamePlanner,
+                             StepSchedule)
 from ppc_flight.core.same import HALF_NORMAL_FACE_RATIO, mean_at_faces
 from ppc_flight.core.model import no_anticipation, no_memo
 from ppc_flight.core.same_kernels import (Chain, ControlWalk, Draws, Scratch, Trace, _guess_next,
@@ -38,10 +39,10 @@ def test_same_recovers_the_closed_form_marginal_map(sampler, proposal, scaling, 
     assert gap > 0.1  # the disturbances change the optimum: a real test of the marginal
     cfg = SameConfig(sampler=sampler, proposal=proposal, step_scaling=scaling, step_size=(step,),
                      estimate=estimate)
-    planner = SamePlanner(problem, LinearModel(), cfg, InProcessEvaluator(problem))
     rho = StepSchedule(hold=2000, every=20, rho_max=1000).rho_sequence(20000)
-    state, diag = planner.plan(np.zeros((3, 1)), Y, Gaussian1D(M_PRED, S_PRED),
-                               _posterior_particles(rng), rho, rng)
+    planner = SamePlanner(problem, LinearModel(), cfg, InProcessEvaluator(problem), rho)
+    replicates = Replicates(_posterior_particles(rng), Gaussian1D(M_PRED, S_PRED))
+    state, diag = planner.run(np.zeros((3, 1)), replicates, Y, rng)
     assert np.max(np.abs(state.u[:, 0] - u_star)) < 0.25 * gap
     assert diag.acceptance_control > 0.02
     assert state.x0.shape == (901, 1) and np.all(np.isfinite(state.log_reward))
@@ -183,9 +184,9 @@ def test_the_faces_estimate_is_the_plain_mean_where_no_control_is_near_a_face():
     for estimate in ("final_mean", "final_mean_faces"):
         rng = np.random.default_rng(5)
         planner = SamePlanner(problem, LinearModel(), SameConfig(estimate=estimate),
-                              InProcessEvaluator(problem))
-        state, _ = planner.plan(np.zeros((3, 1)), Y, Gaussian1D(M_PRED, S_PRED),
-                                _posterior_particles(rng), rho, rng)
+                              InProcessEvaluator(problem), rho)
+        replicates = Replicates(_posterior_particles(rng), Gaussian1D(M_PRED, S_PRED))
+        state, _ = planner.run(np.zeros((3, 1)), replicates, Y, rng)
         plans.append(state.u)
     np.testing.assert_array_equal(plans[0], plans[1])
 
@@ -197,13 +198,13 @@ def test_log_domain_rewards_far_below_exp_minus_700_still_move_the_chain(tiny_ca
                                            constraint="none"))
     problem, model = CarHorizon(cfg), CarModel(cfg)
     planner = SamePlanner(problem, model, replace(cfg.planner.same, sampler="paper"),
-                          InProcessEvaluator(problem))
+                          InProcessEvaluator(problem), np.full(300, 40))
     rng = np.random.default_rng(0)
     x = np.asarray(cfg.model.start)
     post = FilterState(model.sample_initial(20, rng), np.full(20, 0.05), 0.0, 20.0)
     from ppc_flight.core import PriorMixture
-    state, diag = planner.plan(np.zeros((20, 1)), model.observe(x, rng), PriorMixture(model), post,
-                               np.full(300, 40), rng)
+    state, diag = planner.run(np.zeros((20, 1)), Replicates(post, PriorMixture(model)),
+                              model.observe(x, rng), rng)
     assert np.all(state.log_reward < -1e5) and np.all(np.isfinite(state.log_reward))
     assert 0 < diag.acceptance_control < 1
     assert np.all(np.isfinite(diag.log_reward_chain))

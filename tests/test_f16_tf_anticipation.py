@@ -13,12 +13,14 @@ from ppc_flight.core import taskboard as tb
 from ppc_flight.core.evaluators import InProcessEvaluator
 from ppc_flight.core.filter import ParticleFilter, PriorMixture
 from ppc_flight.core.model import log_reward
+from ppc_flight.core.planner import Replicates
 from ppc_flight.core.same import SamePlanner
 from ppc_flight.core.same_kernels import AcceptanceBound, _accept
 from ppc_flight.errors import ConfigError
-from ppc_flight.terrain_following import problem as tfp
+from ppc_flight.terrain_following import anticipation as tfa
+from ppc_flight.terrain_following.rollout import rollout_intervals, shared_states
 from ppc_flight.terrain_following.filter import OptimalProposal, state_space
-from ppc_flight.terrain_following.problem import NAV
+from ppc_flight.terrain_following.state import NAV
 from ppc_flight.util.atomics import atomic_cas, atomic_load
 from f16_tf_cases import hill_terrain, small_config, straight_problem
 
@@ -88,20 +90,20 @@ def test_anticipated_rollouts_are_the_numbers_of_fresh_ones_and_are_used():
     ps, x, v, u, guesses = _rest_and_guesses()
     memo = ps.new_memo()
     log_reward(ps, x, v, u, memo)                          # the rest's rollout is in the memo
-    tfp.tf_anticipate(x, v, u, guesses, 3, NEVER_REJECTS, ps.params, memo)
+    tfa.tf_anticipate(x, v, u, guesses, 3, NEVER_REJECTS, ps.params, memo)
     a = memo.anticipated
     posted = [t for t in range(tb.TASKS) if a.board.status[t] == tb.OPEN]
     assert len(posted) == 2                                # the later guesses; the first is now's
     assert sorted(a.prefix[posted].tolist()) == [4, 9]     # continued from the rest
     for k in (1, 2):
-        t = tfp._find_task(a, tfp._shared_states(x[0]), guesses[k])
+        t = tfa.find_task(a, shared_states(x[0]), guesses[k])
         assert tb.claim(a.board, t, tb.HELPER)
-        assert tfp._advance(t, ps.params, a, tb.HELPER, -1) == tfp.COMPLETED
+        assert tfa.advance_task(t, ps.params, a, tb.HELPER, -1) == tfa.COMPLETED
         tb.finish(a.board, t, tb.HELPER)
     fresh = [log_reward(ps, x, v, g) for g in guesses]
     np.testing.assert_array_equal(log_reward(ps, x, v, guesses[1], memo), fresh[1])
     # a finished task is what the kernel returns: a marked one shows
-    t = tfp._find_task(a, tfp._shared_states(x[0]), guesses[2])
+    t = tfa.find_task(a, shared_states(x[0]), guesses[2])
     a.shared[t] += 1.0
     np.testing.assert_allclose(log_reward(ps, x, v, guesses[2], memo), fresh[2] - 1.0, rtol=1e-12)
 
@@ -123,7 +125,7 @@ def test_early_rejection_decides_every_move_as_the_whole_evaluation_does():
         for log_u in log_a + offsets:
             memo = ps.new_memo()
             log_reward(ps, x, v, u, memo)
-            tfp.tf_anticipate(x, v, u, guesses[k:k + 1], 1, AcceptanceBound(1.0, log_u, lr_sum),
+            tfa.tf_anticipate(x, v, u, guesses[k:k + 1], 1, AcceptanceBound(1.0, log_u, lr_sum),
                               ps.params, memo)
             got = log_reward(ps, x, v, guesses[k], memo)
             if np.all(got == -np.inf):
@@ -140,17 +142,17 @@ def test_a_paused_task_resumed_by_another_claimant_gives_the_fresh_numbers(pause
     ps, x, v, u, guesses = _rest_and_guesses(seed=4)
     memo = ps.new_memo()
     log_reward(ps, x, v, u, memo)
-    tfp.tf_anticipate(x, v, u, guesses, 3, NEVER_REJECTS, ps.params, memo)
+    tfa.tf_anticipate(x, v, u, guesses, 3, NEVER_REJECTS, ps.params, memo)
     a = memo.anticipated
-    t = tfp._find_task(a, tfp._shared_states(x[0]), guesses[2])
+    t = tfa.find_task(a, shared_states(x[0]), guesses[2])
     nz = a.nz[t]
     for i in range(a.progress[t], paused_at):              # a first claimant's intervals
-        tfp.rollout_intervals(a.key[t], np.zeros((ps.horizon, 3)), False, a.control[t],
+        rollout_intervals(a.key[t], np.zeros((ps.horizon, 3)), False, a.control[t],
                               ps.params.rollout, a.states[t], nz, np.empty(3), a.positions[t],
                               i, i + 1)
     a.progress[t] = paused_at
     assert tb.claim(a.board, t, tb.MAIN)
-    assert tfp._advance(t, ps.params, a, tb.MAIN, -1) == tfp.COMPLETED
+    assert tfa.advance_task(t, ps.params, a, tb.MAIN, -1) == tfa.COMPLETED
     tb.finish(a.board, t, tb.MAIN)
     np.testing.assert_array_equal(log_reward(ps, x, v, guesses[2], memo),
                                   log_reward(ps, x, v, guesses[2]))
@@ -161,10 +163,10 @@ def _plan(problem, x0, u_trim, evaluator, seed, iterations=400):
     pf = ParticleFilter(model, 20, proposal=OptimalProposal(model))
     rng = np.random.default_rng(seed)
     post = pf.initialise(x0, rng)
-    planner = SamePlanner(problem, model, problem.config.planner.same, evaluator)
     rho = problem.config.planner.later_schedule.rho_sequence(iterations)
-    return planner.plan(np.tile(u_trim, (problem.horizon, 1)), x0, PriorMixture(model), post, rho,
-                        rng)
+    planner = SamePlanner(problem, model, problem.config.planner.same, evaluator, rho)
+    return planner.run(np.tile(u_trim, (problem.horizon, 1)), Replicates(post, PriorMixture(model)),
+                       x0, rng)
 
 
 @pytest.mark.parametrize("model", [{"reuse_prefix": True}, {"reuse_prefix": False},

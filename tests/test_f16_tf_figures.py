@@ -17,7 +17,7 @@ from ppc_flight.terrain.dem import Terrain
 from ppc_flight.terrain.reference import ReferenceConfig, make_reference
 from ppc_flight.terrain_following.figures import figure5, figure6, figure_mismatch
 from ppc_flight.terrain_following.flight import STEP_COLUMNS, Flight
-from ppc_flight.terrain_following.problem import M_PER_FT
+from ppc_flight.terrain_following.state import M_PER_FT
 
 MAX_PNG_BYTES = 300_000
 FLOWN_S = 10.0

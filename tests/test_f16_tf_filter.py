@@ -9,7 +9,7 @@ import numpy as np
 from ppc_flight.core.filter import ParticleFilter
 from ppc_flight.aircraft import stevens_lewis as sl
 from ppc_flight.terrain_following.filter import ObservedPredictive, OptimalProposal, state_space
-from ppc_flight.terrain_following.problem import NAV, NX_SL
+from ppc_flight.terrain_following.state import NAV, NX_SL
 from f16_tf_cases import flat_terrain, small_config, straight_problem
 
 

@@ -20,7 +20,7 @@ from ppc_flight.core.filter import ParticleFilter
 from ppc_flight.terrain_following.config import InnovationScales
 from ppc_flight.terrain_following.filter import (OptimalProposal, ReplicateSource, TFFilter,
                                                  mismatch_moments, state_space)
-from ppc_flight.terrain_following.problem import MISMATCH, MISMATCH_NAMES, NAV
+from ppc_flight.terrain_following.state import MISMATCH, MISMATCH_NAMES, NAV
 from f16_tf_cases import flat_terrain, small_config, straight_problem
 
 #: tolerances on (axial ft/s^2, lift ft/s^2, pitch rad/s^2) after 40 intervals

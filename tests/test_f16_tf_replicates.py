@@ -9,11 +9,12 @@ import pytest
 from ppc_flight.core.evaluators import InProcessEvaluator, PoolEvaluator
 from ppc_flight.core.model import log_reward
 from ppc_flight.core.filter import ParticleFilter, PriorMixture
+from ppc_flight.core.planner import Replicates
 from ppc_flight.core.same import SamePlanner
 from ppc_flight.aircraft import stevens_lewis as sl
 from ppc_flight.terrain_following.filter import OptimalProposal, state_space
-from ppc_flight.terrain_following import problem as tfp
-from ppc_flight.terrain_following.problem import NAV
+from ppc_flight.terrain_following.rollout import rollout
+from ppc_flight.terrain_following.state import NAV
 from f16_tf_cases import hill_terrain, small_config, straight_problem
 
 
@@ -92,10 +93,10 @@ def _plan(problem, x0, u_trim, evaluator, seed):
     pf = ParticleFilter(model, 20, proposal=OptimalProposal(model))
     rng = np.random.default_rng(seed)
     post = pf.initialise(x0, rng)
-    planner = SamePlanner(problem, model, problem.config.planner.same, evaluator)
     rho = problem.config.planner.first_schedule.rho_sequence(150)
+    planner = SamePlanner(problem, model, problem.config.planner.same, evaluator, rho)
     u_init = np.tile(u_trim, (problem.horizon, 1))
-    return planner.plan(u_init, x0, PriorMixture(model), post, rho, rng)
+    return planner.run(u_init, Replicates(post, PriorMixture(model)), x0, rng)
 
 
 @pytest.mark.parametrize("rep", ["structure", "general"])
@@ -177,7 +178,7 @@ def test_far_intervals_take_their_own_step_continued_from_the_fine_ones():
         states = np.zeros((n, sl.NX)) if states is None else states.copy()
         positions = np.zeros((n, sl.NU)) if positions is None else positions.copy()
         nz, surfaces = np.zeros(n), np.zeros(3)
-        tfp.rollout(x0, v0, False, u, problem.params.rollout, states, nz, surfaces, positions,
+        rollout(x0, v0, False, u, problem.params.rollout, states, nz, surfaces, positions,
                     start)
         return states, positions
 

@@ -189,9 +189,10 @@ def test_a_replayed_observation_that_differs_from_the_log_is_a_one_line_error(
 
 
 def test_summary_is_checkpointed_while_flying(uninterrupted, tmp_path, monkeypatch):
-    from ppc_flight.terrain_following import flight, flight_log
+    from ppc_flight.core import step_log
+    from ppc_flight.terrain_following import flight
 
-    monkeypatch.setattr(flight_log, "CHECKPOINT_EVERY", 3)
+    monkeypatch.setattr(step_log, "CHECKPOINT_EVERY", 3)
     out = tmp_path / "checkpoints"
     seen = []
     apply = flight.TerrainFollowingPlant.apply

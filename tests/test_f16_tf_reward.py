@@ -8,7 +8,8 @@ import pytest
 from ppc_flight.aircraft import stevens_lewis as sl
 from ppc_flight.aircraft.trim import trim_level, trim_turn
 from ppc_flight.core.model import log_reward
-from ppc_flight.terrain_following.problem import load_factor, position_penalty, state_penalty
+from ppc_flight.terrain_following.reward import position_penalty, state_penalty
+from ppc_flight.terrain_following.rollout import load_factor
 from f16_tf_cases import GROUND_M, VT_FPS, flat_terrain, small_config, straight_problem
 
 FT = 0.3048
@@ -112,7 +113,7 @@ def test_load_factor_level_and_coordinated_turn():
 
 def test_trimmed_hold_has_small_log_reward_and_a_dive_is_penalised(case):
     cfg, problem, x0, u_trim = case
-    n = cfg.model.horizon
+    n = cfg.planner.horizon
     v = np.zeros((1, n, 3))
     u = np.tile(u_trim, (n, 1))
     hold = log_reward(problem, x0[None], v, u)[0]

@@ -34,16 +34,16 @@ def test_routes_and_durations_expand_and_are_validated(tmp_path):
                       tmp_path)
     tasks = spec.tasks()
     assert len(tasks) == 2 * 2 * 2 and len({t.id for t in tasks}) == 8
-    assert {t.route.dem for t in tasks} == {"jacksboro", "synthetic"}
+    assert {t.scenario.dem for t in tasks} == {"jacksboro", "synthetic"}
     assert {t.cfg.flight.duration_s for t in tasks} == {5.0, 10.0}
     # a DEM path is relative to the spec's folder
     spec = parse_spec({"problem": "f16", "routes": [{"dem": "dems/x.tif"}]}, tmp_path)
-    assert spec.routes[0].dem == str(tmp_path / "dems/x.tif")
+    assert spec.scenarios[0].dem == str(tmp_path / "dems/x.tif")
     with pytest.raises(PPCInputError, match="routes\\[0\\].corridor_m"):
         parse_spec({"problem": "f16", "routes": [{"corridor_m": -5.0}]}, tmp_path)
     with pytest.raises(PPCInputError, match="routes\\[0\\].*wind"):
         parse_spec({"problem": "f16", "routes": [{"wind": 3}]}, tmp_path)
-    with pytest.raises(PPCInputError, match="only for problem = 'f16'"):
+    with pytest.raises(PPCInputError, match="routes: not a key of problem = 'carhill'"):
         parse_spec({"problem": "carhill", "routes": [{"dem": "jacksboro"}]}, tmp_path)
     with pytest.raises(Exception, match="flight.duration_s"):
         parse_spec({"problem": "f16", "grid": {"flight.duration_s": [-1.0]}}, tmp_path).tasks()
@@ -55,10 +55,10 @@ def test_a_tiny_f16_sweep_records_the_flights(tmp_path, capsys):
     result = run_sweep(spec, tmp_path / "out", workers=1, progress=False)
     assert result["ran"] == 2 and result["failed"] == 0
     records = [json.loads(p.read_text()) for p in sorted((tmp_path / "out" / "tasks").glob("*.json"))]
-    assert all(r["status"] == "ok" and r["route"]["dem"] == "synthetic" for r in records)
+    assert all(r["status"] == "ok" and r["scenario"]["dem"] == "synthetic" for r in records)
     assert all(r["duration_s"] > 0.3 and r["min_agl_m"] > 0 for r in records)
     assert main(["sweep", str(tmp_path / "spec.toml"), "--out", str(tmp_path / "out"),
                  "--workers", "1", "--quiet"]) == 0          # resumes: nothing left to run
     summary = (tmp_path / "out" / "summary.csv").read_text()
-    assert summary.splitlines()[0].startswith("route,planner.particles,controller")
+    assert summary.splitlines()[0].startswith("scenario,planner.particles,controller")
     assert "ok_rate" in summary and (tmp_path / "out" / "sweep.png").stat().st_size > 0

@@ -54,7 +54,7 @@ def test_id_changes_with_seed_config_controller_and_knob():
     ({"controllers": ["lqr"]}, "'lqr'"),
     ({"knob": {"ppc": 0}}, "knob.ppc = 0 is out of range"),
     ({"seeds": 0}, "seeds = 0 is out of range"),
-    ({"problem": "f16"}, "config = 'hard' is a car-hill config"),
+    ({"problem": "f16"}, "config = 'hard' (problem 'f16': 'paper' or a TOML file)"),
     ({"problem": "f16", "config": "paper", "base": {}, "routes": 3}, "routes must be an array"),
     ({"problem": "wing"}, "problem = 'wing' is not allowed"),
     ({"grids": {}}, "unknown spec key grids"),

@@ -53,6 +53,11 @@ Example
 (CG AGL below ``min_agl_m``; the default 8 m exceeds the distance of every contact point of the F-16
 from its CG, so JSBSim's gear/structure contacts never touch), ``loss_of_control`` (alpha, beta,
 phi or theta beyond limits), ``non_finite``, ``off_terrain`` (no DEM or outside the frame's fit).
+
+Why one module of this length: it is one object -- the JSBSim aircraft behind the project's plant
+interface -- whose set-up, trim, surfaces, terrain, noise, log and terminal statuses all act on the
+same ``FGFDMExec`` in an order JSBSim dictates; apart they would only pass
+that one handle around.
 """
 
 from __future__ import annotations

@@ -51,6 +51,10 @@ on 1-D arrays that other numba kernels may call directly (``xdot_row(x, u, model
 ``model = model_vector(params)``); :func:`rk4_step` likewise.  All tables and parameters travel in
 the one float64 array ``model`` (not as numba globals, so the on-disk cache can never hold stale
 tables).  :func:`simulate` runs a whole batch of sample-and-hold rollouts in one compiled call.
+
+Why one module of this length: it is one model -- the book's equations of Section 2.5 and the F-16
+model of Section 3.5 (the tables are in :mod:`ppc_flight.aircraft.tables`) -- whose pieces numba
+inlines into one another, checked as a whole against the book's check case (Table 3.5-2).
 """
 
 from __future__ import annotations

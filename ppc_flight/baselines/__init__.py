@@ -1,12 +1,10 @@
-"""Baseline controllers against the same Controller protocol as PPC: MPPI, CEM (and gradient NMPC
-in :mod:`ppc_flight.baselines.nmpc` where it is installed), each a :class:`planner.Planner` run on
-PPC's own particle filter by :class:`planner.PlannerController`; :mod:`registry` names them and
-sizes them to a compute budget (:mod:`budget`)."""
+"""Baseline planners of the one planner protocol (:class:`ppc_flight.core.planner.Planner`): MPPI,
+CEM and gradient NMPC (:mod:`ppc_flight.baselines.nmpc`, for problems with a CasADi model; it
+needs ``casadi``).  Each runs on PPC's own particle filter in the one receding-horizon controller
+and is a registry entry (``CONTROLLER``, entry points ``ppc_flight.controllers``); :mod:`budget`
+sizes a controller to a compute budget."""
 
 from ppc_flight.baselines.cem import CEMConfig, CEMPlanner
 from ppc_flight.baselines.mppi import MPPIConfig, MPPIPlanner
-from ppc_flight.baselines.planner import PlanResult, Planner, PlannerController, PlannerStep
-from ppc_flight.baselines.registry import CONTROLLERS, Setting, build_controller
 
-__all__ = ["CEMConfig", "CEMPlanner", "CONTROLLERS", "MPPIConfig", "MPPIPlanner", "PlanResult",
-           "Planner", "PlannerController", "PlannerStep", "Setting", "build_controller"]
+__all__ = ["CEMConfig", "CEMPlanner", "MPPIConfig", "MPPIPlanner"]

@@ -21,12 +21,14 @@ ppc_flight.errors.ConfigError: elite_fraction = 0.0 is out of range: allowed (0.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
-from ppc_flight.baselines.planner import ExpectedCost, PlanResult, SamplingPlanner
-from ppc_flight.core.filter import FilterState
+from ppc_flight.baselines.planner import ExpectedCost, SamplingPlanner
+from ppc_flight.harness.controllers import ControllerSpec
+from ppc_flight.core.planner import Plan, Replicates
 from ppc_flight.util.validation import param, validate
 
 
@@ -56,18 +58,19 @@ class CEMConfig:
 
 class CEMPlanner(SamplingPlanner):
     """CEM on ``problem`` with a :class:`CEMConfig` (a
-    :class:`~ppc_flight.baselines.planner.Planner`)."""
+    :class:`~ppc_flight.core.planner.Planner`)."""
 
     scale_field = "init_std"
+    units_field = "population"
 
-    def plan(self, u_init: np.ndarray, posterior: FilterState, y: np.ndarray,
-             rng: np.random.Generator) -> PlanResult:
+    def plan(self, u_init: np.ndarray, replicates: Replicates, y: np.ndarray,
+             rng: np.random.Generator) -> Plan:
         c = self.config
         mean = self.clipped(u_init)
         std = np.broadcast_to(self.scale, mean.shape).copy()
         evaluations, elite_costs, spreads = 0, [], []
         for _ in range(c.iterations):
-            cost_of = ExpectedCost.draw(self.problem, posterior, c.replicates, rng)
+            cost_of = ExpectedCost.draw(self.problem, replicates.start, c.replicates, rng)
             v = np.clip(mean + std * rng.standard_normal((c.population,) + mean.shape),
                         self.low, self.high)
             cost = cost_of(v)
@@ -77,5 +80,11 @@ class CEMPlanner(SamplingPlanner):
             std = np.maximum(c.momentum * std + (1 - c.momentum) * elite.std(axis=0), c.std_floor)
             elite_costs.append(float(np.sort(cost)[:c.elites].mean()))
             spreads.append(float(std.mean()))
-        return PlanResult(np.clip(mean, self.low, self.high), evaluations,
-                          {"elite_cost": elite_costs, "std": spreads})
+        return Plan(np.clip(mean, self.low, self.high),
+                    {"elite_cost": elite_costs, "std": spreads}, evaluations)
+
+
+#: the registry entry (entry point ``ppc_flight.controllers``)
+CONTROLLER = ControllerSpec("cem", "population", 4, 1_000_000,
+                            functools.partial(CEMPlanner.controller, CEMConfig()),
+                            settings=CEMConfig())

@@ -16,7 +16,7 @@ pytorch_mppi; its fixed point minimises ``J(u) + lambda |u / sigma|^2 / 2``, a z
 0, the default: the fixed point of a quadratic ``J`` is its minimiser).  ``smooth`` is a centred
 moving average over time of width ``smoothing`` (1 = none): a low-pass on the *update*, simpler
 than pytorch_mppi's SMPPI (which samples in the derivative space of the controls).  Warm start by
-shifting is the controller's (:class:`~ppc_flight.baselines.planner.PlannerController`).
+shifting is the controller's (:class:`~ppc_flight.core.controller.RecedingHorizonController`).
 
 >>> MPPIConfig(samples=0)
 Traceback (most recent call last):
@@ -26,12 +26,14 @@ ppc_flight.errors.ConfigError: samples = 0 is out of range: allowed [1, inf) (K:
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
-from ppc_flight.baselines.planner import ExpectedCost, PlanResult, SamplingPlanner
-from ppc_flight.core.filter import FilterState
+from ppc_flight.baselines.planner import ExpectedCost, SamplingPlanner
+from ppc_flight.harness.controllers import ControllerSpec
+from ppc_flight.core.planner import Plan, Replicates
 from ppc_flight.util.validation import param, validate
 
 
@@ -69,17 +71,17 @@ def moving_average(du: np.ndarray, width: int) -> np.ndarray:
 
 class MPPIPlanner(SamplingPlanner):
     """MPPI on ``problem`` with a :class:`MPPIConfig` (a
-    :class:`~ppc_flight.baselines.planner.Planner`)."""
+    :class:`~ppc_flight.core.planner.Planner`)."""
 
     scale_field = "sigma"
 
-    def plan(self, u_init: np.ndarray, posterior: FilterState, y: np.ndarray,
-             rng: np.random.Generator) -> PlanResult:
+    def plan(self, u_init: np.ndarray, replicates: Replicates, y: np.ndarray,
+             rng: np.random.Generator) -> Plan:
         c = self.config
         u = self.clipped(u_init)
         evaluations, best_costs, ess = 0, [], []
         for _ in range(c.iterations):
-            cost_of = ExpectedCost.draw(self.problem, posterior, c.replicates, rng)
+            cost_of = ExpectedCost.draw(self.problem, replicates.start, c.replicates, rng)
             eps = rng.standard_normal((c.samples,) + u.shape) * self.scale
             v = np.clip(u + eps, self.low, self.high)
             eps = v - u
@@ -100,4 +102,10 @@ class MPPIPlanner(SamplingPlanner):
                         self.low, self.high)
             best_costs.append(float(cost[finite].min()))
             ess.append(float(1.0 / np.sum(w * w)))
-        return PlanResult(u, evaluations, {"best_cost": best_costs, "ess": ess})
+        return Plan(u, {"best_cost": best_costs, "ess": ess}, evaluations)
+
+
+#: the registry entry (entry point ``ppc_flight.controllers``)
+CONTROLLER = ControllerSpec("mppi", "samples", 2, 1_000_000,
+                            functools.partial(MPPIPlanner.controller, MPPIConfig()),
+                            settings=MPPIConfig())

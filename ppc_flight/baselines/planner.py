@@ -1,13 +1,15 @@
-"""The planner interface of the baselines, and the controller that runs a planner on PPC's filter.
+"""What the baseline planners share: the expected-cost objective on common random numbers, the
+control box, and the warm-up of a planner that compiles nothing.
 
-A :class:`Planner` maps a warm-start control trajectory and the filter posterior to a plan::
+Every baseline is a :class:`~ppc_flight.core.planner.Planner` (the one planner protocol)::
 
-    result = planner.plan(u_init (N, nu), posterior, y (ny,), rng)   # -> PlanResult
-    result.u (N, nu); result.evaluations (horizon rollouts used); result.diagnostics (dict)
+    plan = planner.plan(u_init (N, nu), replicates, y (ny,), rng)      # -> Plan(u, info, evaluations)
 
-and keeps nothing on itself between calls (STYLE 3).  What every baseline planner optimises is
-the problem's own expected horizon reward, estimated on ``R`` replicates ``c_r = (x0_r, v_r)``
-drawn from the posterior (``x0``) and the problem's disturbance sampler (``v``)::
+run by the one receding-horizon controller on PPC's own particle filter, replicate hook and warm
+starts (:meth:`~ppc_flight.core.controller.RecedingHorizonController.for_setting`), so a
+comparison isolates the planner.  What every baseline planner optimises is the problem's own
+expected horizon reward, estimated on ``R`` replicates ``c_r = (x0_r, v_r)`` drawn from the
+replicates' start (the filter posterior, ``x0``) and the problem's disturbance sampler (``v``)::
 
     J(u) = -log (1/R) sum_r r(c_r, u) = -log mean_r exp(log r(c_r, u))          (paper (10)-(11))
 
@@ -16,49 +18,28 @@ whose marginal maximiser (14) SAME samples for.  One draw of replicates per plan
 candidate trajectories (common random numbers), so candidates are ranked on identical draws.  A
 state constraint handled by rejection makes ``log r = -inf`` for the replicates that leave the box;
 ``J`` is ``+inf`` only when all of them do.
-
-:class:`PlannerController` is the :class:`~ppc_flight.core.controller.Controller` of a baseline.
-**What a baseline sees** is exactly what PPC sees: the same observations ``y_k`` and the *same*
-particle filter (the problem's model, particle count, resampling scheme and importance proposal,
-and the problem's replicate hook -- e.g. the F-16's, which fills in the exactly observed states
-from ``y``), built as :meth:`RecedingHorizonController.from_config` builds it.  Only the planner
-differs, so a comparison isolates the planner.  Warm starts are PPC's (``planner.warm_start``:
-shift by one, append zero / repeat the last control).
 """
 
 from __future__ import annotations
 
-import time
-from dataclasses import dataclass, field
-from typing import Any, Callable, Protocol, runtime_checkable
+from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
-from ppc_flight.core.config import PlannerConfig
-from ppc_flight.core.controller import ReplicateHook, particle_filter_for
-from ppc_flight.core.filter import FilterState, ParticleFilter, Proposal
-from ppc_flight.core.model import HorizonProblem, StateSpaceModel
-from ppc_flight.core.warmstart import WARM_STARTS
+from ppc_flight.core.filter import FilterState
+from ppc_flight.core.model import HorizonProblem
+from ppc_flight.core.planner import Replicates
+from ppc_flight.harness.controllers import FIRST_FACTOR, baseline
 
 
-@dataclass(frozen=True)
-class PlanResult:
-    """A plan: the control trajectory ``u`` ``(N, nu)``, the number of horizon rollouts
-    (``log r`` evaluations of one replicate) it used, and planner-specific ``diagnostics``."""
+class PlanOnce:
+    """The warm-up of a planner whose only compiled code is the problem's kernel: one plan."""
 
-    u: np.ndarray
-    evaluations: int
-    diagnostics: dict = field(default_factory=dict)
-
-
-@runtime_checkable
-class Planner(Protocol):
-    """A planner of one horizon on the filter posterior."""
-
-    def plan(self, u_init: np.ndarray, posterior: FilterState, y: np.ndarray,
-             rng: np.random.Generator) -> PlanResult:
-        """Plan from the warm start ``u_init`` ``(N, nu)`` on ``posterior`` (the replicates'
-        initial states) after observing ``y``."""
+    def warm_up(self, u_init: np.ndarray, replicates: Replicates, y: np.ndarray,
+                rng: np.random.Generator) -> None:
+        """One :meth:`plan` on the private stream ``rng`` (compiles the problem's kernel)."""
+        self.plan(u_init, replicates, y, rng)
 
 
 def control_box(problem: HorizonProblem) -> tuple[np.ndarray, np.ndarray]:
@@ -72,11 +53,14 @@ def per_component(values, nu: int) -> np.ndarray:
     return np.broadcast_to(np.asarray(values, dtype=np.float64), (nu,)).copy()
 
 
-class SamplingPlanner:
+class SamplingPlanner(PlanOnce):
     """What the sampling planners (MPPI, CEM) share: ``problem``, ``config``, the exploration std
-    ``scale`` ``(nu,)`` (the config field named by ``scale_field``) and the control box."""
+    ``scale`` ``(nu,)`` (the config field named by ``scale_field``), the control box, and the
+    controller of the registry (:meth:`controller`: the knob sets the config field
+    ``units_field``)."""
 
     scale_field = "sigma"
+    units_field = "samples"
 
     def __init__(self, problem: HorizonProblem, config: Any):
         self.problem, self.config = problem, config
@@ -86,6 +70,17 @@ class SamplingPlanner:
     def clipped(self, u: np.ndarray) -> np.ndarray:
         """``u`` clipped to the control box (float64)."""
         return np.clip(np.asarray(u, dtype=np.float64), self.low, self.high)
+
+    @classmethod
+    def controller(cls, config: Any, setting, units: int, stack):
+        """The registry's builder (``functools.partial(cls.controller, config)``): ``units`` of
+        the knob, the setting's exploration std; the first horizon runs ``FIRST_FACTOR`` times the
+        iterations of the later ones."""
+        later = replace(config, **{cls.units_field: units,
+                                   cls.scale_field: tuple(setting.exploration_std)})
+        first = replace(later, iterations=FIRST_FACTOR * later.iterations)
+        first_problem, later_problem = setting.problems
+        return baseline(setting, cls(first_problem, first), cls(later_problem, later))
 
 
 def draw_initial_states(posterior: FilterState, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -133,81 +128,3 @@ def log_mean_exp(a: np.ndarray) -> np.ndarray:
     safe = np.where(np.isfinite(top), top, 0.0)
     with np.errstate(divide="ignore"):
         return safe + np.log(np.exp(a - safe[:, None]).mean(axis=1))
-
-
-@dataclass(frozen=True)
-class PlannerStep:
-    """One control instant of a :class:`PlannerController`: ``k``, the control ``u`` ``(nu,)``, the
-    plan ``plan_u`` ``(N, nu)`` (the next warm start), the planner's ``diagnostics`` (its
-    :class:`PlanResult`), the filter ``posterior`` and the wall time ``wall_s`` (filter + plan)."""
-
-    k: int
-    u: np.ndarray
-    plan_u: np.ndarray
-    diagnostics: PlanResult
-    posterior: FilterState
-    wall_s: float
-
-
-class PlannerController:
-    """PPC's particle filter + any :class:`Planner`: a :class:`~ppc_flight.core.controller.Controller`.
-
-    ``planners`` is one planner or a pair (first horizon, later horizons); ``replicates`` is the
-    problem's replicate hook (:data:`~ppc_flight.core.controller.ReplicateHook`; only its posterior
-    is used: the baselines draw ``x0`` from it), ``warm_start`` maps a plan to the next initial
-    trajectory, ``u_init`` ``(N, nu)`` starts the first horizon.  :meth:`from_config` builds the
-    filter exactly as :meth:`RecedingHorizonController.from_config` does.
-    """
-
-    def __init__(self, particle_filter: ParticleFilter, planners: Planner | tuple[Planner, Planner],
-                 warm_start: Callable[[np.ndarray], np.ndarray], u_init: np.ndarray, *,
-                 replicates: ReplicateHook | None = None):
-        self.filter = particle_filter
-        self.first_planner, self.later_planner = (planners if isinstance(planners, tuple)
-                                                  else (planners, planners))
-        self.warm_start = warm_start
-        self.u_init = np.asarray(u_init, dtype=np.float64)
-        self.replicates = replicates
-
-    @classmethod
-    def from_config(cls, config: PlannerConfig, model: StateSpaceModel,
-                    planners: Planner | tuple[Planner, Planner], u_init: np.ndarray, *,
-                    proposal: Proposal | None = None, replicates: ReplicateHook | None = None,
-                    wrap_filter: Callable[[ParticleFilter], Any] | None = None
-                    ) -> "PlannerController":
-        """The filter of ``config`` over ``model`` (``proposal``, ``wrap_filter`` as for PPC) and
-        ``planners``, warm-started as ``config.warm_start`` says."""
-        pf = particle_filter_for(config, model, proposal=proposal, wrap_filter=wrap_filter)
-        return cls(pf, planners, WARM_STARTS[config.warm_start], u_init, replicates=replicates)
-
-    def _start_posterior(self, previous, posterior, u_prev, y) -> FilterState:
-        if self.replicates is None:
-            return posterior
-        return self.replicates(previous, posterior, u_prev, y)[0]
-
-    def start(self, y0: np.ndarray, rng: np.random.Generator) -> PlannerStep:
-        """k = 0: filter from the prior, plan the first horizon from ``u_init``."""
-        t0 = time.perf_counter()
-        posterior = self.filter.initialise(y0, rng)
-        start = self._start_posterior(None, posterior, None, y0)
-        result = self.first_planner.plan(self.u_init, start, y0, rng)
-        return PlannerStep(0, result.u[0].copy(), result.u, result, posterior,
-                           time.perf_counter() - t0)
-
-    def step(self, previous: PlannerStep, y: np.ndarray, rng: np.random.Generator) -> PlannerStep:
-        """k >= 1: filter update with ``previous.u`` and ``y``; plan from the shifted plan."""
-        t0 = time.perf_counter()
-        posterior = self.filter.update(previous.posterior, previous.u, y, rng)
-        start = self._start_posterior(previous.posterior, posterior, previous.u, y)
-        result = self.later_planner.plan(self.warm_start(previous.plan_u), start, y, rng)
-        return PlannerStep(previous.k + 1, result.u[0].copy(), result.u, result, posterior,
-                           time.perf_counter() - t0)
-
-    def warm_up(self, y0: np.ndarray) -> None:
-        """One filter step and one plan of each planner on a private stream (compiles kernels)."""
-        rng = np.random.default_rng(0)
-        posterior = self.filter.initialise(y0, rng)
-        self.filter.update(posterior, self.u_init[0], y0, rng)
-        start = self._start_posterior(None, posterior, None, y0)
-        for planner in (self.first_planner, self.later_planner):
-            planner.plan(self.u_init, start, y0, rng)

@@ -30,7 +30,7 @@ from ppc_flight.carhill.config import CarHillConfig, with_overrides
 from ppc_flight.carhill.numpy_reference import log_reward_numpy
 from ppc_flight.carhill.problem import CarHorizon, CarModel, horizon_problems
 from ppc_flight.core import (FilterState, InProcessEvaluator, PoolEvaluator, PredictiveMixture,
-                             PriorMixture, SamePlanner, log_reward)
+                             PriorMixture, Replicates, SamePlanner, log_reward)
 from ppc_flight.errors import PPCInputError
 from ppc_flight.util.procpool import MAX_WORKERS
 
@@ -45,16 +45,17 @@ def _best_time(fn, repeat: int) -> float:
 
 
 def _planner_setup(cfg, evaluator):
-    """A planner of ``cfg``'s first horizon on ``evaluator`` and its inputs ``(u0, y, replicate
-    sampler, posterior)``: new replicates come from the prior, as in an episode's first horizon."""
+    """A planner of ``cfg``'s first horizon on ``evaluator`` (its first schedule) and its inputs
+    ``(u0, replicates, y)``: new replicates come from the prior, as in an episode's first
+    horizon."""
     model, problem = CarModel(cfg), CarHorizon(cfg)
     rng = np.random.default_rng(0)
     x = np.asarray(cfg.model.start, dtype=float)
     y = model.observe(x, rng)
     posterior = FilterState(model.sample_initial(20, rng), np.full(20, 0.05), 0.0, 20.0)
-    planner = SamePlanner(problem, model, cfg.planner.same, evaluator)
+    planner = SamePlanner(problem, model, cfg.planner.same, evaluator, cfg.planner.rho_first())
     u0 = np.zeros((problem.horizon, 1))
-    return planner, (u0, y, PriorMixture(model), posterior), rng
+    return planner, (u0, Replicates(posterior, PriorMixture(model)), y), rng
 
 
 def _later_planner(cfg, first_planner, **evaluator_options) -> SamePlanner:
@@ -65,14 +66,16 @@ def _later_planner(cfg, first_planner, **evaluator_options) -> SamePlanner:
         problem, evaluator = first_planner.problem, first_planner.evaluator
     else:
         evaluator = InProcessEvaluator(problem, **evaluator_options)
-    return SamePlanner(problem, first_planner.model, cfg.planner.same_later, evaluator)
+    return SamePlanner(problem, first_planner.model, cfg.planner.same_later, evaluator,
+                       cfg.planner.rho_later())
 
 
 def _later_inputs(planner, inputs):
     """The inputs of a later horizon: new replicates from the filter's predictive mixture (12)
     (one control interval of the car from the posterior, as in an episode's later horizons)."""
-    u0, y, _, posterior = inputs
-    return u0, y, PredictiveMixture(planner.model, posterior, u0[0]), posterior
+    u0, replicates, y = inputs
+    posterior = replicates.start
+    return u0, Replicates(posterior, PredictiveMixture(planner.model, posterior, u0[0])), y
 
 
 def run_benchmark(shipped: CarHillConfig, pool_workers: int = 2, quick: bool = False) -> dict:
@@ -107,8 +110,9 @@ def run_benchmark(shipped: CarHillConfig, pool_workers: int = 2, quick: bool = F
             planner, inputs, rng = _planner_setup(cfg, ev)
             for rho in (1, 10, 40):
                 schedule = np.full(n_iter // (4 if quick else 1), rho)
-                planner.plan(*inputs, schedule[:10], rng)
-                t = _best_time(lambda: planner.plan(*inputs, schedule, rng), 2 if quick else 3)
+                planner.with_rho(schedule[:10]).run(*inputs, rng)
+                fixed = planner.with_rho(schedule)
+                t = _best_time(lambda: fixed.run(*inputs, rng), 2 if quick else 3)
                 per_iter.setdefault(name, {})[f"rho_{rho}_us"] = t / schedule.size * 1e6
     per_iter["pool_over_inprocess_rho_40"] = per_iter["pool"]["rho_40_us"] / per_iter["inprocess"]["rho_40_us"]
     result["same_iteration"] = per_iter
@@ -123,11 +127,9 @@ def run_benchmark(shipped: CarHillConfig, pool_workers: int = 2, quick: bool = F
                        ("shipped_config_without_figure2_statistic", without_figure2)):
         planner, inputs, rng = _planner_setup(c, InProcessEvaluator(CarHorizon(c)))
         later_planner = _later_planner(c, planner)
-        first = c.planner.first_schedule.rho_sequence(c.planner.iterations_first)
-        later = c.planner.later_schedule.rho_sequence(c.planner.iterations_later)
-        t_first = _best_time(lambda: planner.plan(*inputs, first, rng), 1 if quick else 2)
+        t_first = _best_time(lambda: planner.run(*inputs, rng), 1 if quick else 2)
         later_inputs = _later_inputs(planner, inputs)
-        t_later = _best_time(lambda: later_planner.plan(*later_inputs, later, rng), repeat)
+        t_later = _best_time(lambda: later_planner.run(*later_inputs, rng), repeat)
         horizons[variant] = {"first_horizon_s": t_first, "later_horizon_ms": t_later * 1e3,
                              "realtime_factor_later": t_later / c.model.control_interval_s,
                              "episode_20_steps_s": t_first + 19 * t_later}
@@ -141,13 +143,11 @@ def run_benchmark(shipped: CarHillConfig, pool_workers: int = 2, quick: bool = F
         planner, inputs, rng = _planner_setup(shipped, ev)
         later_planner = _later_planner(shipped, planner, batch_iterations=batched)
         setups[batched] = planner, later_planner, inputs, _later_inputs(planner, inputs), rng
-    first = shipped.planner.first_schedule.rho_sequence(shipped.planner.iterations_first)
-    later = shipped.planner.later_schedule.rho_sequence(shipped.planner.iterations_later)
     for _ in range(1 if quick else 2):
         for batched, (planner, later_planner, inputs, later_inputs, rng) in setups.items():
             times[batched].append((
-                _best_time(lambda: planner.plan(*inputs, first, rng), 1),
-                _best_time(lambda: later_planner.plan(*later_inputs, later, rng), repeat)))
+                _best_time(lambda: planner.run(*inputs, rng), 1),
+                _best_time(lambda: later_planner.run(*later_inputs, rng), repeat)))
     best = {k: np.min(np.array(v), axis=0) for k, v in times.items()}
     result["batched_iterations"] = {
         "first_horizon_s": {"batched": best[True][0], "one_call_per_set": best[False][0],

@@ -27,6 +27,7 @@ from pathlib import Path
 from ppc_flight.configs import shipped
 from ppc_flight.core.config import PlannerConfig
 from ppc_flight.core.same import SameConfig
+from ppc_flight.core.schedules import StepSchedule
 from ppc_flight.errors import ConfigError
 from ppc_flight.util.validation import load_toml, new_default, param, validate
 
@@ -34,6 +35,10 @@ NAMED = {"paper": "carhill_paper.toml", "paper-open": "carhill_paper_open.toml",
          "hard": "carhill_hard.toml"}
 #: how the named configurations are listed in messages and help
 NAMED_LIST = ", ".join(repr(n) for n in NAMED)
+#: the configuration run without ``--config`` (``ppc-flight carhill``, ``run``, ``compare``): the
+#: paper's car under the reading that holds the goal (50 seeds: held 50, against 1 for the literal
+#: ``paper``; README, *Reproducing the paper's car-up-the-hill results*)
+DEFAULT_CONFIG = "paper-open"
 
 
 @dataclass(frozen=True)
@@ -101,14 +106,19 @@ class CarRewardConfig:
 
 @dataclass(frozen=True)
 class CarPlannerConfig(PlannerConfig):
-    """Particle filter and SAME settings (Section 5.1.1; the shared defaults of
-    :class:`~ppc_flight.core.config.PlannerConfig` are the car's: 20 particles, L = 50000 / 4000,
-    rho = 1 for 10000 / 2000 iterations then +1 every 1000 / 500, shift + append zero); ``same``
-    for the first horizon, ``same_later`` (default: the paper's sampler) for the later ones."""
+    """Particle filter and SAME settings (Section 5.1.1: 20 particles, L = 50000 / 4000, rho = 1
+    for 10000 / 2000 iterations then +1 every 1000 / 500, shift + append zero); ``same`` for the
+    first horizon, ``same_later`` (default: the paper's sampler) for the later ones."""
 
+    iterations_first: int = new_default(PlannerConfig, "iterations_first", 50000)
+    iterations_later: int = new_default(PlannerConfig, "iterations_later", 4000)
+    first_schedule: StepSchedule = new_default(
+        PlannerConfig, "first_schedule",
+        default_factory=lambda: StepSchedule(hold=10000, every=1000))
+    later_schedule: StepSchedule = new_default(
+        PlannerConfig, "later_schedule", default_factory=lambda: StepSchedule(hold=2000, every=500))
     same_later: SameConfig | None = new_default(PlannerConfig, "same_later",
                                                 default_factory=lambda: SameConfig(sampler="paper"))
-    horizon: int = param(20, lo=1, hi=10_000, doc="N control intervals")
     u0: str = param("zeros", choices=("zeros", "constant", "push", "restarts"),
                     doc="first-horizon start u^[0]: all zero; all u0_value; all +u_max (the "
                         "saturated push); or the best of u0_restarts SAME runs at rho = 1 from "

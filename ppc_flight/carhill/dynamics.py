@@ -243,6 +243,14 @@ def step_batch(x, u, fric, p, out):
 
 
 @kernel
+def transition(x, u, v, p, out):
+    """The batched step of :class:`~ppc_flight.core.system.SimulatedModel`: one control interval
+    of each row, ``x`` ``(B, 2)``, thrust ``u`` ``(B, 1)``, friction ``v`` ``(B, 1)``, into ``out``
+    ``(B, 2)`` (:func:`step_batch`'s numbers)."""
+    step_batch(x, u[:, 0], v[:, 0], p, out)
+
+
+@kernel
 def trajectory(x0, u, fric, p):
     """States at every Euler step of a single rollout: ``x0`` ``(2,)``, ``u``/``fric`` ``(N,)``;
     returns ``(N * p.substeps + 1, 2)`` (bounds handled per ``p.bound_mode``; rejection is not

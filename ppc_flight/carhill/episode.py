@@ -15,9 +15,10 @@ import numpy as np
 
 from ppc_flight.carhill.config import CarHillConfig
 from ppc_flight.carhill.plant import CarPlant
-from ppc_flight.carhill.problem import CarHorizon, CarModel, horizon_problems
+from ppc_flight.carhill.problem import CarHorizon, CarModel, setting
 from ppc_flight.core import (ClosedLoop, Controller, FilterState, RecedingHorizonController,
-                             SamePlanner, run_closed_loop)
+                             Replicates, SamePlanner)
+from ppc_flight.core.episode import run_episode as run_closed_loop_episode
 
 TRACE_STRIDE = 25  # Figure 2 traces are stored every TRACE_STRIDE iterations
 
@@ -44,9 +45,9 @@ def _plan_nominal(cfg: CarHillConfig, same, u_init: np.ndarray, rho: np.ndarray,
     det = _nominal(cfg)
     model, problem = CarModel(det), CarHorizon(det)
     x = np.asarray(cfg.model.start, dtype=float)
-    planner = SamePlanner(problem, model, same, evaluator)
-    state, _ = planner.plan(u_init, x, _PointMass(x), FilterState(x[None], np.ones(1), 0.0, 1.0),
-                            rho, rng)
+    planner = SamePlanner(problem, model, same, evaluator, rho)
+    point = FilterState(x[None], np.ones(1), 0.0, 1.0)
+    state, _ = planner.run(u_init, Replicates(point, _PointMass(x)), x, rng)
     return state.u, problem.deterministic_log_reward(x, state.u)
 
 
@@ -131,8 +132,8 @@ def run_episode(cfg: CarHillConfig, controller: Controller, plant_rng: np.random
     """Any ``controller`` on the true car for ``steps`` control steps (default
     ``experiment.steps``); the plant (its recorded states) and the loop."""
     plant = CarPlant(CarModel(cfg), plant_rng)
-    loop = run_closed_loop(controller, plant, cfg.experiment.steps if steps is None else steps,
-                           ctrl_rng)
+    loop = run_closed_loop_episode(controller, plant,
+                                   cfg.experiment.steps if steps is None else steps, ctrl_rng)
     return plant, loop
 
 
@@ -140,15 +141,15 @@ def run_seed(cfg: CarHillConfig, seed: int) -> dict:
     """One closed-loop episode of ``experiment.steps`` control steps plus the deterministic
     first-horizon run; returns the JSON-ready record of ``runs.jsonl``."""
     plant_rng, ctrl_rng, det_rng, u0_rng = seed_streams(seed)
-    model, problems = CarModel(cfg), horizon_problems(cfg)
-    problem, pl = problems[0], cfg.planner
+    base = setting(cfg)
+    problem = base.problem
     with contextlib.ExitStack() as stack:
-        evaluators = pl.open_evaluators(problems, stack)
+        evaluators = cfg.planner.open_evaluators(base.problems, stack)
         t0 = time.perf_counter()
         u0 = initial_controls(cfg, u0_rng, evaluators[0])
         u0_s = time.perf_counter() - t0
         det = deterministic_first_horizon(cfg, u0, det_rng, evaluators[0])
-        controller = RecedingHorizonController.from_config(pl, model, problems, evaluators, u0)
+        controller = RecedingHorizonController.ppc(replace(base, u_init=u0), evaluators)
         t_episode = time.perf_counter()
         plant, loop = run_episode(cfg, controller, plant_rng, ctrl_rng)
     episode_s = time.perf_counter() - t_episode - loop.compile_s
@@ -160,7 +161,7 @@ def run_seed(cfg: CarHillConfig, seed: int) -> dict:
         "seed": seed,
         "states": states.tolist(),
         "fine_states": np.array(plant.fine_states).tolist(),
-        "controls": plant.controls,
+        "controls": [u[0] for u in plant.controls],
         "first_plan_u": first.plan.u[:, 0].tolist(),
         "first_plan_log_reward_det": problem.deterministic_log_reward(cfg.model.start, first.plan.u),
         "det_first_horizon": det,

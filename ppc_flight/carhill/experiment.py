@@ -27,6 +27,7 @@ from ppc_flight.carhill import dp
 from ppc_flight.carhill.config import CarHillConfig, with_overrides
 from ppc_flight.carhill.episode import TRACE_STRIDE, run_seed
 from ppc_flight.carhill.figures import figure2, figure3
+from ppc_flight.core.stats import wilson_interval
 from ppc_flight.errors import PPCInputError
 from ppc_flight.util.io import JsonLines, read_json, write_json_atomic
 from ppc_flight.util.procpool import ProcessPool
@@ -65,22 +66,6 @@ def warm_up(cfg: CarHillConfig) -> None:
 def _median(values):
     values = [v for v in values if v is not None]
     return float(np.median(values)) if values else None
-
-
-def wilson_interval(successes: int, n: int, z: float = 1.96) -> list[float] | None:
-    """The 95 % Wilson score interval of a success rate ``successes / n``.
-
-    >>> [round(v, 3) for v in wilson_interval(19, 20)]
-    [0.764, 0.991]
-    >>> wilson_interval(0, 20)[0]
-    0.0
-    """
-    if n == 0:
-        return None
-    p, z2 = successes / n, z * z
-    centre = (p + z2 / (2 * n)) / (1 + z2 / n)
-    half = z * np.sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / (1 + z2 / n)
-    return [max(0.0, float(centre - half)), min(1.0, float(centre + half))]  # round-off at 0 and 1
 
 
 def summarise(cfg: CarHillConfig, records: list[dict], ref: dict) -> dict:

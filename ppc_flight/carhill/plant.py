@@ -13,37 +13,24 @@ import numpy as np
 
 from ppc_flight.carhill import dynamics
 from ppc_flight.carhill.problem import CarModel
-from ppc_flight.core.loop import RUNNING
+from ppc_flight.core.system import SimulatedPlant
 
 
-class CarPlant:
-    """The :class:`~ppc_flight.core.loop.Plant` of car up the hill, started at ``model.start``.
+class CarPlant(SimulatedPlant):
+    """The :class:`~ppc_flight.core.loop.Plant` of car up the hill, started at ``model.start``
+    (:class:`~ppc_flight.core.system.SimulatedPlant`).
 
     Records ``states`` (control instants, ``(K + 1, 2)``), ``fine_states`` (every Euler step) and
-    ``controls`` (the applied thrusts) as it goes.
+    ``controls`` (the applied thrusts, ``(K, 1)``) as it goes.
     """
 
     def __init__(self, model: CarModel, rng: np.random.Generator):
-        self.model = model
-        self.rng = rng
-        x = np.asarray(model.config.model.start, dtype=float)
-        self.x = x.copy()
-        self.states, self.fine_states, self.controls = [x.copy()], [x.copy()], []
-        self.status = RUNNING
-        self._params = model.params
+        super().__init__(model, rng)
+        self.fine_states = [self.x.copy()]
 
-    def observe(self) -> np.ndarray:
-        """``y = x + w`` of the present state, ``(2,)``."""
-        return self.model.observe(self.x, self.rng)
-
-    def apply(self, u: np.ndarray) -> str:
-        """One control interval under thrust ``u`` ``(1,)``; ``"non_finite"`` if the state diverges."""
-        self.controls.append(float(u[0]))
-        seg = dynamics.trajectory(self.x, u.astype(float), self.model.sample_friction(1, self.rng),
-                                  self._params)
-        self.x = seg[-1].copy()
-        self.states.append(self.x.copy())
+    def interval(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """One control interval under thrust ``u`` ``(1,)`` with friction ``v`` ``(1,)``, every
+        Euler step recorded."""
+        seg = dynamics.trajectory(self.x, u, v, self.model.params)
         self.fine_states.extend(seg[1:].tolist())
-        if not np.all(np.isfinite(self.x)):
-            self.status = "non_finite"
-        return self.status
+        return seg[-1].copy()

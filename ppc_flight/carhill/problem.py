@@ -6,7 +6,8 @@ horizon problem for the SAME planner (paper Section 5.1).
   ``w ~ N(0, diag(0.01^2, 0.001^2))``, prior ``p(x_0) = N(start, diag(prior_std^2))``.
 * :class:`CarHorizon`: N intervals, the replicate disturbance ``v`` is the friction sequence
   ``(N, 1)``, control box ``|u| <= u_max`` and the log-reward kernel (21);
-  :func:`horizon_problems` gives the first horizon's and the later horizons' (``reward.q_scale_later``).
+  :func:`horizon_problems` gives the first horizon's and the later horizons' (``reward.q_scale_later``);
+* :func:`setting`: the :class:`~ppc_flight.core.setting.Setting` every controller is built from.
 """
 
 from __future__ import annotations
@@ -18,45 +19,24 @@ import numpy as np
 from ppc_flight.carhill import dynamics
 from ppc_flight.carhill.config import CarHillConfig
 from ppc_flight.core.model import log_reward, no_memo
+from ppc_flight.core.setting import Setting
+from ppc_flight.core.system import GaussianNoise, SimulatedModel
 
 
-@dataclass(frozen=True)
-class CarModel:
-    """The true car and the filter's model of it (plant bounds from ``model.plant_bounds``)."""
+class CarModel(SimulatedModel):
+    """The true car and the filter's model of it (:class:`~ppc_flight.core.system.SimulatedModel`
+    of :func:`~ppc_flight.carhill.dynamics.transition`, the plant bounds from
+    ``model.plant_bounds``): the friction ``v ~ N(friction_mean, friction_std^2)`` of each
+    interval, ``y = x + w``, the prior around ``model.start``."""
 
-    config: CarHillConfig
-    nx: int = 2
-    nu: int = 1
-
-    @property
-    def params(self) -> dynamics.CarParams:
-        """The kernels' parameters with the plant's bound treatment (``model.plant_bounds``)."""
-        return dynamics.pack_params(self.config.model, self.config.reward,
-                                    self.config.model.plant_bounds)
-
-    def sample_friction(self, n: int, rng: np.random.Generator) -> np.ndarray:
-        m = self.config.model
-        return m.friction_mean + m.friction_std * rng.standard_normal(n)
-
-    def sample_initial(self, n, rng):
-        m = self.config.model
-        return np.asarray(m.start) + np.asarray(m.prior_std) * rng.standard_normal((n, 2))
-
-    def sample_transition(self, x, u, rng):
-        x = np.ascontiguousarray(x, dtype=np.float64)
-        out = np.empty_like(x)
-        dynamics.step_batch(x, np.full(x.shape[0], float(np.ravel(u)[0])),
-                            self.sample_friction(x.shape[0], rng), self.params, out)
-        return out
-
-    def observe(self, x: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """``y = x + w`` for one state ``x`` ``(2,)``."""
-        return x + np.asarray(self.config.model.obs_std) * rng.standard_normal(2)
-
-    def log_likelihood(self, y, x):
-        s = np.asarray(self.config.model.obs_std)
-        e = (x - y) / s
-        return -0.5 * np.sum(e * e, axis=1) - np.sum(np.log(s)) - np.log(2 * np.pi)
+    def __init__(self, config: CarHillConfig):
+        m = config.model
+        super().__init__(dynamics.transition,
+                         dynamics.pack_params(m, config.reward, m.plant_bounds), nu=1,
+                         start=m.start, prior_std=m.prior_std,
+                         disturbance=GaussianNoise((m.friction_mean,), (m.friction_std,)),
+                         obs_std=m.obs_std)
+        self.config = config
 
 
 @dataclass(frozen=True)
@@ -99,6 +79,13 @@ class CarHorizon:
         """The kernel keeps no memo."""
         return no_memo()
 
+    def symbolic(self):
+        """The same horizon problem in CasADi symbols, for gradient NMPC
+        (:func:`~ppc_flight.carhill.symbolic.symbolic_model`)."""
+        from ppc_flight.carhill.symbolic import symbolic_model
+
+        return symbolic_model(self.params, self.config.model.friction_mean)
+
     def sample_disturbances(self, n, rng):
         m = self.config.model
         return m.friction_mean + m.friction_std * rng.standard_normal((n, self.horizon, 1))
@@ -116,3 +103,12 @@ def horizon_problems(cfg: CarHillConfig) -> tuple[CarHorizon, CarHorizon]:
     first = CarHorizon(cfg)
     later = cfg.later_horizons()
     return first, first if later is cfg else CarHorizon(later)
+
+
+def setting(cfg: CarHillConfig) -> Setting:
+    """Car-hill as every controller sees it (the later horizons' reward as PPC's,
+    ``reward.q_scale_later``); the first horizon starts from all-zero controls and the baselines
+    explore with std ``u_max / 2``."""
+    first, later = horizon_problems(cfg)
+    return Setting(CarModel(cfg), first, cfg.planner, np.zeros((cfg.planner.horizon, 1)),
+                   (0.5 * cfg.model.u_max,), later_problem=later)

@@ -9,8 +9,21 @@ The same equations as :mod:`ppc_flight.carhill.dynamics`, read from the same
 
 held over ``substeps`` Euler steps per control interval.  The branches are CasADi ``if_else`` and
 ``sign`` (derivative 0), so the symbolic model equals the numba kernel to rounding
-(``tests/test_baselines_nmpc.py`` checks 1e-12).  The state box is not applied here: the NMPC
-problem states it as constraints or as the kernel's penalty (:func:`box_excursion`).
+(``tests/test_baselines_nmpc.py`` checks 1e-12).
+
+:func:`symbolic_model` is the horizon problem for gradient NMPC
+(:class:`~ppc_flight.core.model.SymbolicModel`): the cost of (21) at the control instants, and the
+state box as the kernel treats it (``reward.constraint``; ``reward.box = "open_top"`` drops
+``z <= z_hi``):
+
+* ``"reject"`` (log r = -inf outside): hard bounds on the state after *every* Euler step (the
+  kernel rejects on any of them);
+* ``"penalty"``: the kernel's own term ``penalty_weight * (ez^2 + ezd^2)`` per Euler step, in the
+  cost (a squared hinge, continuously differentiable);
+* ``"clamp"`` (the box is a wall): hard bounds as for ``"reject"``, so plans never touch the wall
+  (on such plans the clamped and unclamped rewards are equal; plans that slide along the wall are
+  excluded, which is conservative);
+* ``"none"``: no state bounds.
 
 CasADi is optional (``pip install casadi``); it is imported when a function here is first called,
 so the package imports without it.
@@ -18,7 +31,10 @@ so the package imports without it.
 
 from __future__ import annotations
 
-from ppc_flight.carhill.dynamics import CarParams
+import numpy as np
+
+from ppc_flight.carhill.dynamics import BOUND_CLAMP, BOUND_PENALTY, BOUND_REJECT, CarParams
+from ppc_flight.core.model import SymbolicModel
 
 
 def casadi():
@@ -85,3 +101,23 @@ def interval_function(p: CarParams):
         subs.append(ca.vertcat(z, zd))
     return ca.Function("car_interval", [x, u, v], [ca.vertcat(z, zd), ca.horzcat(*subs), pen],
                        ["x", "u", "v"], ["x_next", "substates", "penalty"])
+
+
+def symbolic_model(p: CarParams, nominal_friction: float) -> SymbolicModel:
+    """The car's horizon problem (:class:`~ppc_flight.core.model.SymbolicModel`) of the kernel's
+    parameters ``p`` (module docstring), with ``nominal_friction`` for the nominal NLP."""
+    ca = casadi()
+    hard = p.bound_mode in (BOUND_REJECT, BOUND_CLAMP)
+    penalised = p.bound_mode == BOUND_PENALTY
+    f_int = interval_function(p)
+    x, u, v = ca.SX.sym("x", 2), ca.SX.sym("u"), ca.SX.sym("v")
+    x_next, subs, pen = f_int(x, u, v)
+    inside = ca.vec(subs[:, :-1]) if hard and p.substeps > 1 else ca.SX(0, 1)
+    interval = ca.Function("car_nmpc_interval", [x, u, v],
+                           [x_next, inside, pen if penalised else 0.0])
+    goal, q = ca.DM([p.goal_z, p.goal_zdot]), ca.DM([p.q_z, p.q_zdot])
+    e = x - goal
+    node_cost = ca.Function("car_node_cost", [x], [ca.dot(q, e * e)])
+    low = np.array([p.z_lo, p.zdot_lo]) if hard else np.full(2, -np.inf)
+    high = np.array([p.z_hi, p.zdot_hi]) if hard else np.full(2, np.inf)
+    return SymbolicModel(interval, node_cost, low, high, np.array([nominal_friction]))

@@ -6,12 +6,8 @@ import argparse
 import json
 import os
 
+from ppc_flight.carhill.config import DEFAULT_CONFIG
 from ppc_flight.commands.options import add_quiet, integer, workers
-
-#: the configuration run without ``--config`` (here and in ``ppc-flight compare``): the paper's car
-#: under the reading that holds the goal (50 seeds: held 50, against 1 for the literal ``paper``;
-#: README, *Reproducing the paper's car-up-the-hill results*)
-DEFAULT_CONFIG = "paper-open"
 HELP = "car up the hill: PPC closed loop over seeds, DP reference, Figures 2-3"
 INTERRUPTED = ("finished seeds are kept in --out (runs.jsonl, summary.json) and a re-run with the "
                "same --out resumes")

@@ -164,7 +164,7 @@ def write_results(out, flight, summary: dict, route, cfg) -> None:
     from ppc_flight.aircraft.jsbsim_plant import LOG_COLUMNS
     from ppc_flight.terrain_following.figures import figure5, figure6, figure_mismatch
     from ppc_flight.terrain_following.flight import STEP_COLUMNS
-    from ppc_flight.terrain_following.problem import MISMATCH_LABELS, MISMATCH_NAMES
+    from ppc_flight.terrain_following.state import MISMATCH_LABELS, MISMATCH_NAMES
     from ppc_flight.util.io import atomic_file, write_json_atomic
     from ppc_flight.util.validation import to_dict
 

@@ -3,11 +3,16 @@ the SAME iterations and annealing schedules of the first and the later horizons,
 the replicate evaluator.
 
 A problem subclasses :class:`PlannerConfig` to set its own defaults (the paper's settings for that
-problem) and to add what only it has; the core reads only the fields declared here.
+problem: the car's 50 000 / 4 000 iterations, the F-16's 8 000 / 4 000) and to add what only it
+has; the core reads only the fields declared here.  The defaults of :class:`PlannerConfig` itself
+are a modest start for a new problem (tuned on a pendulum swing-up): 3 000 iterations on the
+first horizon, 300 on the later ones, rho rising to 21 and 17; the cost of an iteration is about
+``2 rho`` horizon rollouts, so size them to the problem's kernel and its control interval
+(``ppc-flight compare`` measures compute per step).
 
 >>> cfg = PlannerConfig(iterations_first=6, first_schedule=StepSchedule(hold=2, every=2))
->>> cfg.rho_first().tolist(), cfg.capacity()   # capacity: the later schedule reaches 5
-([1, 1, 2, 2, 3, 3], 5)
+>>> cfg.rho_first().tolist(), cfg.capacity()   # capacity: the later schedule reaches 17
+([1, 1, 2, 2, 3, 3], 17)
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ from ppc_flight.core.same import SameConfig
 from ppc_flight.core.schedules import StepSchedule
 from ppc_flight.core.warmstart import WARM_STARTS
 from ppc_flight.util.memory import check_fits
+from ppc_flight.util.procpool import MAX_WORKERS
 from ppc_flight.util.validation import param, validate
 
 #: memory per SAME iteration of one horizon: the rho schedule (int64), three float64 traces, three
@@ -30,10 +36,6 @@ BYTES_PER_ITERATION = 64
 
 #: memory per particle of the filter (states, weights, ancestors and their copies; generous)
 BYTES_PER_PARTICLE = 1024
-
-#: the largest pool of evaluator processes (each holds its own interpreter and compiled kernels)
-MAX_WORKERS = 64
-
 
 #: the :class:`PlannerConfig` fields that choose where the plans are computed, never the plans (the
 #: evaluators are bit-identical for any of their values, tested): a resumed flight or sweep task
@@ -59,12 +61,13 @@ class PlannerConfig:
     ``pool_workers`` processes (:mod:`ppc_flight.core.evaluators`).
     """
 
+    horizon: int = param(20, lo=1, hi=10_000, doc="N control intervals per planning horizon")
     particles: int = param(20, lo=1, doc="particle-filter size I")
     resampling: str = param("systematic", choices=("systematic", "multinomial"))
-    iterations_first: int = param(50000, lo=1, doc="SAME iterations L on the first horizon")
-    iterations_later: int = param(4000, lo=1, doc="SAME iterations L on later horizons")
-    first_schedule: StepSchedule = field(default_factory=lambda: StepSchedule(hold=10000, every=1000))
-    later_schedule: StepSchedule = field(default_factory=lambda: StepSchedule(hold=2000, every=500))
+    iterations_first: int = param(3000, lo=1, doc="SAME iterations L on the first horizon")
+    iterations_later: int = param(300, lo=1, doc="SAME iterations L on later horizons")
+    first_schedule: StepSchedule = field(default_factory=lambda: StepSchedule(hold=600, every=120))
+    later_schedule: StepSchedule = field(default_factory=lambda: StepSchedule(hold=60, every=15))
     warm_start: str = param("zero", choices=tuple(WARM_STARTS),
                             doc="next horizon's start: shift by one and append zero / repeat last")
     same: SameConfig = field(default_factory=SameConfig)

@@ -13,10 +13,12 @@ controller's own state forward exactly as the original step did, so that the loo
 bit-identically (:mod:`ppc_flight.core.loop`).  Exactness needs per-step random streams: the
 original step k drew its filter update first from its own stream k, and so does the replay.
 
-:class:`RecedingHorizonController` is PPC.  At every control instant k: observe ``y_k`` ->
-particle-filter update (paper Section 2) -> plan the horizon with SAME (Algorithms 1-3) from a
-warm start -> apply ``u*[0]``.  Other controllers (the MPPI / CEM / NMPC baselines) implement the
-same protocol and plug into the same loop (:func:`ppc_flight.core.loop.run_closed_loop`).
+:class:`RecedingHorizonController` is the one controller of the harness.  At every control
+instant k: observe ``y_k`` -> particle-filter update (paper Section 2) -> plan the horizon from a
+warm start with its :class:`~ppc_flight.core.planner.Planner` -> apply ``u*[0]``.  With the SAME
+planner (:meth:`RecedingHorizonController.ppc`) it is PPC (Algorithms 1-3); with a baseline's
+planner (MPPI, CEM, NMPC) it is that baseline on PPC's own filter, warm starts and replay: only
+the planner differs.
 """
 
 from __future__ import annotations
@@ -27,10 +29,10 @@ from typing import Any, Callable, Protocol, runtime_checkable
 
 import numpy as np
 
-from ppc_flight.core.config import PlannerConfig
-from ppc_flight.core.filter import FilterState, ParticleFilter, PriorMixture, Proposal
-from ppc_flight.core.model import HorizonProblem, StateSpaceModel
-from ppc_flight.core.same import ChainState, SameDiagnostics, SamePlanner
+from ppc_flight.core.filter import FilterState, ParticleFilter, PriorMixture
+from ppc_flight.core.planner import Plan, Planner, ReplicateHook, Replicates
+from ppc_flight.core.same import SamePlanner
+from ppc_flight.core.setting import Setting
 from ppc_flight.core.warmstart import WARM_STARTS
 
 
@@ -84,113 +86,97 @@ class ResumableController(Controller, Protocol):
 
 @dataclass(frozen=True)
 class ControlStep:
-    """One control instant of PPC: ``k``, the control to apply ``u`` ``(nu,)``, the planned
-    trajectory ``plan`` (its ``u`` is ``(N, nu)``), the planner's ``diagnostics``, the filter
-    ``posterior`` at k and the wall time of filtering + planning ``wall_s``.  A replayed step
-    (:meth:`RecedingHorizonController.replay`) has only ``plan.u`` (no replicates) and
-    ``diagnostics`` None."""
+    """One control instant: ``k``, the control to apply ``u`` ``(nu,)``, the planner's ``plan``
+    (:class:`~ppc_flight.core.planner.Plan`: ``plan.u`` ``(N, nu)`` warm-starts the next horizon,
+    ``plan.info`` its diagnostics), the filter ``posterior`` at k and the wall time of filtering +
+    planning ``wall_s``.  A replayed step (:meth:`RecedingHorizonController.replay`) has only
+    ``plan.u`` (``plan.info`` None)."""
 
     k: int
     u: np.ndarray
-    plan: ChainState
-    diagnostics: SameDiagnostics
+    plan: Plan
     posterior: FilterState
     wall_s: float
 
-
-def particle_filter_for(config: PlannerConfig, model: StateSpaceModel, *,
-                        proposal: Proposal | None = None,
-                        wrap_filter: Callable[[ParticleFilter], Any] | None = None):
-    """The particle filter of ``config`` (particles, resampling) over ``model`` with the importance
-    density ``proposal`` (default: bootstrap), wrapped by ``wrap_filter`` if given: the filter PPC
-    and every baseline controller run."""
-    pf = ParticleFilter(model, config.particles, resampling=config.resampling, proposal=proposal)
-    return pf if wrap_filter is None else wrap_filter(pf)
-
-
-#: ``replicates(previous, posterior, u_prev, y) -> (posterior to start from, sampler of (12))``
-ReplicateHook = Callable[[FilterState | None, FilterState, np.ndarray | None, np.ndarray],
-                         tuple[FilterState, Any]]
-
-#: iterations of the compile-only planning call of :meth:`RecedingHorizonController.warm_up`
-_WARM_UP_ITERATIONS = 2
+    @property
+    def diagnostics(self) -> Any:
+        """The planner's diagnostics of this step (``plan.info``)."""
+        return self.plan.info
 
 
 class RecedingHorizonController:
-    """PPC: particle filter + SAME planner with warm starts.
+    """Particle filter + a planner with warm starts: PPC with SAME, a baseline with its planner.
 
-    ``planners`` is one :class:`SamePlanner` or a pair (first horizon, later horizons), e.g. with a
-    more exploratory sampler for the long first horizon.  ``replicates(previous, posterior,
-    u_prev, y)`` gives the planner's replicate distributions at control instant k: the filter
-    posterior the replicates start from and the sampler of the proposal (12) of Algorithm 2
-    (``previous`` and ``u_prev`` are ``None`` at k = 0).  The default is the posterior itself and
-    the filter's mixture (the prior at k = 0), which ignores ``y``; a problem whose states are
-    partly observed exactly fills them in from ``y``, and one that plans with the posterior mean
-    of some states sets them (:class:`ppc_flight.terrain_following.filter.ReplicateSource`).
-    ``first_rho`` / ``later_rho`` are the annealing schedules (as ``(L,)`` rho arrays) of the first
-    and the later horizons; ``warm_start`` maps the previous plan ``(N, nu)`` to the next initial
-    trajectory (:mod:`ppc_flight.core.warmstart`); ``u_init`` ``(N, nu)`` starts the first horizon.
-    :meth:`from_config` builds it from a :class:`~ppc_flight.core.config.PlannerConfig`.
+    ``planners`` is one :class:`~ppc_flight.core.planner.Planner` or a pair (first horizon, later
+    horizons), e.g. SAME with the long first schedule and the short later one.
+    ``replicates(previous, posterior, u_prev, y)`` gives the planner's replicate distributions at
+    control instant k (:data:`~ppc_flight.core.planner.ReplicateHook`); the default is the
+    posterior itself and the filter's mixture (12) (the prior at k = 0), which ignores ``y``; a
+    problem whose states are partly observed exactly fills them in from ``y``
+    (:class:`ppc_flight.terrain_following.filter.ReplicateSource`).  ``warm_start`` maps the
+    previous plan ``(N, nu)`` to the next initial trajectory (:mod:`ppc_flight.core.warmstart`);
+    ``u_init`` ``(N, nu)`` starts the first horizon.  :meth:`for_setting` builds it from a
+    :class:`~ppc_flight.core.setting.Setting`, :meth:`ppc` builds PPC.
     """
 
-    def __init__(self, particle_filter: ParticleFilter,
-                 planners: SamePlanner | tuple[SamePlanner, SamePlanner],
-                 first_rho: np.ndarray, later_rho: np.ndarray,
+    def __init__(self, particle_filter: ParticleFilter, planners: Planner | tuple[Planner, Planner],
                  warm_start: Callable[[np.ndarray], np.ndarray], u_init: np.ndarray, *,
                  replicates: ReplicateHook | None = None):
         self.filter = particle_filter
         self.first_planner, self.later_planner = (planners if isinstance(planners, tuple)
                                                   else (planners, planners))
-        self.first_rho = np.asarray(first_rho, dtype=np.int64)
-        self.later_rho = np.asarray(later_rho, dtype=np.int64)
         self.warm_start = warm_start
         self.u_init = np.asarray(u_init, dtype=np.float64)
-        self.replicates = replicates or self._filter_replicates
-
-    def _filter_replicates(self, previous, posterior, u_prev, y):
-        """The default replicate distributions: the posterior and the filter's mixture (12)."""
-        if previous is None:
-            return posterior, PriorMixture(self.filter.model)
-        return posterior, self.filter.predictive(previous, u_prev)
+        self.hook = replicates
 
     @classmethod
-    def from_config(cls, config: PlannerConfig, model: StateSpaceModel,
-                    problem: HorizonProblem | tuple[HorizonProblem, HorizonProblem],
-                    evaluator, u_init: np.ndarray, *, proposal: Proposal | None = None,
-                    replicates: ReplicateHook | None = None,
-                    wrap_filter: Callable[[ParticleFilter], Any] | None = None
+    def for_setting(cls, setting: Setting, planners: Planner | tuple[Planner, Planner]
                     ) -> "RecedingHorizonController":
-        """PPC over ``model`` (filter) and ``problem`` (planner) with the settings of ``config``;
-        ``evaluator`` runs the replicate rewards (``config.make_evaluator(problem)``), ``proposal``
-        is the filter's importance density (default: bootstrap); ``wrap_filter`` turns the particle
-        filter into the one the controller runs (same ``initialise``/``update``/``predictive``/
-        ``model``; e.g. one that also estimates parameters marginally).  ``problem`` and
-        ``evaluator`` may each be a pair (first horizon, later horizons), for a problem whose
-        later horizons plan with another reward (e.g. a sharper one)."""
-        pf = particle_filter_for(config, model, proposal=proposal, wrap_filter=wrap_filter)
-        problems = problem if isinstance(problem, tuple) else (problem, problem)
-        evaluators = evaluator if isinstance(evaluator, tuple) else (evaluator, evaluator)
-        planners = (SamePlanner(problems[0], model, config.same, evaluators[0]),
-                    SamePlanner(problems[1], model, config.later_same, evaluators[1]))
-        return cls(pf, planners, config.rho_first(), config.rho_later(),
-                   WARM_STARTS[config.warm_start], u_init, replicates=replicates)
+        """``planners`` on the filter of ``setting`` (:meth:`Setting.particle_filter`), warm-started
+        as ``setting.planner.warm_start`` says, from ``setting.u_init``, with the setting's
+        replicate hook."""
+        return cls(setting.particle_filter(), planners, WARM_STARTS[setting.planner.warm_start],
+                   setting.u_init, replicates=setting.replicates)
+
+    @classmethod
+    def ppc(cls, setting: Setting, evaluators) -> "RecedingHorizonController":
+        """PPC on ``setting``: SAME planners of ``setting.planner`` (``same`` and the first
+        schedule on the first horizon, ``later_same`` and the later schedule after it) over the
+        setting's horizon problems.  ``evaluators`` run the replicate rewards: one, or a pair
+        (first horizon's, later horizons'), e.g. ``setting.planner.open_evaluators(
+        setting.problems, stack)``."""
+        config, (first, later) = setting.planner, setting.problems
+        evaluators = evaluators if isinstance(evaluators, tuple) else (evaluators, evaluators)
+        planners = (SamePlanner(first, setting.model, config.same, evaluators[0],
+                                config.rho_first()),
+                    SamePlanner(later, setting.model, config.later_same, evaluators[1],
+                                config.rho_later()))
+        return cls.for_setting(setting, planners)
+
+    def replicates_at(self, previous: FilterState | None, posterior: FilterState,
+                      u_prev: np.ndarray | None, y: np.ndarray) -> Replicates:
+        """The replicate distributions at control instant k (the hook's, or the filter's own)."""
+        if self.hook is not None:
+            return Replicates(*self.hook(previous, posterior, u_prev, y))
+        if previous is None:
+            return Replicates(posterior, PriorMixture(self.filter.model))
+        return Replicates(posterior, self.filter.predictive(previous, u_prev))
 
     def start(self, y0: np.ndarray, rng: np.random.Generator) -> ControlStep:
-        """k = 0: filter from the prior, plan the first horizon (the long one)."""
+        """k = 0: filter from the prior, plan the first horizon from ``u_init``."""
         t0 = time.perf_counter()
         posterior = self.filter.initialise(y0, rng)
-        start, predictive = self.replicates(None, posterior, None, y0)
-        plan, diag = self.first_planner.plan(self.u_init, y0, predictive, start, self.first_rho, rng)
-        return ControlStep(0, plan.u[0].copy(), plan, diag, posterior, time.perf_counter() - t0)
+        plan = self.first_planner.plan(self.u_init, self.replicates_at(None, posterior, None, y0),
+                                       y0, rng)
+        return ControlStep(0, plan.u[0].copy(), plan, posterior, time.perf_counter() - t0)
 
     def step(self, previous: ControlStep, y: np.ndarray, rng: np.random.Generator) -> ControlStep:
         """k >= 1: filter update with the applied ``previous.u`` and ``y_k``; warm-started plan."""
         t0 = time.perf_counter()
         posterior = self.filter.update(previous.posterior, previous.u, y, rng)
-        start, predictive = self.replicates(previous.posterior, posterior, previous.u, y)
-        u_init = self.warm_start(previous.plan.u)
-        plan, diag = self.later_planner.plan(u_init, y, predictive, start, self.later_rho, rng)
-        return ControlStep(previous.k + 1, plan.u[0].copy(), plan, diag, posterior,
+        replicates = self.replicates_at(previous.posterior, posterior, previous.u, y)
+        plan = self.later_planner.plan(self.warm_start(previous.plan.u), replicates, y, rng)
+        return ControlStep(previous.k + 1, plan.u[0].copy(), plan, posterior,
                            time.perf_counter() - t0)
 
     def replay(self, previous: ControlStep | None, y: np.ndarray, taken: TakenStep,
@@ -202,21 +188,18 @@ class RecedingHorizonController:
             k, posterior = 0, self.filter.initialise(y, rng)
         else:
             k, posterior = previous.k + 1, self.filter.update(previous.posterior, previous.u, y, rng)
-        plan_u = np.array(taken.plan, dtype=np.float64)
-        empty = np.empty(0)
-        plan = ChainState(plan_u, empty, empty, empty, empty)
-        return ControlStep(k, np.array(taken.u, dtype=np.float64), plan, None, posterior,
+        plan = Plan(np.array(taken.plan, dtype=np.float64))
+        return ControlStep(k, np.array(taken.u, dtype=np.float64), plan, posterior,
                            float(taken.wall_s))
 
     def warm_up(self, y0: np.ndarray) -> None:
-        """One filter step and a two-iteration plan of each planner on a private random stream:
-        compiles the kernels (the SAME block runner is compiled once per process) so that the
-        timed first horizon does not include compilation.  Changes no later result: the private
-        stream is discarded, and a problem's evaluation memo only returns exact values."""
+        """One filter step and each planner's warm-up on a private random stream: compiles the
+        kernels (the SAME block runner is compiled once per process) so that the timed first
+        horizon does not include compilation.  Changes no later result: the private stream is
+        discarded, and a problem's evaluation memo only returns exact values."""
         rng = np.random.default_rng(0)
         posterior = self.filter.initialise(y0, rng)
         self.filter.update(posterior, self.u_init[0], y0, rng)
-        start, predictive = self.replicates(None, posterior, None, y0)
-        for planner, rho in ((self.first_planner, self.first_rho),
-                             (self.later_planner, self.later_rho)):
-            planner.plan(self.u_init, y0, predictive, start, rho[:_WARM_UP_ITERATIONS], rng)
+        replicates = self.replicates_at(None, posterior, None, y0)
+        for planner in (self.first_planner, self.later_planner):
+            planner.warm_up(self.u_init, replicates, y0, rng)

@@ -31,15 +31,12 @@ from multiprocessing import shared_memory
 import numpy as np
 
 from ppc_flight.core import taskboard
-from ppc_flight.core.model import HorizonProblem, no_anticipation
+from ppc_flight.core.model import HorizonProblem, check_problem, no_anticipation
 from ppc_flight.core.same_kernels import (Chain, ControlWalk, Draws, Scratch, Trace, run_block,
                                          run_block_batched)
 from ppc_flight.errors import ConfigError
 from ppc_flight.util.interrupts import spawning_workers
-
-#: Largest pool (worker processes).
-MAX_WORKERS = 64
-
+from ppc_flight.util.procpool import MAX_WORKERS
 
 #: Most helper threads of the in-process evaluator.
 MAX_HELPER_THREADS = 8
@@ -62,6 +59,7 @@ class InProcessEvaluator:
                 or not 0 <= helper_threads <= MAX_HELPER_THREADS:
             raise ConfigError(f"helper_threads = {helper_threads!r} is out of range: allowed "
                               f"[0, {MAX_HELPER_THREADS}]")
+        check_problem(problem)
         self.problem = problem
         self._params = problem.params
         self._memo = problem.new_memo()
@@ -176,6 +174,7 @@ class PoolEvaluator:
                 not 1 <= workers <= MAX_WORKERS:
             raise ConfigError(f"workers = {workers!r} is out of range: allowed [1, {MAX_WORKERS}] "
                               "(pool worker processes)")
+        check_problem(problem)
         self.problem = problem
         self.workers = int(workers)
         self.capacity = capacity

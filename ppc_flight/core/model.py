@@ -37,6 +37,24 @@ rows that would otherwise be evaluated one short call after another.
 A problem whose kernel can use a second core may also offer :meth:`HorizonProblem.anticipation`
 (:class:`Anticipation`): helper threads that compute, into the memo, what the kernel will be
 asked for next (:mod:`ppc_flight.core.taskboard`).
+
+A problem whose dynamics and reward can be written in CasADi symbols may offer
+``symbolic() -> SymbolicModel`` (:class:`SymbolicModel`): the same horizon problem for gradient
+NMPC (:mod:`ppc_flight.baselines.nmpc`), equal to the kernel to rounding.
+
+:func:`check_problem` checks a horizon problem against this contract before any core code is
+compiled (the evaluators and every controller's :class:`~ppc_flight.core.setting.Setting` call it):
+a kernel that is not a numba function, parameters numba cannot pass, wrong shapes, or a kernel
+that does not compile for the contract's arguments are one line naming the problem, the function
+and what is wrong (:class:`ProblemContractError`), not a numba traceback from inside the core.
+
+**The log-reward's scale is an inverse temperature.**  SAME samples ``u`` from a target
+proportional to ``r(c, u)^rho`` (paper (16)), so multiplying a log-reward by ``a`` acts as the
+schedule ``a * rho``.  A log-reward of a few units per horizon near the optimum (car-hill:
+``e'Qe`` summed over 20 instants) suits the paper's schedules (rho up to 40) and steps; one that
+is 1000 times larger concentrates the target before the chain has found the optimum (a random walk
+stuck where it started), one 1000 times smaller never concentrates it.  Scale a new problem's
+reward so that plans one proposal step apart differ by about one unit of log-reward at rho = 1.
 """
 
 from __future__ import annotations
@@ -45,6 +63,7 @@ from typing import Any, Callable, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
+from ppc_flight.errors import PPCInputError
 from ppc_flight.util.jit import kernel
 
 
@@ -95,7 +114,8 @@ class HorizonProblem(Protocol):
         """A fresh, empty ``memo`` for the kernel (:func:`no_memo` if it keeps none)."""
 
     # optional (module docstring): ``kernel_each``, the kernel with a control trajectory per
-    # replicate; ``def anticipation(self) -> Anticipation | None``
+    # replicate; ``def anticipation(self) -> Anticipation | None``;
+    # ``def symbolic(self) -> SymbolicModel``
 
 
 class Anticipation(NamedTuple):
@@ -123,9 +143,33 @@ class Anticipation(NamedTuple):
     depth: int
 
 
-@kernel
+class SymbolicModel(NamedTuple):
+    """A horizon problem in CasADi symbols, for gradient NMPC (optional ``problem.symbolic()``).
+
+    ``interval``, a ``casadi.Function`` ``(x (nx), u (nu), v (nv)) -> (x_next (nx), path (P),
+    running)``: one control interval from ``x`` under the held ``u`` and the disturbance ``v``;
+    ``path`` the states inside the interval (``P`` a multiple of nx, possibly 0) that the hard
+    state bounds also apply to; ``running`` the interval's cost besides ``node_cost``.
+    ``node_cost``, a ``casadi.Function`` ``x (nx) -> cost``: the cost of the state at the control
+    instant that ends an interval.  Minus the kernel's log-reward of one replicate is
+    ``sum_t node_cost(x_t+1) + running_t`` (to rounding).  ``state_low``, ``state_high`` ``(nx,)``:
+    hard bounds on every state at the control instants and in ``path`` (+-inf: none; a kernel
+    that rejects outside its box has them).  ``nominal_v`` ``(nv,)``: the disturbance of the
+    single-scenario NLP (e.g. the mean friction).
+    """
+
+    interval: Any
+    node_cost: Any
+    state_low: np.ndarray
+    state_high: np.ndarray
+    nominal_v: np.ndarray
+
+
+@kernel(cache=False)
 def no_anticipation(x0, v, u, guesses, n_guesses, bound, params, memo):
-    """The :attr:`Anticipation.kernel` of a problem without helpers: does nothing."""
+    """The :attr:`Anticipation.kernel` of a problem without helpers: does nothing.  Not cached on
+    disk: its signatures hold each problem's ``params`` type, and a cache index naming a problem's
+    module could not be read where that module is not installed."""
 
 
 def no_memo() -> np.ndarray:
@@ -144,3 +188,78 @@ def log_reward(problem: HorizonProblem, x0: np.ndarray, v: np.ndarray, u: np.nda
     out = np.empty(x0.shape[0])
     problem.kernel(x0, v, u, problem.params, problem.new_memo() if memo is None else memo, out)
     return out
+
+
+class ProblemContractError(PPCInputError):
+    """A horizon problem does not meet the kernel contract (module docstring)."""
+
+
+def _describe(obj) -> str:
+    return getattr(obj, "__qualname__", None) or type(obj).__name__
+
+
+def _numba_type(value, what: str, owner: str) -> None:
+    """``value`` can be passed to a compiled function, else a ProblemContractError."""
+    import numba
+
+    try:
+        numba_type = numba.typeof(value)
+    except (ValueError, TypeError):
+        numba_type = None
+    if numba_type is None or getattr(numba_type, "reflected", False) \
+            or isinstance(numba_type, numba.types.PyObject):
+        raise ProblemContractError(
+            f"{owner}: {what} is a {type(value).__name__}, which numba cannot pass to a compiled "
+            f"kernel; use a module-level typing.NamedTuple of scalars and arrays")
+
+
+def check_problem(problem: HorizonProblem) -> None:
+    """``problem`` meets the contract of the module docstring, else one
+    :class:`ProblemContractError` line naming what is wrong.  Calls the kernel once on two
+    replicates of zeros (compiling the problem's own kernel, nothing of the core)."""
+    from numba.core.dispatcher import Dispatcher
+    from numba.core.errors import NumbaError
+
+    owner = f"problem {type(problem).__name__}"
+    for name in ("horizon", "nx", "nu", "nv"):
+        value = getattr(problem, name, None)
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ProblemContractError(f"{owner}: {name} = {value!r} must be an integer >= 1")
+    n, nx, nu, nv = problem.horizon, problem.nx, problem.nu, problem.nv
+    for name in ("u_low", "u_high"):
+        value = np.asarray(getattr(problem, name, None), dtype=np.float64)
+        if value.shape != (nu,):
+            raise ProblemContractError(f"{owner}: {name} has shape {value.shape}, expected "
+                                       f"(nu,) = ({nu},)")
+    if np.any(np.asarray(problem.u_low) > np.asarray(problem.u_high)):
+        raise ProblemContractError(f"{owner}: u_low = {problem.u_low!r} exceeds u_high = "
+                                   f"{problem.u_high!r}")
+    kernels = [("kernel", problem.kernel)]
+    if getattr(problem, "kernel_each", None) is not None:
+        kernels.append(("kernel_each", problem.kernel_each))
+    for name, fn in kernels:
+        if not isinstance(fn, Dispatcher):
+            raise ProblemContractError(
+                f"{owner}: {name} {_describe(fn)} is not a numba function; compile it with "
+                f"@ppc_flight.util.jit.kernel (numba.njit)")
+    _numba_type(problem.params, "params", owner)
+    memo = problem.new_memo()
+    _numba_type(memo, "new_memo()", owner)
+    v = np.asarray(problem.sample_disturbances(2, np.random.default_rng(0)))
+    if v.shape != (2, n, nv):
+        raise ProblemContractError(f"{owner}: sample_disturbances(2, rng) has shape {v.shape}, "
+                                   f"expected (n, N, nv) = (2, {n}, {nv})")
+    u = np.clip(np.zeros((n, nu)), problem.u_low, problem.u_high)
+    out = np.zeros(2)
+    try:
+        problem.kernel(np.zeros((2, nx)), np.ascontiguousarray(v, dtype=np.float64), u,
+                       problem.params, memo, out)
+    except NumbaError as e:
+        lines = [line.strip() for line in str(e).splitlines() if line.strip()]
+        reason = next((line for line in lines if not line.startswith("Failed in")), "")
+        where = next((line for line in lines if line.startswith("File ")), "")
+        raise ProblemContractError(
+            f"{owner}: kernel {_describe(problem.kernel.py_func)} does not compile for the "
+            f"contract's arguments (x0 (2, {nx}), v (2, {n}, {nv}), u ({n}, {nu}) float64, "
+            f"params, memo, out (2,) float64): {reason}" + (f" ({where})" if where else "")
+        ) from None

@@ -38,8 +38,12 @@ the chains other than the cold one alternately at the upper and lower faces of t
 (over-dispersed starts: where a chain starts does not change what it samples, only how soon).
 Acceptances are computed in the log domain (:mod:`ppc_flight.core.same_kernels`).
 
-The planner is stateless: :meth:`SamePlanner.plan` takes everything it needs and returns the final
-:class:`ChainState` and separate :class:`SameDiagnostics`.
+The planner is stateless: :meth:`SamePlanner.run` takes everything it needs and returns the final
+:class:`ChainState` and separate :class:`SameDiagnostics`; :meth:`SamePlanner.plan` is the same run
+as the harness's one planner protocol (:mod:`ppc_flight.core.planner`).
+
+The log-reward's scale acts as an inverse temperature (the target of ``u`` is ``r^rho``, (16)):
+:mod:`ppc_flight.core.model` says how to choose it.
 """
 
 from __future__ import annotations
@@ -50,8 +54,8 @@ from typing import Protocol
 import numpy as np
 
 from ppc_flight.util.validation import param, validate
-from ppc_flight.core.filter import FilterState
 from ppc_flight.core.model import HorizonProblem, StateSpaceModel
+from ppc_flight.core.planner import Plan, Replicates
 from ppc_flight.core.resampling import multinomial
 from ppc_flight.core.same_kernels import Chain, ControlWalk, Draws, Scratch, Trace
 from ppc_flight.errors import ConfigError
@@ -160,10 +164,6 @@ class SameDiagnostics:
         return float(np.mean(self.accepted_state))
 
 
-class Sampler(Protocol):
-    def sample(self, n: int, rng: np.random.Generator) -> np.ndarray: ...
-
-
 class Evaluator(Protocol):
     """Runs blocks of SAME iterations of its problem (with its own memo); see
     :mod:`ppc_flight.core.evaluators` and :func:`~ppc_flight.core.same_kernels.run_block`."""
@@ -208,41 +208,72 @@ def mean_at_faces(mean: np.ndarray, mean_square: np.ndarray, u_low: np.ndarray,
     return np.where(at_high & ~at_low, u_high, np.where(at_low & ~at_high, u_low, mean))
 
 
+#: iterations of the compile-only run of :meth:`SamePlanner.warm_up`
+WARM_UP_ITERATIONS = 2
+
+
 class SamePlanner:
-    """Plans a control trajectory for one horizon with SAME (Algorithm 1).
+    """Plans a control trajectory for one horizon with SAME (Algorithm 1); a
+    :class:`~ppc_flight.core.planner.Planner`.
 
     ``problem`` is a :class:`HorizonProblem`, ``model`` the :class:`StateSpaceModel` (for the
-    observation likelihood), ``evaluator`` runs the iterations (in-process or pool).
+    observation likelihood), ``evaluator`` runs the iterations (in-process or pool), ``rho``
+    ``(L,)`` the annealing schedule of every run (``schedule.rho_sequence(L)``, any non-decreasing
+    positive integer array).
     """
 
     def __init__(self, problem: HorizonProblem, model: StateSpaceModel, config: SameConfig,
-                 evaluator: Evaluator):
+                 evaluator: Evaluator, rho: np.ndarray):
         self.problem = problem
         self.model = model
         self.config = config
         self.evaluator = evaluator
+        self.rho = np.asarray(rho, dtype=np.int64)
+        if self.rho.ndim != 1 or self.rho.size == 0 or np.any(self.rho < 1) \
+                or np.any(np.diff(self.rho) < 0):
+            raise ValueError("rho must be a non-empty, non-decreasing (L,) array of integers >= 1")
         self._walk = ControlWalk(config.step_for(problem.nu),
                                  np.asarray(problem.u_low, dtype=np.float64),
                                  np.asarray(problem.u_high, dtype=np.float64),
                                  config.control_box == "reflect",
                                  config.figure2_statistic == "paper")
 
-    def plan(self, u_init: np.ndarray, y: np.ndarray, predictive: Sampler, posterior: FilterState,
-             rho: np.ndarray, rng: np.random.Generator) -> tuple[ChainState, SameDiagnostics]:
-        """Run ``len(rho)`` SAME iterations from ``u_init`` ``(N, nu)``.
+    def plan(self, u_init: np.ndarray, replicates: Replicates, y: np.ndarray,
+             rng: np.random.Generator) -> Plan:
+        """:meth:`run` as a :class:`~ppc_flight.core.planner.Plan`: the plan u*, the
+        :class:`SameDiagnostics` and the replicate evaluations of Algorithms 2 and 3 (``2 rho(l)``
+        per chain and iteration, a proposal outside the control box included)."""
+        state, diag = self.run(u_init, replicates, y, rng)
+        chains = np.where(np.arange(diag.rho.size) < diag.tempered_iterations,
+                          self.config.chains, 1)
+        return Plan(state.u, diag, int(2 * np.sum(chains * diag.rho)))
 
-        ``y`` is the current observation ``y_k``; ``predictive`` samples (12) (the proposal of
-        Algorithm 2); ``posterior`` is the filter ``{x~_k, W_k}`` that new replicates start from;
-        ``rho`` ``(L,)`` is the annealing schedule (``schedule.rho_sequence(L)``).
+    def warm_up(self, u_init: np.ndarray, replicates: Replicates, y: np.ndarray,
+                rng: np.random.Generator) -> None:
+        """A run of the first :data:`WARM_UP_ITERATIONS` iterations of the schedule: compiles the
+        block runner and the problem's kernels (once per process)."""
+        self.with_rho(self.rho[:WARM_UP_ITERATIONS]).run(u_init, replicates, y, rng)
+
+    def with_rho(self, rho: np.ndarray) -> "SamePlanner":
+        """The same planner with the annealing schedule ``rho`` ``(L,)``."""
+        return SamePlanner(self.problem, self.model, self.config, self.evaluator, rho)
+
+    def run(self, u_init: np.ndarray, replicates: Replicates, y: np.ndarray,
+            rng: np.random.Generator) -> tuple[ChainState, SameDiagnostics]:
+        """Run the ``L`` SAME iterations of the schedule from ``u_init`` ``(N, nu)``.
+
+        ``y`` is the current observation ``y_k``; ``replicates.proposal`` samples (12) (the
+        proposal of Algorithm 2); ``replicates.start`` is the filter ``{x~_k, W_k}`` that new
+        replicates start from.
         """
-        p, cfg = self.problem, self.config
+        p, cfg, rho = self.problem, self.config, self.rho
+        posterior, predictive = replicates.start, replicates.proposal
         u_init = np.asarray(u_init, dtype=np.float64)
         if u_init.shape != (p.horizon, p.nu):
             raise ValueError(f"u_init has shape {u_init.shape}, expected {(p.horizon, p.nu)}")
         walk = self._walk
         if np.any(u_init < walk.u_low) or np.any(u_init > walk.u_high):
             raise ValueError("u_init lies outside the control box")
-        rho = np.asarray(rho, dtype=np.int64)
         n_iter = rho.size
         hold = int(np.argmax(rho != rho[0])) if np.any(rho != rho[0]) else n_iter
         hold = max(hold, min(int(round(cfg.temper_fraction * n_iter)), n_iter))

@@ -25,6 +25,10 @@ it is compiled once per process (a few seconds) while every helper and kernel it
 Chains are batched over a leading axis K (K > 1: parallel tempering, chain 0 is the cold chain
 whose diagnostics are recorded).
 
+Why one module of this length: it is one compiled unit -- the block runners and the Algorithm 2/3
+steps they inline share the typed structures and their field layout, and the tests of bit-identity
+between the runners (and the pool's interpreted one) are about this module as a whole.
+
 Acceptance ratios (``beta`` is the chain's inverse temperature; 1 for the paper's sampler):
 
     (17)  log a = beta (log r(c', u) - log r(c, u)) + log p(y|x') - log p(y|x)

@@ -1,131 +1,84 @@
 """A sweep's tables and figure from its records: ``results.csv`` (one row per task),
-``summary.csv`` (over seeds, per grid point and controller: mean and 95 % interval) and
-``sweep.png`` (each metric against each swept parameter).
+``summary.csv`` (over seeds, per grid point, scenario and controller: the problem's metrics with
+their 95 % intervals, :mod:`ppc_flight.harness.summary`) and ``sweep.png`` (each plotted metric
+against each swept parameter).
 
-Intervals: Wilson's for the rates (car-hill: success, reached; F-16: flights with status ok);
-Student's t for the means (car-hill: cost, time to goal over the episodes that reached it; F-16:
-the deviations, min AGL and max load factor; both: compute per step); None below two values.
-F-16 rows and summaries carry the route flown (``route``).
+Rows and summaries of a problem with scenarios (the F-16's routes) carry the scenario's label
+(``scenario``).
 """
 
 from __future__ import annotations
 
 import csv
-import math
 from pathlib import Path
-from typing import Callable, NamedTuple
 
 import numpy as np
 
-from ppc_flight.carhill.experiment import wilson_interval
-from ppc_flight.sweep.runner import median_later_step_ms, task_path
+from ppc_flight.harness import registry
+from ppc_flight.harness.summary import median_later_step_ms, summarise, summary_keys
+from ppc_flight.sweep.runner import task_path
 from ppc_flight.sweep.spec import SweepSpec
 from ppc_flight.util.io import atomic_file, read_json, write_figure_atomic
 
-def _carhill_metrics(r: dict) -> dict:
-    return {"success": bool(r["success"]), "reached": r["time_to_goal_s"] is not None,
-            "time_to_goal_s": r["time_to_goal_s"], "cost": r["cost"],
-            "violations": r["violations"], "trapped_in_valley": r["trapped_in_valley"]}
+
+def finished(spec: SweepSpec, out: Path) -> list[tuple]:
+    """``(task, record)`` of every task with a record, in the spec's task order."""
+    pairs = []
+    for task in spec.tasks():
+        path = task_path(out, task)
+        if path.exists():
+            pairs.append((task, read_json(path)))
+    return pairs
 
 
-_F16_METRICS = ("max_horizontal_dev_m", "max_vertical_dev_m", "rms_horizontal_dev_m",
-                "rms_vertical_dev_m", "min_agl_m", "max_load_factor")
-
-
-def _f16_metrics(r: dict) -> dict:
-    return {"ok": r["status"] == "ok", "status": r["status"],
-            **{k: r[k] for k in _F16_METRICS}}
-
-
-class ProblemTable(NamedTuple):
-    """What a problem's records give: ``metrics(record)`` the row's metric columns, the ``rates``
-    and ``means`` summarised over seeds, and the ``plotted`` summary columns with axis labels."""
-
-    metrics: Callable[[dict], dict]
-    rates: tuple[str, ...]
-    means: tuple[str, ...]
-    plotted: tuple[tuple[str, str], ...]
-
-
-TABLES = {
-    "carhill": ProblemTable(_carhill_metrics, ("success", "reached"),
-                            ("time_to_goal_s", "cost", "step_ms"),
-                            (("success_rate", "success rate"), ("cost_mean", "closed-loop cost"),
-                             ("step_ms_mean", "compute per step, ms"))),
-    "f16": ProblemTable(_f16_metrics, ("ok",), _F16_METRICS + ("step_ms",),
-                        (("ok_rate", "ok rate"),
-                         ("rms_vertical_dev_m_mean", "rms vertical deviation, m"),
-                         ("max_horizontal_dev_m_mean", "max horizontal deviation, m"),
-                         ("step_ms_mean", "compute per step, ms"))),
-}
-
-
-def route_label(route: dict | None) -> str:
-    """A route's short label for tables: its DEM file name and end points."""
-    if not route:
-        return ""
-    dem = Path(str(route["dem"])).name
-    ends = (f" {tuple(route['start_latlon'])}->{tuple(route['end_latlon'])}"
-            if route.get("start_latlon") else "")
-    return dem + ends
+def _scenario_label(spec: SweepSpec, task) -> str | None:
+    entry = registry.problem(spec.problem)
+    return None if task.scenario is None else entry.scenarios.label(task.scenario)
 
 
 def rows(spec: SweepSpec, out: Path) -> list[dict]:
     """One flat row per task with a record, in the spec's task order."""
-    metrics = TABLES[spec.problem].metrics
+    entry = registry.problem(spec.problem)
     table = []
-    for task in spec.tasks():
-        path = task_path(out, task)
-        if not path.exists():
-            continue
-        r = read_json(path)
+    for task, r in finished(spec, out):
         row = {"task_id": task.id, "controller": task.controller,
                "knob": "" if task.knob is None else task.knob, "seed": task.seed}
-        if spec.problem == "f16":
-            row["route"] = route_label(r.get("route"))
+        if task.scenario is not None:
+            row["scenario"] = _scenario_label(spec, task)
         point = dict(task.point)
         row.update({p: point.get(p, "") for p in spec.paths})
-        row.update(metrics(r))
+        row["status"] = r["status"]
+        row.update({m.key: m.value(r) for m in entry.metrics})
         row.update({"step_ms": median_later_step_ms(r), "first_step_ms": r["step_ms"][0],
                     "compile_s": r["compile_s"], "wall_s": r["wall_s"], "worker": r["worker"]})
         table.append(row)
     return table
 
 
-def t_interval(values: list[float]) -> tuple[float | None, float | None, float | None]:
-    """(mean, lower, upper) of the 95 % Student-t interval of the mean."""
-    from scipy import stats
-
-    if not values:
-        return None, None, None
-    mean = float(np.mean(values))
-    if len(values) < 2:
-        return mean, None, None
-    half = stats.t.ppf(0.975, len(values) - 1) * np.std(values, ddof=1) / math.sqrt(len(values))
-    return mean, mean - float(half), mean + float(half)
+def _group_keys(spec: SweepSpec) -> tuple[str, ...]:
+    return ("scenario",) * (spec.scenarios != (None,)) + spec.paths
 
 
-def summarize(spec: SweepSpec, table: list[dict]) -> list[dict]:
-    table_of = TABLES[spec.problem]
-    rates, means = table_of.rates, table_of.means
-    keys = ("route",) * (spec.problem == "f16") + spec.paths
-    groups: dict[tuple, list[dict]] = {}
-    for row in table:
-        groups.setdefault(tuple(row[p] for p in keys) + (row["controller"],), []).append(row)
-    out = []
-    for key, members in groups.items():
-        s = dict(zip(keys, key[:-1]))
-        s.update({"controller": key[-1], "knob": members[0]["knob"], "seeds": len(members)})
-        for name in rates:
-            wins = sum(bool(r[name]) for r in members)
-            lo, hi = wilson_interval(wins, len(members))
-            s.update({f"{name}_rate": wins / len(members), f"{name}_rate_lo": lo,
-                      f"{name}_rate_hi": hi})
-        for name in means:
-            mean, lo, hi = t_interval([r[name] for r in members if r[name] is not None])
-            s.update({f"{name}_mean": mean, f"{name}_lo": lo, f"{name}_hi": hi})
-        out.append(s)
-    return out
+def summarize(spec: SweepSpec, out: Path) -> list[dict]:
+    """One summary per (scenario, grid point, controller) with a record, in task order."""
+    entry = registry.problem(spec.problem)
+    keys = _group_keys(spec)
+    groups: dict[tuple, tuple[dict, list[dict]]] = {}
+    for task, r in finished(spec, out):
+        point = dict(task.point)
+        where = {"scenario": _scenario_label(spec, task), **{p: point.get(p, "") for p in spec.paths}}
+        key = tuple(where[k] for k in keys) + (task.controller,)
+        groups.setdefault(key, ({k: where[k] for k in keys} | {
+            "controller": task.controller, "knob": "" if task.knob is None else task.knob},
+            []))[1].append(r)
+    out_rows = []
+    for head, records in groups.values():
+        s = dict(head)
+        s["seeds"] = len(records)
+        s.update(summarise(records, entry.metrics))
+        s["statuses"] = " ".join(s["statuses"])
+        out_rows.append(s)
+    return out_rows
 
 
 def write_csv(path: Path, table: list[dict]) -> None:
@@ -137,14 +90,22 @@ def write_csv(path: Path, table: list[dict]) -> None:
         w.writerows({k: "" if v is None else v for k, v in row.items()} for row in table)
 
 
+def _plotted(spec: SweepSpec) -> list[tuple[tuple[str, str, str], str]]:
+    """``((value, lower, upper) keys, axis title)`` of each plotted metric and the compute."""
+    entry = registry.problem(spec.problem)
+    out = [(summary_keys(entry.metric(k)), entry.metric(k).title
+            + (" rate" if entry.metric(k).kind == "rate" else "")) for k in entry.plotted]
+    return out + [(("step_ms_mean", "step_ms_lo", "step_ms_hi"), "compute per step, ms")]
+
+
 def plot(spec: SweepSpec, summary: list[dict], path: Path) -> None:
-    """Each metric (rows) against each swept parameter (columns); one line per controller and
-    value of the other parameters, with the 95 % intervals."""
+    """Each plotted metric (rows) against each swept parameter (columns); one line per controller
+    and value of the other parameters, with the 95 % intervals."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    metrics = TABLES[spec.problem].plotted
+    metrics = _plotted(spec)
     paths = spec.paths or ("controller",)
     fig, axes = plt.subplots(len(metrics), len(paths), squeeze=False,
                              figsize=(4.2 * len(paths), 2.8 * len(metrics)))
@@ -155,14 +116,12 @@ def plot(spec: SweepSpec, summary: list[dict], path: Path) -> None:
         lines: dict[str, list[dict]] = {}
         for s in summary:
             other = ", ".join(f"{q}={s[q]}" for q in spec.paths if q != p and s[q] != "")
-            if len(spec.routes) > 1:
-                other = ", ".join(filter(None, (s["route"], other)))
+            if len(spec.scenarios) > 1:
+                other = ", ".join(filter(None, (s["scenario"], other)))
             label = s["controller"] + (f" ({other})" if other else "")
             lines.setdefault(label, []).append(s)
-        for i, (key, title) in enumerate(metrics):
+        for i, ((key, lo_key, hi_key), title) in enumerate(metrics):
             ax = axes[i][j]
-            stem = key[:-len("_mean")] if key.endswith("_mean") else key
-            lo_key, hi_key = stem + "_lo", stem + "_hi"
             for label, members in lines.items():
                 members = sorted(members, key=lambda s: xs[s[p]])
                 x = [xs[s[p]] for s in members]
@@ -185,7 +144,7 @@ def plot(spec: SweepSpec, summary: list[dict], path: Path) -> None:
 def write_results(spec: SweepSpec, out: Path) -> list[dict]:
     """``results.csv``, ``summary.csv`` and ``sweep.png`` in ``out``; returns the summary."""
     table = rows(spec, out)
-    summary = summarize(spec, table)
+    summary = summarize(spec, out)
     write_csv(out / "results.csv", table)
     write_csv(out / "summary.csv", summary)
     if summary:

@@ -1,9 +1,8 @@
 """Running a sweep's tasks on a Dask cluster, one record file per finished task.
 
-:func:`run_task` is what a worker runs: the car-hill episode of
-:meth:`ppc_flight.carhill.compare.CarHillComparison.episode` (the seed's streams of
-:func:`~ppc_flight.carhill.episode.seed_streams`, so a record depends on the task only, never on
-the worker, the scheduler or the order).  :func:`run_sweep` submits every task whose record
+:func:`run_task` is what a worker runs: the registered problem's episode
+(:meth:`ppc_flight.harness.experiment.Experiment.episode`: the seed's random streams, so a record
+depends on the task only, never on the worker, the scheduler or the order).  :func:`run_sweep` submits every task whose record
 ``DIR/tasks/<id>.json`` is missing, and writes each record atomically from the client as its task
 completes (:func:`distributed.as_completed`): a killed client or worker loses only the tasks in
 flight, a re-run recomputes nothing else, and a lost worker's tasks are retried by Dask.  Records
@@ -15,7 +14,8 @@ from the on-disk cache), ``"tcp://HOST:PORT"`` (a running ``dask scheduler``) or
 scheduler file (``dask scheduler --scheduler-file FILE.json``).  On the local cluster the F-16
 planner's helper threads (``planner.helper_threads``) get only the cores the worker processes
 leave free (:func:`share_cores`: none for 2 workers on 2 cores), so a sweep never
-oversubscribes the machine; the records are the same for any number of helpers.
+oversubscribes the machine; the records are the same for any number of helpers.  Problems whose
+config has no ``planner.helper_threads`` are left as they are.
 """
 
 from __future__ import annotations
@@ -31,10 +31,8 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Iterator
 
-import numpy as np
-
 from ppc_flight.errors import PPCInputError
-from ppc_flight.util.validation import to_dict
+from ppc_flight.harness.experiment import Experiment
 from ppc_flight.sweep.spec import SweepSpec, Task
 from ppc_flight.util.io import write_json_atomic
 from ppc_flight.util.progress import Progress
@@ -54,21 +52,16 @@ def _worker_name() -> str:
 
 
 def run_task(task: Task) -> dict:
-    """The task's JSON record: its id, point, seed, controller and knob, the episode's record
-    (states, controls, success, time to goal, cost, violations, per-step compute) and the wall
-    time and worker."""
+    """The task's JSON record: its id, point, seed, controller and knob (and scenario), the
+    problem's episode record (its metrics and the per-step compute) and the wall time and
+    worker."""
     t0 = time.perf_counter()
-    if task.route is None:
-        from ppc_flight.carhill.compare import CarHillComparison
-        comparison = CarHillComparison(task.cfg)
-    else:
-        from ppc_flight.terrain_following.compare import F16Comparison
-        comparison = F16Comparison(task.cfg, route=task.route)
-    episode = comparison.episode(task.controller, task.knob, task.seed)
+    experiment = Experiment(task.problem, task.cfg, task.scenario)
+    episode = experiment.episode(task.controller, task.knob, task.seed)
     record = {"id": task.id, "point": dict(task.point), "seed": task.seed,
               "controller": task.controller, "knob": task.knob}
-    if task.route is not None:
-        record["route"] = to_dict(task.route)
+    if task.scenario is not None:
+        record["scenario"] = experiment.entry.scenarios.to_dict(task.scenario)
     record.update(episode)
     record["wall_s"] = time.perf_counter() - t0
     record["worker"] = _worker_name()
@@ -79,9 +72,9 @@ def share_cores(task: Task, workers: int, threads_per_worker: int,
                 cores: int | None = None) -> Task:
     """``task`` with at most the helper threads per worker that the local cluster's ``workers``
     processes of ``threads_per_worker`` threads leave free of the machine's ``cores``."""
-    planner = task.cfg.planner
+    planner = getattr(task.cfg, "planner", None)
     spare = max((cores or os.cpu_count() or 1) - workers * threads_per_worker, 0) // workers
-    if planner.helper_threads <= spare:
+    if getattr(planner, "helper_threads", 0) <= spare:
         return task
     return replace(task, cfg=replace(task.cfg, planner=replace(planner, helper_threads=spare)))
 
@@ -161,8 +154,3 @@ def run_sweep(spec: SweepSpec, out: Path, *, scheduler: str = "local", workers: 
                 future.release()
     counts["wall_s"] = time.perf_counter() - t0
     return counts
-
-
-def median_later_step_ms(record: dict) -> float | None:
-    later = record["step_ms"][1:]
-    return float(np.median(later)) if later else None

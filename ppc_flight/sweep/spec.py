@@ -2,11 +2,11 @@
 
 A spec::
 
-    problem = "carhill"              # or "f16" (terrain following with the stock JSBSim f16)
-    config = "paper"                 # car-hill: 'paper', 'paper-open', 'hard' or a TOML file (relative
-                                     # to the spec); f16: 'paper' (the shipped f16_paper.toml) or a TOML file
+    problem = "carhill"              # a registered problem (ppc_flight.harness.registry)
+    config = "hard"                  # a shipped configuration of the problem or a TOML file
+                                     # (relative to the spec); default: the problem's default
     seeds = 10                       # seeds 0..9, or a list [0, 3, 7]
-    controllers = ["ppc", "mppi"]    # from the registry (ppc_flight.baselines.registry)
+    controllers = ["ppc", "mppi"]    # registered controllers
     knob = { mppi = 2000 }           # fixed knob per controller (or one integer for all);
                                      # ppc without a knob runs as its config says
     [base.experiment]                # overrides of the base config (its own tables)
@@ -15,18 +15,19 @@ A spec::
     "planner.later_schedule.every" = [20, 40]
     [[points]]                       # optional explicit points, added after the product
     "planner.particles" = 10
-    [[routes]]                       # f16 only: the routes flown (default: Jacksboro's default);
-    dem = "jacksboro"                # the fields of RouteSpec (a DEM path relative to the spec)
-    start_latlon = [36.57, -84.22]
+    [[routes]]                       # a problem's scenarios, under its own key (the F-16's
+    dem = "jacksboro"                # routes: the fields of RouteSpec, a DEM path relative to
+    start_latlon = [36.57, -84.22]   # the spec; default: the problem's default scenario)
 
-For the F-16 the flight time is the config's ``flight.duration_s`` (grid it to sweep durations);
-every task flies each route.  Every path and value is checked against the config dataclasses
-(:func:`ppc_flight.util.validation.from_mapping`) while the spec is expanded, before anything runs:
-an unknown path or a bad value is a one-line :class:`~ppc_flight.errors.PPCInputError`.
+The episode length is the config's (car-hill ``experiment.steps``, the F-16's
+``flight.duration_s``: grid them to sweep lengths); every task runs each scenario.  Every path and
+value is checked against the config dataclasses (:func:`ppc_flight.util.validation.from_mapping`)
+while the spec is expanded, before anything runs: an unknown path or a bad value is a one-line
+:class:`~ppc_flight.errors.PPCInputError`.
 
 A task's id is a hash of everything that determines its record: the problem, the full config of
-its point, the seed, the controller and its knob; a record file named by it is valid whatever the
-scheduler, the worker count or the order of the tasks.
+its point, the seed, the controller and its knob (and the scenario); a record file named by it is
+valid whatever the scheduler, the worker count or the order of the tasks.
 """
 
 from __future__ import annotations
@@ -39,86 +40,79 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ppc_flight.baselines.registry import CONTROLLERS, check_available
-from ppc_flight.carhill import config as carhill_config
 from ppc_flight.core.config import without_compute_only
 from ppc_flight.errors import ConfigError, PPCInputError
-from ppc_flight.terrain.route import RouteSpec
-from ppc_flight.terrain_following import config as tf_config
+from ppc_flight.harness import registry
 from ppc_flight.util.validation import from_mapping, to_dict, tomllib
 
-KEYS = ("problem", "config", "seeds", "controllers", "knob", "base", "grid", "points", "routes")
-def _load_f16(name: str):
-    """The F-16 base config: 'paper' (the shipped one) or a TOML file."""
-    if name in carhill_config.NAMED and name != "paper":
-        raise PPCInputError(f"config = {name!r} is a car-hill config: for problem = 'f16' give "
-                            "'paper' (the shipped f16_paper.toml) or a TOML file")
-    return tf_config.load_config(None if name == "paper" else name)
-
-
-#: problem -> (its config class, its loader of a shipped name or a TOML file)
-PROBLEMS = {
-    "carhill": (carhill_config.CarHillConfig, carhill_config.load_config),
-    "f16": (tf_config.TFConfig, _load_f16),
-}
+#: the spec's keys besides a problem's scenario key (e.g. ``routes``)
+KEYS = ("problem", "config", "seeds", "controllers", "knob", "base", "grid", "points")
 MAX_SEEDS = 100_000
 MAX_TASKS = 1_000_000
 
 
 @dataclass(frozen=True)
 class Task:
-    """One episode: ``point`` (path -> value) of the grid, the point's full ``cfg`` (a
-    CarHillConfig or a TFConfig), the seed, the controller and its knob (None: PPC as configured),
-    and for the F-16 the ``route`` flown (None for car-hill)."""
+    """One episode: the registered ``problem``, the ``point`` (path -> value) of the grid, the
+    point's full ``cfg`` (the problem's config class), the seed, the controller and its knob
+    (None: PPC as configured), and the ``scenario`` (problems with scenarios; else None)."""
 
     id: str
+    problem: str
     point: tuple[tuple[str, Any], ...]
     cfg: Any
     seed: int
     controller: str
     knob: int | None
-    route: RouteSpec | None = None
+    scenario: Any = None
 
 
 @dataclass(frozen=True)
 class SweepSpec:
+    """A parsed spec: the registered ``problem``, its ``config_class``, the ``base`` config (a
+    dict, as its TOML), the swept ``paths`` and the ``points``, the seeds, the controllers and
+    their knobs, and the problem's scenarios."""
+
     problem: str
+    config_class: type
     base: dict
     paths: tuple[str, ...]          # the swept paths, grid first, in the spec's order
     points: tuple[dict, ...]
     seeds: tuple[int, ...]
     controllers: tuple[str, ...]
     knobs: dict
-    routes: tuple = (None,)         # f16: the RouteSpecs flown; car-hill: (None,)
+    scenarios: tuple = (None,)      # the problem's scenarios (None: a problem without)
 
     def tasks(self) -> list[Task]:
-        """Every (point, route, seed, controller), points outermost; each point's config
+        """Every (point, scenario, seed, controller), points outermost; each point's config
         validated."""
+        entry = registry.problem(self.problem)
         out, seen = [], set()
         for point in self.points:
-            cfg = point_config(self.base, point, PROBLEMS[self.problem][0])
-            for route in self.routes:
+            cfg = point_config(self.base, point, self.config_class)
+            for scenario in self.scenarios:
+                label = None if scenario is None else entry.scenarios.to_dict(scenario)
                 for seed in self.seeds:
                     for name in self.controllers:
                         knob = self.knobs.get(name)
-                        tid = task_id(self.problem, cfg, seed, name, knob, route)
+                        tid = task_id(self.problem, cfg, seed, name, knob, label)
                         if tid not in seen:     # a point repeated by [[points]] runs once
                             seen.add(tid)
-                            out.append(Task(tid, tuple(point.items()), cfg, seed, name, knob,
-                                            route))
+                            out.append(Task(tid, self.problem, tuple(point.items()), cfg, seed,
+                                            name, knob, scenario))
         return out
 
 
 def task_id(problem: str, cfg: Any, seed: int, controller: str, knob: int | None,
-            route: RouteSpec | None = None) -> str:
+            scenario: dict | None = None) -> str:
     """16 hex digits of SHA-256 over the task's problem, config (less the planner's
     compute-only fields: :func:`~ppc_flight.core.config.without_compute_only`), seed, controller,
-    knob (and route, for the F-16)."""
+    knob (and scenario, as a dict)."""
     what = {"problem": problem, "config": without_compute_only(to_dict(cfg)), "seed": seed,
             "controller": controller,
             "knob": knob}
-    if route is not None:
-        what["route"] = to_dict(route)
+    if scenario is not None:
+        what["scenario"] = scenario
     text = json.dumps(what, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -182,46 +176,35 @@ def _knobs(value: Any, controllers: tuple[str, ...]) -> dict:
     else:
         raise PPCInputError(f"knob = {value!r}: give an integer or a table controller -> integer")
     for name, units in knobs.items():
-        spec = CONTROLLERS.get(name)
         if name not in controllers:
             raise PPCInputError(f"knob.{name}: not one of the spec's controllers "
                                 f"{', '.join(controllers)}")
+        spec = registry.controller(name, "controllers")
         if (isinstance(units, bool) or not isinstance(units, int)
                 or not spec.min_units <= units <= spec.max_units):
             raise PPCInputError(f"knob.{name} = {units!r} is out of range: allowed integer "
                                 f"[{spec.min_units}, {spec.max_units}] ({spec.knob})")
-    missing = [n for n in controllers if n != "ppc" and n not in knobs]
+    missing = [n for n in controllers
+               if not registry.controller(n, "controllers").configured and n not in knobs]
     if missing:
         raise PPCInputError(f"knob: controller {', '.join(missing)} needs a fixed knob "
                             f"(e.g. knob = {{ {missing[0]} = 2000 }}); only ppc runs without one")
     return knobs
 
 
-def _routes(value: Any, problem: str, folder: Path) -> tuple:
-    """The spec's ``[[routes]]`` as RouteSpecs (f16; default: the Jacksboro default route), a DEM
-    path relative to the spec resolved; car-hill: ``(None,)`` (and no routes allowed)."""
-    if problem != "f16":
-        if value is not None:
-            raise PPCInputError("routes: only for problem = 'f16'")
+def _scenarios(data: dict, entry, folder: Path) -> tuple:
+    """The problem's scenarios of the spec (its array of tables ``entry.scenarios.key``, each
+    parsed by the problem, paths relative to ``folder``; default: the problem's default
+    scenario); ``(None,)`` for a problem without scenarios."""
+    if entry.scenarios is None:
         return (None,)
+    key = entry.scenarios.key
+    value = data.get(key)
     if value is None:
-        return (RouteSpec(),)
+        return (entry.scenarios.default,)
     if not isinstance(value, list) or not value or not all(isinstance(r, dict) for r in value):
-        raise PPCInputError("routes must be an array of tables [[routes]] with RouteSpec fields")
-    out = []
-    for i, r in enumerate(value):
-        r = dict(r)
-        dem = r.get("dem", "jacksboro")
-        if dem not in ("jacksboro", "synthetic") and not Path(dem).is_absolute():
-            r["dem"] = str(folder / dem)
-        for key in ("start_latlon", "end_latlon"):
-            if isinstance(r.get(key), list):
-                r[key] = tuple(r[key])
-        try:
-            out.append(from_mapping(RouteSpec, r, prefix=f"routes[{i}]."))
-        except ConfigError as e:
-            raise PPCInputError(str(e)) from None
-    return tuple(out)
+        raise PPCInputError(f"{key} must be an array of tables [[{key}]]")
+    return tuple(entry.scenarios.parse(r, folder, f"{key}[{i}].") for i, r in enumerate(value))
 
 
 def _grid(grid: Any) -> tuple[tuple[str, ...], list[dict]]:
@@ -236,26 +219,40 @@ def _grid(grid: Any) -> tuple[tuple[str, ...], list[dict]]:
 
 def parse_spec(data: dict, folder: Path) -> SweepSpec:
     """The spec from its TOML table ``data``; ``folder`` resolves a relative ``config`` path."""
-    unknown = sorted(set(data) - set(KEYS))
-    if unknown:
-        raise PPCInputError(f"unknown spec key{'s' if len(unknown) > 1 else ''} "
-                            f"{', '.join(unknown)}; allowed: {', '.join(KEYS)}")
     problem = data.get("problem", "carhill")
-    if problem not in PROBLEMS:
-        raise PPCInputError(f"problem = {problem!r} is not allowed: choose 'carhill' or 'f16'")
-    cls, load = PROBLEMS[problem]
-    config = data.get("config", "paper")
+    if not isinstance(problem, str) or problem not in registry.problem_names():
+        raise PPCInputError(f"problem = {problem!r} is not allowed: choose one of the registered "
+                            f"problems {', '.join(registry.problem_names())}")
+    entry = registry.problem(problem)
+    keys = KEYS + ((entry.scenarios.key,) if entry.scenarios is not None else ())
+    unknown = sorted(set(data) - set(keys))
+    if unknown:
+        others = [k for k in unknown if any(p != problem and registry.problem(p).scenarios
+                                            and registry.problem(p).scenarios.key == k
+                                            for p in registry.problem_names())]
+        if others:
+            raise PPCInputError(f"{others[0]}: not a key of problem = {problem!r} (its spec keys: "
+                                f"{', '.join(keys)})")
+        raise PPCInputError(f"unknown spec key{'s' if len(unknown) > 1 else ''} "
+                            f"{', '.join(unknown)}; allowed: {', '.join(keys)}")
+    config = data.get("config", entry.default_config)
     if not isinstance(config, str):
-        raise PPCInputError(f"config = {config!r} must be {carhill_config.NAMED_LIST} or a TOML file")
-    if config not in carhill_config.NAMED and not Path(config).is_absolute():
+        raise PPCInputError(f"config = {config!r} must be {entry.config_choices()}")
+    if config not in entry.config_names and not Path(config).is_absolute():
         config = str(folder / config)
-    base = to_dict(load(config))
+    try:
+        loaded = entry.load_config(config)
+    except PPCInputError as e:
+        raise PPCInputError(f"config = {data.get('config')!r} (problem {problem!r}: "
+                            f"{entry.config_choices()}): {e}") from None
+    cls = type(loaded)
+    base = to_dict(loaded)
     overrides = data.get("base", {})
     if not isinstance(overrides, dict):
         raise PPCInputError(f"base must be a table of config overrides, got {overrides!r}")
     _merge(base, overrides)
     point_config(base, {}, cls)             # the base itself must be valid
-    routes = _routes(data.get("routes"), problem, folder)
+    scenarios = _scenarios(data, entry, folder)
     paths, points = _grid(data.get("grid", {}))
     extra = data.get("points", [])
     if not isinstance(extra, list) or not all(isinstance(p, dict) and p for p in extra):
@@ -268,11 +265,11 @@ def parse_spec(data: dict, folder: Path) -> SweepSpec:
             or not all(isinstance(c, str) for c in controllers)
             or len(set(controllers)) != len(controllers)):
         raise PPCInputError(f"controllers = {controllers!r}: give a list of distinct names")
-    check_available(controllers, problem)
+    registry.check_controllers(controllers, entry, "controllers")
     controllers = tuple(controllers)
-    spec = SweepSpec(problem, base, paths, tuple(points), _seeds(data.get("seeds", 1)),
-                     controllers, _knobs(data.get("knob"), controllers), routes)
-    n = len(spec.points) * len(spec.routes) * len(spec.seeds) * len(controllers)
+    spec = SweepSpec(problem, cls, base, paths, tuple(points), _seeds(data.get("seeds", 1)),
+                     controllers, _knobs(data.get("knob"), controllers), scenarios)
+    n = len(spec.points) * len(spec.scenarios) * len(spec.seeds) * len(controllers)
     if n > MAX_TASKS:
         raise PPCInputError(f"the spec expands to {n} tasks; at most {MAX_TASKS}")
     return spec

@@ -84,7 +84,6 @@ class TFModelConfig:
     far_from: int = param(12, lo=1, hi=64, doc="first control interval (0-based) integrated "
                                                "with far_dt_s")
     control_interval_s: float = param(0.32, lo=0.01, hi=2.0, doc="sample-and-hold interval, s")
-    horizon: int = param(16, lo=1, hi=64, doc="N control intervals per horizon")
     xcg: float = param(0.35, lo=0.1, hi=0.6, doc="cg of the prediction model, fraction of chord")
     position_noise_var_ft2: float = param(1.0, lo=0.0, lo_open=True,
                                           doc="turbulence: position perturbation variance per "
@@ -213,8 +212,10 @@ class TFPlannerConfig(PlannerConfig):
     (Section 3.1) and hold it for one period: rho = 1..8 on both horizons.  ``same_later`` is
     ``None``: the later horizons use ``same``."""
 
+    horizon: int = new_default(PlannerConfig, "horizon", 16)
     particles: int = new_default(PlannerConfig, "particles", 50)
     iterations_first: int = new_default(PlannerConfig, "iterations_first", 8000)
+    iterations_later: int = new_default(PlannerConfig, "iterations_later", 4000)
     first_schedule: StepSchedule = new_default(
         PlannerConfig, "first_schedule", default_factory=lambda: StepSchedule(hold=1000, every=1000))
     later_schedule: StepSchedule = new_default(

@@ -37,7 +37,7 @@ from matplotlib.patches import Rectangle  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from ppc_flight.errors import PPCInputError  # noqa: E402
-from ppc_flight.terrain_following.problem import M_PER_FT  # noqa: E402
+from ppc_flight.terrain_following.state import M_PER_FT  # noqa: E402
 from ppc_flight.util.io import write_figure_atomic  # noqa: E402
 
 DPI = 120

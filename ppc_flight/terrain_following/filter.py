@@ -1,6 +1,6 @@
 """The F-16's particle filter: uncertain positions (paper 5.2.1) and online model mismatch.
 
-**State** (layout in :mod:`ppc_flight.terrain_following.problem`): the paper's filter is uncertain
+**State** (layout in :mod:`ppc_flight.terrain_following.state`): the paper's filter is uncertain
 only in the navigation states; every other state is observed exactly.  We add the nine mismatch
 parameters ``theta = x[MISMATCH]`` (corrections of the forces, pitching and rolling moments and the
 engine, aileron/rudder control power) as unknown, slowly varying states with a random-walk prior.
@@ -58,8 +58,8 @@ from ppc_flight.aircraft import stevens_lewis as sl
 from ppc_flight.core.filter import FilterState, ParticleFilter, PriorMixture
 from ppc_flight.core.resampling import multinomial
 from ppc_flight.terrain_following.config import TFMismatchConfig
-from ppc_flight.terrain_following.problem import (MISMATCH, NAV, NX_TF, TerrainFollowingProblem,
-                                                  mismatch_prior_mean)
+from ppc_flight.terrain_following.problem import TerrainFollowingProblem
+from ppc_flight.terrain_following.state import MISMATCH, NAV, NX_TF, mismatch_prior_mean
 
 #: the exactly observed states whose unmodelled change is the evidence on the mismatch
 INNOVATION_STATES = np.array([sl.VT, sl.ALPHA, sl.BETA, sl.P, sl.Q, sl.R])

@@ -15,7 +15,8 @@ status (ground contact, loss of control, ...: recorded, never raised).
 ``fly(config, terrain, reference, plant_config, seed)`` returns a :class:`Flight` with the control
 -step records, the plant's full log and :meth:`Flight.summary`.  The same seed gives the same
 flight: the plant draws from the first child of ``SeedSequence(seed)``, the controller from
-per-step streams of the second (:func:`ppc_flight.core.loop.step_streams`: step k has its own).
+per-step streams of the second (:func:`ppc_flight.core.episode.episode_streams`: step k has its
+own).
 
 **Never lost.**  With ``log`` (a :class:`~ppc_flight.terrain_following.flight_log.FlightLog`)
 every control step is appended to the log before its control is applied, and a log of the same
@@ -40,18 +41,20 @@ from ppc_flight.aircraft import stevens_lewis as sl
 from ppc_flight.aircraft.frames import LocalFrame
 from ppc_flight.aircraft.jsbsim_plant import LOG_COLUMNS, F16Plant, InitialCondition, PlantConfig
 from ppc_flight.aircraft.trim import trim_level
-from ppc_flight.baselines.registry import Setting
 from ppc_flight.core.controller import Controller, RecedingHorizonController
+from ppc_flight.core.episode import episode_streams
+from ppc_flight.core.loop import run_closed_loop
 from ppc_flight.core.same import SameDiagnostics
-from ppc_flight.core.loop import run_closed_loop, step_streams
+from ppc_flight.core.setting import Setting
 from ppc_flight.terrain_following.config import TFConfig
 from ppc_flight.terrain_following.filter import (OptimalProposal, ReplicateSource, TFFilter,
                                                  mismatch_moments, state_space)
 from ppc_flight.terrain_following.flight_log import FlightInterrupted, FlightLog, flight_fingerprint
 from ppc_flight.util.interrupts import interrupted
-from ppc_flight.terrain_following.problem import (M_PER_FT, MISMATCH_NAMES, NAV, NX_SL, T_S,
-                                                  TerrainFollowingProblem, pack_params,
-                                                  planner_state)
+from ppc_flight.terrain_following.params import pack_params
+from ppc_flight.terrain_following.problem import TerrainFollowingProblem
+from ppc_flight.terrain_following.state import (M_PER_FT, MISMATCH_NAMES, NAV, NX_SL, T_S,
+                                                planner_state)
 
 #: per-control-step record columns (``Flight.steps``)
 STEP_COLUMNS = (("t_s",) + tuple("y_" + n for n in sl.STATE_NAMES)
@@ -106,7 +109,7 @@ def initial_controls(config: TFConfig, y: np.ndarray) -> np.ndarray:
     """``(N, 4)``: the planner model's level trim at the observed speed and altitude, held."""
     t = trim_level(float(y[sl.VT]), float(y[sl.H]), xcg=config.model.xcg)
     u = np.clip(t.u, sl.U_MIN, sl.U_MAX)
-    return np.tile(u, (config.model.horizon, 1))
+    return np.tile(u, (config.planner.horizon, 1))
 
 #: columns of ``Flight.ref_at_log``: the reference at the plant log's times (m, terrain CRS)
 REF_COLUMNS = ("ref_east_m", "ref_north_m", "ref_alt_m")
@@ -188,9 +191,7 @@ class Flight:
 def _ppc(setting: Setting, stack: contextlib.ExitStack) -> RecedingHorizonController:
     """PPC with the configuration's settings (the default controller of :func:`fly`)."""
     evaluator = stack.enter_context(setting.planner.make_evaluator(setting.problem))
-    return RecedingHorizonController.from_config(
-        setting.planner, setting.model, setting.problem, evaluator, setting.u_init,
-        proposal=setting.proposal, replicates=setting.replicates, wrap_filter=setting.wrap_filter)
+    return RecedingHorizonController.ppc(setting, evaluator)
 
 
 def _planner_columns(step) -> list[float]:
@@ -206,15 +207,12 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
         controller: Callable[[Setting, contextlib.ExitStack], Controller] | None = None) -> Flight:
     """Fly ``reference`` over ``terrain`` with PPC; with ``log``, append every step to it and
     resume what it already holds (see the module docstring).  ``controller(setting, stack)``
-    builds another controller from the flight's :class:`~ppc_flight.baselines.registry.Setting`
-    (the same filter model, proposal and replicate hook as PPC's; e.g.
-    :func:`ppc_flight.baselines.registry.build_controller`); such a flight is not logged."""
-    if controller is not None and log is not None:
-        raise ValueError("only PPC flights are logged (and resumed)")
+    builds another controller from the flight's :class:`~ppc_flight.core.setting.Setting` (the
+    same filter model, proposal and replicate hook as PPC's; e.g. a baseline of the harness's
+    registry, :func:`ppc_flight.harness.registry.build_controller`)."""
     t_wall = time.perf_counter()
     m, pc, fc = config.model, config.planner, config.flight
-    seeds = np.random.SeedSequence(seed).spawn(2)
-    plant_rng, streams = np.random.default_rng(seeds[0]), step_streams(seeds[1])
+    plant_rng, streams = episode_streams(seed)
     taken = (log.open(flight_fingerprint(config, terrain, reference, plant_config, seed,
                                          STEP_COLUMNS)) if log is not None else [])
     e0, n0 = float(reference.east_m[0]), float(reference.north_m[0])
@@ -229,7 +227,7 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
     problem = build_problem(config, terrain, reference, frame, plant_config)
     y0 = observation(aircraft)
     model = state_space(problem, y0, plant_config.aircraft)
-    end_s = min(fc.duration_s, reference.duration_s - m.horizon * m.control_interval_s)
+    end_s = min(fc.duration_s, reference.duration_s - pc.horizon * m.control_interval_s)
     n_steps = max(int(math.floor(end_s / m.control_interval_s + 1e-9)), 1)
     rows = list(log.rows) if log is not None else []
     computed_s = float(sum(t.wall_s for t in taken))
@@ -261,7 +259,7 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
                 f"rtf {computed_s / max(y[T_S] + m.control_interval_s, 1e-9):5.2f}")
 
     try:
-        setting = Setting("f16", model, problem, pc, initial_controls(config, y0),
+        setting = Setting(model, problem, pc, initial_controls(config, y0),
                           tuple(2.0 * np.asarray(pc.later_same.step_size)),
                           proposal=OptimalProposal(model), replicates=ReplicateSource(model),
                           wrap_filter=TFFilter)

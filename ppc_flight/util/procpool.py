@@ -13,7 +13,8 @@ result.  Interrupts are the parent's business:
 
 Tasks go to idle workers (:meth:`ProcessPool.submit`) or to every worker
 (:meth:`ProcessPool.broadcast`); results come back as they finish (:meth:`ProcessPool.results`),
-in any order.  An exception in a
+in any order.  :func:`run_all` runs a list of tasks on as many workers as there are tasks, or in
+this process when that is one (no process to start, no kernels to compile twice).  An exception in a
 worker is raised in the parent, chained to a :class:`WorkerError` with the worker's traceback.
 
 >>> with ProcessPool(1) as pool:
@@ -36,7 +37,8 @@ from typing import Any, Callable, Iterator
 
 from ppc_flight.util.interrupts import spawning_workers
 
-#: the largest pool (``--workers``, ``--pool-workers``)
+#: the largest pool of worker processes, everywhere (``--workers``, ``--pool-workers``, the pool
+#: evaluator's ``planner.pool_workers``): each holds its own interpreter and compiled kernels
 MAX_WORKERS = 64
 
 #: seconds between a worker's checks that its parent is alive
@@ -174,3 +176,17 @@ class ProcessPool:
             self.close()
         else:
             self.terminate()
+
+
+def run_all(tasks: list[tuple[Callable, tuple]], workers: int) -> Iterator[Any]:
+    """The results of ``tasks`` (``(fn, args)`` pairs), as they finish: on a :class:`ProcessPool`
+    of ``min(workers, len(tasks))`` processes, or in this process, in order, when that is one."""
+    n = min(workers, len(tasks))
+    if n <= 1:
+        for fn, args in tasks:
+            yield fn(*args)
+        return
+    with ProcessPool(n) as pool:
+        for fn, args in tasks:
+            pool.submit(fn, *args)
+        yield from pool.results()

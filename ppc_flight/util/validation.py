@@ -106,6 +106,14 @@ def validate(obj: Any, prefix: str = "") -> None:
                                   + (f" ({m['doc']})" if m["doc"] else ""))
 
 
+class Validated:
+    """A base of the frozen config dataclasses that need no check besides their fields' ranges:
+    :func:`validate` runs at construction."""
+
+    def __post_init__(self):
+        validate(self)
+
+
 def _coerce(name: str, tp: Any, value: Any) -> Any:
     """Convert a TOML value to the declared field type, or raise ConfigError."""
     origin = typing.get_origin(tp)

@@ -1,0 +1,45 @@
+"""The options that choose a registered problem and its episodes, shared by ``ppc-flight run`` and
+``ppc-flight compare``: ``--problem``, ``--config``, ``--seeds``, ``--steps``, ``--workers``, and
+the :class:`~ppc_flight.harness.experiment.Experiment` they make (validated before any work)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ppc_flight.commands.options import integer, workers
+
+MAX_SEEDS = 100_000
+
+
+def add_problem_arguments(p: argparse.ArgumentParser, *, default_problem: str | None) -> None:
+    """``--problem`` (from the registry), ``--config``, ``--seeds``, ``--steps``, ``--workers``."""
+    from ppc_flight.harness.registry import problem_names
+
+    names = problem_names()
+    p.add_argument("--problem", choices=names, default=default_problem,
+                   required=default_problem is None,
+                   help=f"a registered problem: {', '.join(names)}"
+                        + (f" (default {default_problem})" if default_problem else ""))
+    p.add_argument("--config", default=None,
+                   help="a shipped configuration of the problem or a TOML file (default: the "
+                        "problem's default)")
+    p.add_argument("--seeds", type=integer("--seeds", 1, MAX_SEEDS), default=None,
+                   help="seeds 0..S-1, the same plant disturbances for every controller")
+    p.add_argument("--steps", type=integer("--steps", 1, 100_000), default=None,
+                   help="control steps per episode (default: the configuration's)")
+    p.add_argument("--workers", type=workers("--workers"), default=1,
+                   help="processes running episodes in parallel (default 1: in this process)")
+
+
+def experiment_of(args: argparse.Namespace, steps: int | None = None):
+    """The problem entry, the loaded config's label and the
+    :class:`~ppc_flight.harness.experiment.Experiment` of the parsed options (``steps``: the
+    default when ``--steps`` is not given)."""
+    from ppc_flight.harness import registry
+    from ppc_flight.harness.experiment import Experiment
+
+    entry = registry.problem(args.problem)
+    config = entry.load_config(args.config)
+    label = Path(args.config).stem if args.config else (entry.default_config or "default")
+    return entry, label, Experiment(entry.name, config, steps=args.steps or steps)

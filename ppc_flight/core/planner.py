@@ -1,0 +1,76 @@
+"""The one planner protocol: what every controller of the harness plans with (paper Section 3).
+
+At control instant k a planner maps a warm-start control trajectory and the replicate
+distributions of the horizon to a plan::
+
+    plan = planner.plan(u_init (N, nu), replicates, y_k (ny,), rng)      # -> Plan
+    plan.u (N, nu);  plan.info (the planner's diagnostics);  plan.evaluations (rollouts used)
+
+and keeps nothing on itself between calls (STYLE 3).  :class:`Replicates` says where the
+replicates ``c = (x_k, v)`` of the horizon come from: ``start``, the filter ``{x~_k, W_k}`` that
+new replicates start from (the baselines draw their initial states from it), and ``proposal``,
+the sampler of the predicted filter (12) that SAME's state sampler proposes from (Algorithm 2).
+The disturbances ``v`` come from the horizon problem's own ``sample_disturbances`` (11).
+
+The SAME planner (:class:`~ppc_flight.core.same.SamePlanner`) and every baseline (MPPI, CEM, NMPC
+in :mod:`ppc_flight.baselines`) implement :class:`Planner`; the one filtering receding-horizon
+controller (:class:`~ppc_flight.core.controller.RecedingHorizonController`) runs any of them.
+A new planner is one class with :meth:`Planner.plan` and :meth:`Planner.warm_up` (and one entry
+in the controller registry, :mod:`ppc_flight.harness.controllers`).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable, NamedTuple, Protocol, runtime_checkable
+
+import numpy as np
+
+from ppc_flight.core.filter import FilterState
+
+
+class Sampler(Protocol):
+    """Draws ``n`` states ``(n, nx)`` from a distribution (e.g. the predicted filter (12))."""
+
+    def sample(self, n: int, rng: np.random.Generator) -> np.ndarray: ...
+
+
+class Replicates(NamedTuple):
+    """Where the replicates ``c = (x_k, v)`` of one horizon come from (module docstring):
+    ``start`` the filter posterior ``{x~_k, W_k}`` new replicates start from, ``proposal`` the
+    sampler of the independent proposal (12) of Algorithm 2."""
+
+    start: FilterState
+    proposal: Sampler
+
+
+class Plan(NamedTuple):
+    """A planned horizon: the control trajectory ``u`` ``(N, nu)`` (``u[0]`` is applied, the rest
+    warm-starts the next horizon), the planner's diagnostics ``info`` (SAME:
+    :class:`~ppc_flight.core.same.SameDiagnostics`; a baseline: a dict; None for a replayed step)
+    and the number of horizon ``evaluations`` it used (log-rewards of one replicate each)."""
+
+    u: np.ndarray
+    info: Any = None
+    evaluations: int = 0
+
+
+@runtime_checkable
+class Planner(Protocol):
+    """A planner of one horizon (module docstring)."""
+
+    def plan(self, u_init: np.ndarray, replicates: Replicates, y: np.ndarray,
+             rng: np.random.Generator) -> Plan:
+        """Plan from the warm start ``u_init`` ``(N, nu)`` after observing ``y``."""
+
+    def warm_up(self, u_init: np.ndarray, replicates: Replicates, y: np.ndarray,
+                rng: np.random.Generator) -> None:
+        """Compile (or build) whatever :meth:`plan` would, at little cost; changes no later
+        result (``rng`` is a private stream)."""
+
+
+#: ``replicates(previous, posterior, u_prev, y) -> (start, proposal)``: a problem's replicate
+#: distributions at control instant k from the filter at k - 1 (``previous``; None at k = 0), the
+#: filter at k, the applied ``u_{k-1}`` and the observation ``y_k``
+#: (:meth:`~ppc_flight.core.controller.RecedingHorizonController.replicates_at`)
+ReplicateHook = Callable[[FilterState | None, FilterState, np.ndarray | None, np.ndarray],
+                         tuple[FilterState, Sampler]]

@@ -1,0 +1,235 @@
+"""The comparison experiment: every controller, every compute budget, the same seeds; resumable.
+
+``run_comparison(experiment, spec, out)`` writes into ``out``:
+
+* ``compare_config.json`` -- what the runs belong to (the experiment's fingerprint: problem,
+  configuration, episode length; the controllers' fixed settings, the first-horizon factor); a
+  re-run into the same folder must match it;
+* ``calibration.json`` -- per controller and budget, the knob chosen by the measured calibration
+  (:mod:`ppc_flight.baselines.budget`), computed once: a re-run uses the same knobs;
+* ``runs.jsonl`` -- one record per (controller, budget, seed), appended as each finishes (a re-run
+  skips finished ones); ``episodes/<controller>@<budget>-seed<s>/steps.jsonl`` holds an episode in
+  progress step by step where the problem's episodes resume mid-way;
+* ``compare.json`` -- per controller and budget: the knob, the measured compute per control step
+  (median and p95 over the later steps of all episodes, the median first step) and the problem's
+  metrics with their 95 % intervals (:mod:`ppc_flight.harness.summary`); rewritten atomically
+  after every episode, with ``compare.md`` (the table);
+* ``compare.png`` -- quality (the problem's first ``plotted`` metric) against the median compute
+  per step, one line per controller, log x axis.
+
+``experiment`` is an :class:`~ppc_flight.harness.experiment.Experiment`: a registered problem under
+one configuration.  Calibrations run one at a time (nothing else runs while they are timed), then
+the episodes run on ``workers`` processes (one: in this process); all compute is measured in the
+same run, on the same machine, so ratios between controllers are what the numbers mean.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ppc_flight.baselines.budget import Calibration, calibrate
+from ppc_flight.errors import PPCInputError
+from ppc_flight.harness import registry
+from ppc_flight.harness.controllers import FIRST_FACTOR
+from ppc_flight.harness.experiment import (Experiment, check_out_dir, episode_log,
+                                           finished_episode)
+from ppc_flight.harness.summary import summarise as summarise_metrics, summary_keys
+from ppc_flight.util.io import JsonLines, atomic_file, read_json, write_json_atomic
+from ppc_flight.util.procpool import run_all
+from ppc_flight.util.progress import Progress
+from ppc_flight.util.validation import to_dict
+
+
+@dataclass(frozen=True)
+class ComparisonSpec:
+    """The controllers, budgets (ms per control step) and seeds of a comparison."""
+
+    controllers: tuple[str, ...]
+    budgets_ms: tuple[float, ...]
+    seeds: tuple[int, ...]
+
+
+def fingerprint(experiment: Experiment, spec: ComparisonSpec) -> dict:
+    """What the runs of a comparison depend on besides the controller, budget and seed: the
+    experiment's fingerprint, the first-horizon factor and each controller's fixed settings."""
+    settings = {name: to_dict(registry.controller(name).settings)
+                for name in spec.controllers if registry.controller(name).settings is not None}
+    return {**experiment.fingerprint(), "first_factor": FIRST_FACTOR, "controllers": settings}
+
+
+def cell_key(name: str, budget_ms: float) -> str:
+    """The key of a controller at a budget, e.g. ``"mppi@20"``."""
+    return f"{name}@{budget_ms:g}"
+
+
+def calibrate_controller(experiment: Experiment, name: str, budget_ms: float) -> dict:
+    """The calibration of controller ``name`` to ``budget_ms``."""
+    spec = registry.controller(name)
+    cal = calibrate(lambda n: experiment.measure(name, n), budget_ms / 1e3,
+                    min_units=spec.min_units, max_units=spec.max_units)
+    return {"key": cell_key(name, budget_ms), **cal.to_json()}
+
+
+def episode_name(name: str, budget_ms: float, seed: int) -> str:
+    """The folder of an episode's step log in ``episodes/``."""
+    return f"{cell_key(name, budget_ms)}-seed{seed}"
+
+
+def run_episode(experiment: Experiment, name: str, budget_ms: float, units: int, seed: int,
+                out: Path) -> dict:
+    """One episode's record, tagged with its controller, budget and knob (run in a worker), its
+    steps logged where the problem's episodes resume mid-way."""
+    identity = {"experiment": experiment.fingerprint(), "controller": name,
+                "budget_ms": budget_ms, "units": units}
+    log = episode_log(out, episode_name(name, budget_ms, seed), experiment.entry, identity)
+    record = experiment.episode(name, units, seed, log=log)
+    return {"controller": name, "budget_ms": budget_ms, "units": units, **record}
+
+
+def _quantile(values: list[float], q: float) -> float | None:
+    return float(np.quantile(values, q)) if values else None
+
+
+def summarise(experiment: Experiment, spec: ComparisonSpec, calibrations: dict,
+              records: list[dict]) -> dict:
+    """``compare.json`` (module docstring)."""
+    entry = experiment.entry
+    rows = []
+    for name in spec.controllers:
+        for budget in spec.budgets_ms:
+            key = cell_key(name, budget)
+            mine = sorted((r for r in records if r["controller"] == name
+                           and r["budget_ms"] == budget and r["seed"] in spec.seeds),
+                          key=lambda r: r["seed"])
+            later = [t for r in mine for t in r["step_ms"][1:]]
+            cal = calibrations.get(key)
+            rows.append({
+                "controller": name, "budget_ms": budget, "knob": registry.controller(name).knob,
+                "units": cal["units"] if cal else None,
+                "calibrated_ms": cal["measured_s"] * 1e3 if cal else None,
+                "budget_met": (not cal["below_floor"]) if cal else None,
+                "seeds": [r["seed"] for r in mine],
+                "median_step_ms": _quantile(later, 0.5), "p95_step_ms": _quantile(later, 0.95),
+                "median_first_step_ms": _quantile([r["step_ms"][0] for r in mine], 0.5),
+                **summarise_metrics(mine, entry.metrics)})
+    return {"problem": entry.name, "controllers": list(spec.controllers),
+            "budgets_ms": list(spec.budgets_ms), "seeds": list(spec.seeds),
+            "quality": entry.plotted[0], "rows": rows}
+
+
+def _cell(row: dict, metric) -> str:
+    value, lo, hi = (row.get(k) for k in summary_keys(metric))
+    if value is None:
+        return "-"
+    text = format(value, ".2f" if metric.kind == "rate" else metric.fmt)
+    if metric.kind == "rate" and lo is not None:
+        text += f" ({lo:.2f}-{hi:.2f})"
+    return text
+
+
+def table(experiment: Experiment, summary: dict) -> str:
+    """``compare.md``: one row per controller and budget; rates with their 95 % interval."""
+    metrics = experiment.entry.metrics
+    head = ["controller", "budget ms", "knob", "episodes", "median ms/step", "p95 ms/step"]
+    head += [m.title + (" (95 % CI)" if m.kind == "rate" else "") for m in metrics]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for row in summary["rows"]:
+        cells = [row["controller"], f"{row['budget_ms']:g}",
+                 f"{row['units']} {row['knob']}" if row["units"] is not None else "-",
+                 str(row["episodes"])]
+        cells += ["-" if row[k] is None else format(row[k], ".3g")
+                  for k in ("median_step_ms", "p95_step_ms")]
+        cells += [_cell(row, m) for m in metrics]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def figure(experiment: Experiment, summary: dict, path: Path) -> None:
+    """``compare.png``: quality against the median compute per step (log x), one line each."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ppc_flight.util.io import write_figure_atomic
+
+    metric = experiment.entry.metric(summary["quality"])
+    value, lo, hi = summary_keys(metric)
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    for name in summary["controllers"]:
+        rows = [r for r in summary["rows"] if r["controller"] == name
+                and r["median_step_ms"] is not None and r.get(value) is not None]
+        rows.sort(key=lambda r: r["median_step_ms"])
+        if not rows:
+            continue
+        x = [r["median_step_ms"] for r in rows]
+        y = [r[value] for r in rows]
+        line, = ax.plot(x, y, "o-", label=name)
+        if all(r.get(lo) is not None for r in rows):
+            ax.errorbar(x, y, yerr=[[v - r[lo] for v, r in zip(y, rows)],
+                                    [r[hi] - v for v, r in zip(y, rows)]],
+                        fmt="none", ecolor=line.get_color(), alpha=0.5, capsize=3)
+    ax.set_xscale("log")
+    ax.set_xlabel("median compute per control step (ms, measured)")
+    ax.set_ylabel(metric.title + (" (lower is better)" if metric.lower_is_better else ""))
+    ax.set_title(f"{summary['problem']}: quality vs compute ({len(summary['seeds'])} seeds)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    write_figure_atomic(fig, path, dpi=120)
+    plt.close(fig)
+
+
+def _write(experiment, spec, calibrations, records, out: Path) -> dict:
+    summary = summarise(experiment, spec, calibrations, records)
+    write_json_atomic(out / "compare.json", summary)
+    with atomic_file(out / "compare.md") as fh:
+        fh.write(table(experiment, summary))
+    return summary
+
+
+def run_comparison(experiment: Experiment, spec: ComparisonSpec, out: str | Path, *,
+                   workers: int = 1, progress: bool = True) -> dict:
+    """Run (or resume) the comparison ``spec`` into ``out``; returns ``compare.json``'s content."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    check_out_dir(out / "compare_config.json", fingerprint(experiment, spec), "a comparison")
+    cal_file = out / "calibration.json"
+    calibrations = read_json(cal_file) if cal_file.exists() else {}
+    if not isinstance(calibrations, dict):
+        raise PPCInputError(f"{cal_file} is corrupt; remove it")
+    log = JsonLines(out / "runs.jsonl")
+    records = log.read()
+    done = {(r.get("controller"), r.get("budget_ms"), r.get("seed")) for r in records}
+    cells = [(n, b) for n in spec.controllers for b in spec.budgets_ms]
+    todo_cal = [(n, b) for n, b in cells if cell_key(n, b) not in calibrations]
+    todo = [(n, b, s) for n, b in cells for s in spec.seeds if (n, b, s) not in done]
+    label = f"compare[{experiment.problem}]"
+    for name, budget in todo_cal:                       # one at a time: timing alone
+        if progress:
+            print(f"{label}: calibrating {name} to {budget:g} ms per step ...",
+                  file=sys.stderr, flush=True)
+        cal = calibrate_controller(experiment, name, budget)
+        calibrations[cal.pop("key")] = cal
+        write_json_atomic(cal_file, calibrations)
+    total = len(spec.controllers) * len(spec.budgets_ms) * len(spec.seeds)
+    tasks = [(run_episode, (experiment, name, budget,
+                            Calibration.from_json(calibrations[cell_key(name, budget)]).units,
+                            seed, out)) for name, budget, seed in todo]
+    with Progress(total, label, enabled=progress and bool(todo),
+                  initial=total - len(todo)) as bar:
+        for record in run_all(tasks, workers):
+            log.append(record)
+            records.append(record)
+            finished_episode(out, episode_name(record["controller"], record["budget_ms"],
+                                               record["seed"]))
+            _write(experiment, spec, calibrations, records, out)
+            bar.update(1, f"{record['controller']}@{record['budget_ms']:g} seed "
+                          f"{record['seed']}")
+    summary = _write(experiment, spec, calibrations, records, out)
+    figure(experiment, summary, out / "compare.png")
+    return summary

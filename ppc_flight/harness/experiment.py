@@ -1,0 +1,169 @@
+"""A problem under one configuration, ready to run episodes; and one controller's closed-loop
+experiment over seeds (``ppc-flight run``), resumable.
+
+:class:`Experiment` is the picklable shape every consumer of the registry uses (the comparison,
+the sweep's tasks, ``run``): a registered problem's name, its config, its scenario and the episode
+length.  :meth:`Experiment.episode` runs one controller on one seed; :meth:`Experiment.measure`
+times a short episode for the budget calibration; :meth:`Experiment.fingerprint` is what its
+records depend on.
+
+``run_experiment(experiment, controller, units, seeds, out)`` writes into ``out``:
+
+* ``experiment.json`` -- the fingerprint and the controller; a re-run into the same folder must
+  match it;
+* ``runs.jsonl`` -- one record per seed, appended as each episode finishes (a re-run skips them);
+* ``episodes/seed-<s>/steps.jsonl`` -- for a problem whose episodes resume mid-way (``resumable``):
+  the episode in progress, step by step, so that Ctrl-C or a kill at any moment loses nothing (a
+  re-run replays it bit-identically and goes on); removed when the episode's record is written;
+* ``summary.json`` -- the problem's metrics over the seeds with their 95 % intervals
+  (:mod:`ppc_flight.harness.summary`), rewritten atomically after every episode;
+* ``episodes.png`` -- the problem's figure of the episodes, where it has one.
+
+Seeds are independent, so results do not depend on the number of workers; one worker runs in
+this process.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ppc_flight.core.step_log import StepLog
+from ppc_flight.errors import PPCInputError
+from ppc_flight.harness import registry
+from ppc_flight.harness.problem import CALIBRATION_SEED, Problem
+from ppc_flight.harness.summary import summarise
+from ppc_flight.util.io import JsonLines, read_json, write_json_atomic
+from ppc_flight.util.procpool import run_all
+from ppc_flight.util.progress import Progress
+from ppc_flight.util.validation import to_dict
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A registered ``problem`` (its name) under ``config``, on ``scenario`` (problems with
+    scenarios; None: the problem's default), episodes of ``steps`` control steps (None: the
+    config's).  Picklable: a worker looks the problem up by name."""
+
+    problem: str
+    config: Any
+    scenario: Any = None
+    steps: int | None = None
+
+    @property
+    def entry(self) -> Problem:
+        """The problem's registry entry."""
+        return registry.problem(self.problem)
+
+    def fingerprint(self) -> dict:
+        """What the episodes depend on besides the controller and the seed (JSON-ready)."""
+        out = {"problem": self.problem, "config": to_dict(self.config)}
+        if self.scenario is not None:
+            out["scenario"] = self.entry.scenarios.to_dict(self.scenario)
+        if self.steps is not None:
+            out["steps"] = self.steps
+        return out
+
+    def episode(self, controller: str, units: int | None, seed: int, *,
+                steps: int | None = None, log: StepLog | None = None) -> dict:
+        """Controller ``controller`` with ``units`` of its knob (None: PPC as configured) on seed
+        ``seed``: the problem's episode record; ``log`` a step log (``resumable`` problems)."""
+        def build(setting, stack):
+            return registry.build_controller(controller, setting, units, stack)
+
+        entry = self.entry
+        return entry.episode(self.config, build, seed, steps=self.steps if steps is None else steps,
+                             scenario=self.scenario, log=log)
+
+    def measure(self, controller: str, units: int) -> float:
+        """Median wall time (s) of the later steps of a short episode
+        (``calibration_steps``) on the calibration seed: what a budget calibration measures."""
+        record = self.episode(controller, units, CALIBRATION_SEED,
+                              steps=self.entry.calibration_steps)
+        return float(np.median(record["step_ms"][1:])) / 1e3
+
+
+def episode_log(out: Path, name: str, entry: Problem, identity: dict) -> StepLog | None:
+    """The step log of an episode in progress, ``out/episodes/<name>/``, with the ``identity``
+    of the episode (None for a problem whose episodes do not resume mid-way)."""
+    return StepLog(out / "episodes" / name, identity=identity) if entry.resumable else None
+
+
+def finished_episode(out: Path, name: str) -> None:
+    """Remove the step log of an episode whose record is written (and ``episodes/`` once it is
+    empty)."""
+    shutil.rmtree(out / "episodes" / name, ignore_errors=True)
+    try:
+        (out / "episodes").rmdir()
+    except OSError:          # absent, or other episodes in progress
+        pass
+
+
+def check_out_dir(path: Path, fingerprint: dict, what: str) -> None:
+    """``path`` (a JSON file) holds ``fingerprint`` (written if new); another one is a one-line
+    error: the folder belongs to another ``what``."""
+    if path.exists():
+        if read_json(path) != fingerprint:
+            raise PPCInputError(f"--out {path.parent} holds {what} of a different problem or "
+                                "configuration; choose another folder or remove it")
+    else:
+        write_json_atomic(path, fingerprint)
+
+
+def run_seed(experiment: Experiment, controller: str, units: int | None, seed: int,
+             out: Path) -> dict:
+    """One seed's record (run in a worker), its episode logged step by step where it resumes."""
+    identity = {"experiment": experiment.fingerprint(), "controller": controller, "units": units}
+    log = episode_log(out, f"seed-{seed}", experiment.entry, identity)
+    record = experiment.episode(controller, units, seed, log=log)
+    return {"controller": controller, "units": units, **record}
+
+
+def run_experiment(experiment: Experiment, controller: str, units: int | None,
+                   seeds: list[int], out: str | Path, *, workers: int = 1,
+                   progress: bool = True) -> dict:
+    """Run (or resume) ``controller`` on ``seeds`` into ``out`` (module docstring); returns the
+    summary."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    entry = experiment.entry
+    check_out_dir(out / "experiment.json",
+                  {**experiment.fingerprint(), "controller": controller, "units": units},
+                  "an experiment")
+    log = JsonLines(out / "runs.jsonl")
+    records = [r for r in log.read() if r.get("seed") in seeds]
+    done = {r["seed"] for r in records}
+    todo = [s for s in seeds if s not in done]
+    label = f"run[{entry.name}:{controller}]"
+    summary = _write_summary(experiment, controller, units, records, out)
+    if todo:
+        if progress:
+            print(f"{label}: {len(todo)} episodes to run ({len(done)} done); compiling kernels "
+                  "(first run only; cached afterwards) ...", file=sys.stderr, flush=True)
+        tasks = [(run_seed, (experiment, controller, units, s, out)) for s in todo]
+        with Progress(len(seeds), label, enabled=progress, initial=len(done)) as bar:
+            for record in run_all(tasks, workers):
+                log.append(record)
+                records.append(record)
+                finished_episode(out, f"seed-{record['seed']}")
+                summary = _write_summary(experiment, controller, units, records, out)
+                bar.update(1, f"seed {record['seed']}: {record['status']}")
+    if entry.figure is not None and records:
+        entry.figure(experiment.config, sorted(records, key=lambda r: r["seed"]),
+                     out / "episodes.png")
+    return summary
+
+
+def _write_summary(experiment: Experiment, controller: str, units, records: list[dict],
+                   out: Path) -> dict:
+    entry = experiment.entry
+    ordered = sorted(records, key=lambda r: r["seed"])
+    summary = {"problem": entry.name, "controller": controller, "units": units,
+               "seeds": [r["seed"] for r in ordered], **summarise(ordered, entry.metrics)}
+    write_json_atomic(out / "summary.json", summary)
+    return summary

@@ -1,0 +1,132 @@
+"""A problem's registry entry: everything the harness's commands need to run it and report on it.
+
+A :class:`Problem` is registered under the entry-point group ``ppc_flight.problems``
+(:mod:`ppc_flight.harness.registry`); ``ppc-flight run``, ``compare`` and ``sweep`` read it and
+name no problem.  What it gives:
+
+* its configurations: ``load_config(name)`` takes a shipped name (``config_names``), a TOML path
+  or None (``default_config``) and returns a validated config dataclass (the sweep sets its
+  fields by dotted path);
+* ``episode(config, build, seed, *, steps=None, scenario=None, log=None) -> dict``: one
+  closed-loop episode of the controller that ``build(setting, stack)`` makes from the problem's
+  :class:`~ppc_flight.core.setting.Setting`, on seed ``seed`` (the plant's disturbances are the
+  seed's, whichever controller runs), ``steps`` control steps (None: the config's).  A
+  ``resumable`` problem also takes ``log``, a :class:`~ppc_flight.core.step_log.StepLog` that
+  every step is written to before its control is applied and that a re-run replays
+  bit-identically.  The record is JSON-ready and holds at least ``seed``, ``status`` (``"ok"`` or
+  the plant's terminal status), ``step_ms`` (compute per control step, ms), ``compile_s`` and the
+  keys of ``metrics``;
+* ``metrics``: the outcomes of a record reported over seeds (:class:`Metric`: a rate with its
+  Wilson interval, a mean with its Student-t interval), and ``plotted``, those drawn in figures
+  (the first is the comparison's quality axis);
+* ``controllers``: which registered controllers apply (None: all); ``symbolic``: its horizon
+  problem offers a CasADi model (``symbolic()``), so gradient NMPC applies;
+* ``scenarios``: an optional family of variants besides the config (the F-16's routes), with a
+  sweep spec key of its own;
+* ``figure(config, records, path)``: an optional picture of an experiment's episodes
+  (``ppc-flight run``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+from ppc_flight.core.controller import Controller
+from ppc_flight.core.setting import Setting
+
+#: ``build(setting, stack) -> Controller``: a controller on a problem's setting (resources it opens
+#: go on the :class:`contextlib.ExitStack` ``stack``)
+ControllerFactory = Callable[[Setting, contextlib.ExitStack], Controller]
+
+#: the seed of the budget calibration's short episodes (no experiment uses it)
+CALIBRATION_SEED = 1_000_003
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One outcome of an episode record reported over seeds: its ``key``, a ``title`` for tables
+    and axes, its ``kind`` -- ``"rate"`` (a bool per episode: the share of True with the 95 %
+    Wilson interval) or ``"mean"`` (a number per episode, None where it does not apply: the mean
+    with the 95 % Student-t interval) -- and the table format ``fmt``; ``lower_is_better`` says
+    which way is good (for labels).  The value is ``record[key]``, or ``of(record)`` for a value
+    derived from the record (a module-level function)."""
+
+    key: str
+    title: str
+    kind: str
+    fmt: str = ".3g"
+    lower_is_better: bool = True
+    of: Callable[[dict], Any] | None = None
+
+    def __post_init__(self):
+        if self.kind not in ("rate", "mean"):
+            raise ValueError(f"Metric {self.key!r}: kind = {self.kind!r}, allowed 'rate', 'mean'")
+
+    def value(self, record: dict) -> Any:
+        """The metric's value in ``record``."""
+        return record[self.key] if self.of is None else self.of(record)
+
+
+@dataclass(frozen=True)
+class Scenarios:
+    """A family of problem variants besides the config, one per episode (the F-16's routes): the
+    sweep spec's array of tables ``key`` (e.g. ``[[routes]]``), ``parse(table, folder, prefix)``
+    one table into a scenario (paths relative to the spec's ``folder``; bad input a PPCInputError
+    naming the field after ``prefix``, e.g. ``routes[0].dem``), the ``default`` scenario,
+    ``label(scenario)`` for tables and ``to_dict(scenario)`` for records and task ids."""
+
+    key: str
+    parse: Callable[[dict, Path, str], Any]
+    default: Any
+    label: Callable[[Any], str]
+    to_dict: Callable[[Any], dict]
+
+
+@dataclass(frozen=True)
+class CompareDefaults:
+    """``ppc-flight compare`` without options: the budgets (ms per control step), the number of
+    seeds and the control steps per episode (None: the config's)."""
+
+    budgets_ms: tuple[float, ...] = (5.0, 20.0)
+    seeds: int = 10
+    steps: int | None = None
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A problem's registry entry (module docstring)."""
+
+    name: str
+    summary: str
+    load_config: Callable[[str | None], Any]
+    episode: Callable[..., dict]
+    metrics: tuple[Metric, ...]
+    plotted: tuple[str, ...]
+    config_names: tuple[str, ...] = ()
+    default_config: str | None = None
+    controllers: tuple[str, ...] | None = None
+    symbolic: bool = False
+    resumable: bool = False
+    calibration_steps: int = 5
+    compare: CompareDefaults = CompareDefaults()
+    scenarios: Scenarios | None = None
+    figure: Callable[[Any, list[dict], Path], None] | None = None
+
+    def __post_init__(self):
+        keys = [m.key for m in self.metrics]
+        unknown = [k for k in self.plotted if k not in keys]
+        if not self.plotted or unknown:
+            raise ValueError(f"problem {self.name!r}: plotted = {self.plotted!r} must name metrics "
+                             f"of {keys}")
+
+    def metric(self, key: str) -> Metric:
+        """The :class:`Metric` of ``key``."""
+        return next(m for m in self.metrics if m.key == key)
+
+    def config_choices(self) -> str:
+        """How the shipped configurations are listed in messages and help."""
+        names = ", ".join(repr(n) for n in self.config_names)
+        return f"{names} or a TOML file" if names else "a TOML file"

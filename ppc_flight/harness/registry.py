@@ -1,0 +1,123 @@
+"""The problem and controller registries: Python entry points, read by every command.
+
+A problem is a :class:`~ppc_flight.harness.problem.Problem` registered in the entry-point group
+``ppc_flight.problems``, a controller a :class:`~ppc_flight.harness.controllers.ControllerSpec` in
+``ppc_flight.controllers``; ppc-flight registers its own the same way (its ``pyproject.toml``), so
+a user's package adds problems and controllers without editing the harness::
+
+    # the user's pyproject.toml
+    [project.entry-points."ppc_flight.problems"]
+    rocket = "my_rocket.problem:PROBLEM"
+
+Names are read from the installed packages' metadata without importing anything; an entry is
+imported when it is first asked for (:func:`problem`, :func:`controller`: a
+:class:`~ppc_flight.harness.problem.Problem`, a
+:class:`~ppc_flight.harness.controllers.ControllerSpec`).  An entry that fails to import, or is not of the right type,
+is a one-line :class:`~ppc_flight.errors.PPCInputError` naming the entry point and the package.
+"""
+
+from __future__ import annotations
+
+import functools
+from importlib.metadata import EntryPoint, entry_points
+
+from ppc_flight.errors import PPCInputError
+
+PROBLEMS_GROUP = "ppc_flight.problems"
+CONTROLLERS_GROUP = "ppc_flight.controllers"
+#: the built-in controllers, listed first (in this order) wherever controllers are listed
+BUILT_IN_CONTROLLERS = ("ppc", "mppi", "cem", "nmpc")
+
+
+@functools.cache
+def _entry_points(group: str) -> dict[str, EntryPoint]:
+    found: dict[str, EntryPoint] = {}
+    for ep in entry_points(group=group):
+        found.setdefault(ep.name, ep)
+    return found
+
+
+def refresh() -> None:
+    """Forget the entry points read so far (after installing a package in this process)."""
+    _entry_points.cache_clear()
+    _load.cache_clear()
+
+
+def problem_names() -> tuple[str, ...]:
+    """The registered problems, sorted."""
+    return tuple(sorted(_entry_points(PROBLEMS_GROUP)))
+
+
+def controller_names() -> tuple[str, ...]:
+    """The registered controllers: the built-in ones first, then the others sorted."""
+    names = _entry_points(CONTROLLERS_GROUP)
+    return (tuple(n for n in BUILT_IN_CONTROLLERS if n in names)
+            + tuple(sorted(n for n in names if n not in BUILT_IN_CONTROLLERS)))
+
+
+@functools.cache
+def _load(group: str, name: str, kind: type):
+    ep = _entry_points(group)[name]
+    where = f"entry point {group}:{name} = {ep.value!r}"
+    try:
+        obj = ep.load()
+    except Exception as e:  # an import error of the user's package: one line, not a traceback
+        raise PPCInputError(f"{where} cannot be loaded: {type(e).__name__}: {e}") from None
+    if not isinstance(obj, kind):
+        raise PPCInputError(f"{where} is a {type(obj).__name__}, not a {kind.__name__}")
+    if obj.name != name:
+        raise PPCInputError(f"{where} is named {obj.name!r}; the entry point's name must be its "
+                            "name")
+    return obj
+
+
+def problem(name: str, option: str = "--problem"):
+    """The registered problem ``name``; an unknown name is a one-line error naming ``option``."""
+    if name not in _entry_points(PROBLEMS_GROUP):
+        raise PPCInputError(f"{option} = {name!r} is not a registered problem: allowed "
+                            f"{', '.join(problem_names()) or '(none: is ppc-flight installed?)'}")
+    from ppc_flight.harness.problem import Problem
+
+    return _load(PROBLEMS_GROUP, name, Problem)
+
+
+def controller(name: str, option: str = "--controllers"):
+    """The registered controller ``name``; an unknown name is a one-line error naming
+    ``option``."""
+    if name not in _entry_points(CONTROLLERS_GROUP):
+        raise PPCInputError(f"{option} = {name!r} is not a registered controller: allowed "
+                            f"{', '.join(controller_names())}")
+    from ppc_flight.harness.controllers import ControllerSpec
+
+    return _load(CONTROLLERS_GROUP, name, ControllerSpec)
+
+
+def check_controllers(names, entry, option: str = "--controllers") -> None:
+    """A one-line PPCInputError, before any long work, for a controller that cannot run
+    ``entry``: not registered, not one of the problem's, needing a CasADi model it lacks, or
+    needing a package that is not installed."""
+    for name in names:
+        spec = controller(name, option)
+        if entry.controllers is not None and name not in entry.controllers:
+            raise PPCInputError(f"{option} {name}: does not apply to problem {entry.name} "
+                                f"(its controllers: {', '.join(entry.controllers)})")
+        if spec.needs_symbolic and not entry.symbolic:
+            raise PPCInputError(f"{option} {name}: needs a CasADi model of the horizon problem "
+                                f"(symbolic()), which problem {entry.name} does not offer")
+        if spec.check is not None:
+            try:
+                spec.check()
+            except PPCInputError as e:
+                raise PPCInputError(f"{option} {name}: {e}") from None
+
+
+def build_controller(name: str, setting, units: int | None, stack):
+    """Controller ``name`` on ``setting`` with ``units`` of its knob (clipped to its range);
+    ``units`` None: the controller as the setting configures it (one that is ``configured`` by
+    the setting: PPC)."""
+    spec = controller(name)
+    if units is None:
+        if not spec.configured:
+            raise PPCInputError(f"controller {name!r} needs a knob ({spec.knob})")
+        return spec.build(setting, None, stack)
+    return spec.build(setting, int(min(max(units, spec.min_units), spec.max_units)), stack)
