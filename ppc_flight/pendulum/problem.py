@@ -1,0 +1,187 @@
+"""The pendulum swing-up as one registered problem: copy this file to add your own.
+
+Gym's ``Pendulum-v1`` dynamics (angle ``th`` from upright, rate ``thd``, torque ``|u| <= 2`` N m,
+``dt = 0.05`` s, the rate clipped to 8 rad/s), started hanging down, with small Gaussian process
+noise ``v`` added to the state after each step and the noisy observation ``y = x + w``::
+
+    thd' = clip(thd + (3 g / (2 l) sin th + 3 / (m l^2) u) dt, -8, 8),   th' = th + thd' dt
+    log r(c, u) = -scale sum_t [wrap(th_t)^2 + rate_weight thd_t^2 + torque_weight u_t^2]
+
+The reward is gym's cost in the log domain; ``reward.scale`` is SAME's inverse temperature (the
+target of ``u`` is ``r^rho``: :mod:`ppc_flight.core.model`).  What a problem writes: its numbers
+(:class:`PendulumParams`), one step shared by the plant and the planner (:func:`advance`), the
+batched transition and the log-reward kernels, the CasADi step for gradient NMPC, the success
+test, and the registry entry :data:`PROBLEM`; the harness builds the rest
+(:mod:`ppc_flight.core.system`, :mod:`ppc_flight.core.episode`).  Configuration:
+:mod:`ppc_flight.pendulum.config` and the shipped ``pendulum.toml``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from typing import NamedTuple
+
+import numpy as np
+
+from ppc_flight.core import (GaussianNoise, KernelHorizon, Setting, SimulatedModel, SimulatedPlant,
+                             SymbolicModel, episode_streams, run_episode)
+from ppc_flight.core.episode import episode_status
+from ppc_flight.harness.figures import episode_lines
+from ppc_flight.harness.problem import CompareDefaults, Metric, Problem
+from ppc_flight.pendulum.config import PendulumConfig, load_config
+from ppc_flight.util.jit import kernel
+from ppc_flight.util.validation import to_dict
+
+
+class PendulumParams(NamedTuple):
+    """Everything the kernels read: the step ``dt_s`` s, ``gravity_mps2``, ``mass_kg``,
+    ``length_m``, ``max_speed_radps``; the reward's ``rate_weight``, ``torque_weight``, ``scale``."""
+
+    dt_s: float
+    gravity_mps2: float
+    mass_kg: float
+    length_m: float
+    max_speed_radps: float
+    rate_weight: float
+    torque_weight: float
+    scale: float
+
+
+def params(cfg: PendulumConfig) -> PendulumParams:
+    m, r = cfg.model, cfg.reward
+    return PendulumParams(m.dt_s, m.gravity_mps2, m.mass_kg, m.length_m, m.max_speed_radps,
+                          r.rate_weight, r.torque_weight, r.scale)
+
+
+@kernel(inline="always")
+def advance(th, thd, u, p):
+    """One step of gym's pendulum from ``(th, thd)`` under torque ``u``: ``(th', thd')``."""
+    thd = thd + (1.5 * p.gravity_mps2 / p.length_m * np.sin(th)
+                 + 3.0 / (p.mass_kg * p.length_m * p.length_m) * u) * p.dt_s
+    thd = min(max(thd, -p.max_speed_radps), p.max_speed_radps)
+    return th + thd * p.dt_s, thd
+
+
+@kernel(inline="always")
+def wrap(th):
+    """The angle ``th`` (a number or an array) in ``[-pi, pi)``."""
+    return th - 2.0 * np.pi * np.floor((th + np.pi) / (2.0 * np.pi))
+
+
+@kernel
+def transition(x, u, v, p, out):
+    """The batched step (:class:`~ppc_flight.core.system.SimulatedModel`): ``x`` ``(B, 2)``, ``u``
+    ``(B, 1)``, the process noise ``v`` ``(B, 2)`` -> ``out`` ``(B, 2)``."""
+    for b in range(x.shape[0]):
+        th, thd = advance(x[b, 0], x[b, 1], u[b, 0], p)
+        out[b, 0], out[b, 1] = th + v[b, 0], thd + v[b, 1]
+
+
+@kernel
+def log_reward(x0, v, u, p, memo, out):
+    """``out[b] = log r((x0[b], v[b]), u)`` (module docstring): ``x0`` ``(B, 2)``, ``v``
+    ``(B, N, 2)``, ``u`` ``(N, 1)``, ``memo`` unused."""
+    for b in range(x0.shape[0]):
+        th, thd, total = x0[b, 0], x0[b, 1], 0.0
+        for t in range(u.shape[0]):
+            th, thd = advance(th, thd, u[t, 0], p)
+            th, thd = th + v[b, t, 0], thd + v[b, t, 1]
+            a = wrap(th)
+            total -= p.scale * (a * a + p.rate_weight * thd * thd
+                                + p.torque_weight * u[t, 0] * u[t, 0])
+        out[b] = total
+
+
+def symbolic(p: PendulumParams) -> SymbolicModel:
+    """The same step and cost in CasADi symbols (gradient NMPC; equal to the kernel to
+    rounding)."""
+    from ppc_flight.baselines.nmpc import casadi
+
+    ca = casadi()
+    x, u, v = ca.SX.sym("x", 2), ca.SX.sym("u"), ca.SX.sym("v", 2)
+    thd = x[1] + (1.5 * p.gravity_mps2 / p.length_m * ca.sin(x[0])
+                  + 3.0 / (p.mass_kg * p.length_m * p.length_m) * u) * p.dt_s
+    thd = ca.fmin(ca.fmax(thd, -p.max_speed_radps), p.max_speed_radps)
+    x_next = ca.vertcat(x[0] + thd * p.dt_s + v[0], thd + v[1])
+    interval = ca.Function("pendulum", [x, u, v],
+                           [x_next, ca.SX(0, 1), p.scale * p.torque_weight * u * u])
+    a = x[0] - 2.0 * np.pi * ca.floor((x[0] + np.pi) / (2.0 * np.pi))
+    node_cost = ca.Function("pendulum_cost", [x], [p.scale * (a * a + p.rate_weight * x[1] ** 2)])
+    return SymbolicModel(interval, node_cost, np.full(2, -np.inf), np.full(2, np.inf),
+                         np.zeros(2))
+
+
+def setting(cfg: PendulumConfig) -> Setting:
+    """The pendulum as every controller sees it: the first horizon starts from zero torque."""
+    m, p = cfg.model, params(cfg)
+    noise = GaussianNoise((0.0, 0.0), m.process_std)
+    model = SimulatedModel(transition, p, nu=1, start=m.start, prior_std=m.prior_std,
+                           disturbance=noise, obs_std=m.obs_std)
+    horizon = KernelHorizon(log_reward, p, horizon=cfg.planner.horizon, nx=2,
+                            u_low=(-m.max_torque_nm,), u_high=(m.max_torque_nm,),
+                            disturbance=noise, symbolic=symbolic)
+    return Setting(model, horizon, cfg.planner, np.zeros((cfg.planner.horizon, 1)),
+                   (0.5 * m.max_torque_nm,))
+
+
+def swing_up(cfg: PendulumConfig, states: np.ndarray) -> dict:
+    """The success test on the true states ``(K + 1, 2)``: ``time_to_upright_s``, the first
+    instant with ``|wrap(th)| <= enter_angle_rad`` and ``|thd| <= enter_rate_radps`` (None if
+    never); ``success``: entered with at least ``min_hold_s`` left, ``|wrap(th)| <=
+    hold_angle_rad`` from then on."""
+    e, dt = cfg.episode, cfg.model.dt_s
+    angle = np.abs(wrap(states[:, 0]))
+    inside = np.flatnonzero((angle <= e.enter_angle_rad) & (np.abs(states[:, 1]) <= e.enter_rate_radps))
+    if inside.size == 0:
+        return {"time_to_upright_s": None, "success": False}
+    k0 = int(inside[0])
+    held = bool(np.all(angle[k0:] <= e.hold_angle_rad))
+    left_s = (states.shape[0] - 1 - k0) * dt
+    return {"time_to_upright_s": k0 * dt, "success": held and left_s >= e.min_hold_s - 1e-9}
+
+
+def episode(cfg: PendulumConfig, build, seed: int, *, steps: int | None = None, scenario=None,
+            log=None) -> dict:
+    """The controller ``build(setting, stack)`` swinging the pendulum up on seed ``seed``: the
+    record (true states, controls, per-step compute, the closed-loop cost per step, the success
+    test); resumable mid-way with a step ``log``."""
+    n = cfg.episode.steps if steps is None else steps
+    plant_rng, streams = episode_streams(seed)
+    s = setting(cfg)
+    plant = SimulatedPlant(s.model, plant_rng)
+    with contextlib.ExitStack() as stack:
+        loop = run_episode(build(s, stack), plant, n, streams, log=log, fingerprint={
+            "problem": "pendulum", "config": to_dict(cfg), "seed": seed, "steps": n})
+    states, u = np.array(plant.states), np.array(plant.controls)[:, 0]
+    a = wrap(states[1:, 0])
+    r = cfg.reward
+    cost = float(np.mean(a * a + r.rate_weight * states[1:, 1] ** 2 + r.torque_weight * u * u))
+    return {"seed": seed, "status": episode_status(loop),
+            "step_ms": [d.wall_s * 1e3 for d in loop.decisions], "compile_s": loop.compile_s,
+            "states": states.tolist(), "controls": u.tolist(), "cost": cost,
+            **swing_up(cfg, states)}
+
+
+def upright(record: dict) -> bool:
+    return record["time_to_upright_s"] is not None
+
+
+def angles(cfg: PendulumConfig, records: list[dict], path) -> None:
+    """The wrapped angle of each episode against time, with the holding band."""
+    episode_lines(path, [wrap(np.array(r["states"])[:, 0]) for r in records],
+                  [f"seed {r['seed']}" for r in records], dt_s=cfg.model.dt_s,
+                  ylabel="angle from upright (rad)", title=f"pendulum swing-up ({cfg.name})",
+                  band=(-cfg.episode.hold_angle_rad, cfg.episode.hold_angle_rad))
+
+
+#: the registry entry (entry point ``ppc_flight.problems``)
+PROBLEM = Problem(
+    name="pendulum", summary="pendulum swing-up (gym's dynamics, |u| <= 2, noisy)",
+    load_config=load_config, episode=episode,
+    metrics=(Metric("success", "success", "rate", lower_is_better=False),
+             Metric("upright", "upright", "rate", of=upright, lower_is_better=False),
+             Metric("time_to_upright_s", "time to upright s", "mean", ".2f"),
+             Metric("cost", "closed-loop cost", "mean")),
+    plotted=("success", "cost"), config_names=("swingup",), default_config="swingup",
+    symbolic=True, resumable=True, calibration_steps=5,
+    compare=CompareDefaults(budgets_ms=(10.0, 30.0), seeds=10), figure=angles)
