@@ -48,10 +48,9 @@ class PendulumRewardConfig(Validated):
 @dataclass(frozen=True)
 class PendulumPlannerConfig(PlannerConfig):
     """The filter and SAME of the swing-up (the shipped values; how they were chosen:
-    ``pendulum.toml``): the shared defaults' iterations and schedules, a 1.5 s horizon, 200
+    ``pendulum.toml``): the shared defaults' iterations, schedules and 1 s horizon, 200
     particles and the paper's sampler with mixed moves in the later horizons."""
 
-    horizon: int = new_default(PlannerConfig, "horizon", 30)
     particles: int = new_default(PlannerConfig, "particles", 200)
     same_later: SameConfig | None = new_default(
         PlannerConfig, "same_later", default_factory=lambda: SameConfig(sampler="paper",
