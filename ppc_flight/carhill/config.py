@@ -180,7 +180,7 @@ def load_config(spec: str) -> CarHillConfig:
     if spec in NAMED:
         return load_toml(CarHillConfig, shipped(NAMED[spec]))
     if Path(spec).suffix != ".toml":
-        raise ConfigError(f"--config {spec!r}: use {NAMED_LIST} or a path to a .toml file")
+        raise ConfigError(f"{spec!r} is neither a shipped configuration nor a .toml file")
     return load_toml(CarHillConfig, Path(spec))
 
 

@@ -35,12 +35,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ppc_flight.carhill.config import load_config, with_overrides
+    from ppc_flight.carhill.config import NAMED_LIST, load_config, with_overrides
     from ppc_flight.carhill.experiment import record_bytes, run_experiment
+    from ppc_flight.errors import PPCInputError
     from ppc_flight.util.io import output_folder
     from ppc_flight.util.memory import check_fits
 
-    cfg = with_overrides(load_config(args.config), steps=args.steps, sampler=args.sampler,
+    try:
+        base = load_config(args.config)
+    except PPCInputError as e:
+        raise PPCInputError(f"--config = {args.config!r} ({NAMED_LIST} or a TOML file): "
+                            f"{e}") from None
+    cfg = with_overrides(base, steps=args.steps, sampler=args.sampler,
                          iterations_first=args.iterations_first,
                          iterations_later=args.iterations_later)
     steps = cfg.experiment.steps

@@ -39,7 +39,13 @@ def experiment_of(args: argparse.Namespace, steps: int | None = None):
     from ppc_flight.harness import registry
     from ppc_flight.harness.experiment import Experiment
 
+    from ppc_flight.errors import PPCInputError
+
     entry = registry.problem(args.problem)
-    config = entry.load_config(args.config)
+    try:
+        config = entry.load_config(args.config)
+    except PPCInputError as e:
+        raise PPCInputError(f"--config = {args.config!r} (problem {entry.name}: "
+                            f"{entry.config_choices()}): {e}") from None
     label = Path(args.config).stem if args.config else (entry.default_config or "default")
     return entry, label, Experiment(entry.name, config, steps=args.steps or steps)
