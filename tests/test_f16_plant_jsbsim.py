@@ -88,6 +88,20 @@ def test_changing_the_terrain_changes_agl_at_once():
     assert p.log().column("terrain_m")[-1] == 230.0
 
 
+def test_the_plant_flies_over_the_source_not_the_planners_surface():
+    """One ground: the plant's terrain (JSBSim's, the AGL, ground contact) is the source DEM; the
+    planner's surface (here 40 m above it in every cell) never reaches the plant."""
+    lifted = Terrain(FLAT.elevation, FLAT.x0_m, FLAT.y0_m, FLAT.dx_m, FLAT.dy_m, FLAT.crs,
+                     offsets=np.full((60, 60), 40.0))
+    assert float(lifted.elevation_m(*MID)) == pytest.approx(240.0)
+    assert float(lifted.source_elevation_m(*MID)) == pytest.approx(200.0)
+    p = plant(terrain=lifted)
+    assert p.agl_m == pytest.approx(50.0, abs=0.1)
+    p.hold(p.trim.u, 0.5)
+    assert np.allclose(p.log().column("terrain_m"), 200.0)
+    assert p._fdm["position/terrain-elevation-asl-ft"] / FT_PER_M == pytest.approx(200.0)
+
+
 def test_rising_terrain_ends_in_ground_contact_with_a_complete_log():
     e = FLAT.x0_m + 500.0 * np.arange(61)
     ramp = 200.0 + np.clip(e - MID[0] - 1000.0, 0.0, None) * 0.3   # 30% slope 1 km east

@@ -49,6 +49,7 @@ def synthetic_flight(reference, flown_s: float, dt_s: float = 0.05) -> Flight:
     steps[:, STEP_COLUMNS.index("t_s")] = np.arange(steps.shape[0]) * 0.32
     return Flight(status="ok", status_detail="", steps=steps, plant_log=log,
                   ref_at_log=np.column_stack([e, n, alt]), source_ground_m=np.zeros(t.size),
+                  surface_ground_m=np.zeros(t.size),
                   origin_east_m=e0, origin_north_m=n0,
                   compute_first_s=0.0, compute_s=0.0, compile_s=0.0, wall_s=0.0,
                   control_interval_s=0.32)

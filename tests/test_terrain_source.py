@@ -96,3 +96,76 @@ def test_array_terrain_is_its_own_source():
     src = SourceDem.from_terrain(t)
     exact = segment_max_and_mean(*t.grid_args(), east[0], north[0], east[1], north[1])[0]
     assert src.chord_max_m(east, north)[0] == pytest.approx(exact, abs=1e-8)
+
+
+def test_the_bounded_surface_bounds_the_source_within_its_stated_bias(spiky):
+    """The default working surface ('bounded': the source at the nodes plus one offset per cell)
+    is never below the source, and its excess at any point is within its cell's bias bound."""
+    case, terrain = spiky
+    assert terrain.bias_bound is not None or terrain.source_dem.working_crs is None
+    e, n = _points(terrain, 200_000, seed=5)
+    excess = terrain.elevation_m(e, n) - _truth(case, "spikes", terrain, e, n)
+    ok = np.isfinite(excess)
+    assert ok.mean() > 0.8 and excess[ok].min() >= -1e-6
+    if terrain.bias_bound is not None:
+        j = np.clip(((e - terrain.x0_m) / terrain.dx_m).astype(int), 0, terrain.shape[1] - 2)
+        i = np.clip(((n - terrain.y0_m) / terrain.dy_m).astype(int), 0, terrain.shape[0] - 2)
+        bound = terrain.bias_bound[i, j]
+        assert (excess[ok] <= bound[ok] + 1e-6).all()
+
+
+@pytest.mark.parametrize("case", GEOGRAPHIC, ids=[c.name for c in GEOGRAPHIC])
+def test_the_bounded_surface_is_far_less_biased_than_the_max_grid(tmp_path, case):
+    """On a reprojected DEM with ridges, the max grid's bias is about slope x cell; the bounded
+    surface's is the source's interpolation error: a small fraction of it."""
+    path = case.write(tmp_path / case.name, surface="ridges")
+    e = n = None
+    medians = {}
+    for scheme in ("bounded", "max"):
+        terrain = terrain_for_route(path, None, *case.route, case.corridor_m, resampling=scheme)
+        if e is None:
+            e, n = _points(terrain, 50_000, seed=6)
+        d = terrain.elevation_m(e, n) - terrain.source_elevation_m(e, n)
+        medians[scheme] = float(np.nanmedian(d))
+        assert np.nanmin(d) >= -1e-6
+    assert medians["bounded"] < 0.25 * medians["max"]
+
+
+def test_a_plane_needs_no_offset_and_no_refinement(tmp_path):
+    """A plane in another CRS: the surface through the source at the nodes is the source up to
+    the map's curvature, so the offsets are tiny and the default cell is kept."""
+    case = GEOGRAPHIC[0]
+    path = case.write(tmp_path / case.name, surface="plane")
+    terrain = terrain_for_route(path, None, *case.route, case.corridor_m)
+    native = terrain_for_route(path, None, *case.route, case.corridor_m, resampling="max").dx_m
+    assert terrain.dx_m == native
+    assert np.nanmax(terrain.offsets) < 0.5
+
+
+def test_refinement_halves_the_cell_while_the_bias_bound_is_too_large(tmp_path, monkeypatch):
+    """Cell-sized spikes: the bias bound at the default cell exceeds the targets, so the cell is
+    halved, and halving stops at the size limit."""
+    from ppc_flight.terrain import route
+
+    case = GEOGRAPHIC[0]
+    path = case.write(tmp_path / case.name, surface="spikes")
+    default = terrain_for_route(path, None, *case.route, case.corridor_m, resampling="max")
+    monkeypatch.setattr(route, "REFINE_MAX_CELLS", 4 * default.elevation.size + 1)
+    refined = terrain_for_route(path, None, *case.route, case.corridor_m)
+    assert refined.dx_m == pytest.approx(0.5 * default.dx_m)
+    monkeypatch.setattr(route, "REFINE_MAX_CELLS", default.elevation.size)
+    assert terrain_for_route(path, None, *case.route, case.corridor_m).dx_m == default.dx_m
+
+
+def test_the_lattice_sampler_is_the_source_within_a_centimetre(spiky):
+    case, terrain = spiky
+    ny, nx = terrain.shape
+    lattice = terrain.source_dem.lattice(terrain.x0_m, terrain.y0_m,
+                                         terrain.x0_m + (nx - 1) * terrain.dx_m,
+                                         terrain.y0_m + (ny - 1) * terrain.dy_m)
+    e, n = _points(terrain, 5_000, seed=7)
+    fast = np.array([lattice.elevation_m(a, b) for a, b in zip(e, n)])
+    exact = terrain.source_elevation_m(e, n)
+    assert np.array_equal(np.isfinite(fast), np.isfinite(exact))
+    ok = np.isfinite(exact)
+    assert np.abs(fast[ok] - exact[ok]).max() < 0.01

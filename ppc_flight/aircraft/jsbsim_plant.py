@@ -3,7 +3,7 @@
 The plant is the "real" aircraft of the terrain-following experiment.  Each step of ``dt_s``::
 
     u_pos  = actuator_step(u_pos, u_cmd, dt)          # ppc_flight.aircraft.actuators (same as planner)
-    JSBSim surfaces <- u_pos (FCS switched off), terrain elevation <- DEM under the aircraft
+    JSBSim surfaces <- u_pos (FCS switched off), terrain elevation <- source DEM under the aircraft
     JSBSim.run();  x = state in the Stevens-Lewis convention;  status check;  log row
 
 **Controls** ``u = [throttle 0-1, elevator deg, aileron deg, rudder deg]`` with the Stevens-Lewis
@@ -22,6 +22,10 @@ wrapped).  ``VT, alpha, beta`` are of the velocity relative to the ground (equal
 values without wind).  ``pow``: for ``f16sl`` the engine state of its power-lag system; for the
 stock ``f16`` the book power level whose Stevens-Lewis thrust equals JSBSim's present thrust at
 the present altitude and Mach (so that the planner's engine starts from the plant's thrust).
+
+**Ground**: the plant flies over the truth, the source DEM (bilinear in its own CRS,
+:class:`~ppc_flight.terrain.source.SourceDem`, sampled through its lattice sampler): JSBSim's
+terrain elevation, the AGL and ground contact all use it, never the planner's working surface.
 
 **Noise** (paper §5.2): position perturbations ``N(0, position_noise_var_ft2)`` per axis
 (pn, pe, h) at control instants, i.e. at the end of every :meth:`F16Plant.hold`; observations are
@@ -76,7 +80,6 @@ from ppc_flight.aircraft import stevens_lewis as sl
 from ppc_flight.aircraft.actuators import CONTROL_NAMES, ActuatorConfig, actuator_step
 from ppc_flight.aircraft.frames import FT_PER_M, LocalFrame
 from ppc_flight.aircraft.f16sl import AIRCRAFT_DIR
-from ppc_flight.terrain.sampling import bilinear_elevation
 from ppc_flight.util.jit import kernel
 
 AIRCRAFT = ("f16", "f16sl")
@@ -303,12 +306,16 @@ class F16Plant:
         return fdm
 
     def _use_terrain(self, terrain) -> None:
-        """Settle the per-step terrain sampler: the numba kernel on the grid when the terrain has
-        ``grid_args()`` (:class:`ppc_flight.terrain.dem.Terrain`), else ``elevation_m``."""
+        """Settle the per-step terrain sampler: the source DEM, the truth, through its fast
+        lattice sampler (:meth:`~ppc_flight.terrain.source.SourceDem.lattice`) when the terrain
+        has one (:class:`ppc_flight.terrain.dem.Terrain`), else ``elevation_m``."""
         self.terrain = terrain
-        if hasattr(terrain, "grid_args"):
-            z, x0, y0, dx, dy = terrain.grid_args()
-            self._elevation = lambda e, n: bilinear_elevation(z, x0, y0, dx, dy, e, n)
+        if getattr(terrain, "source_dem", None) is not None:
+            ny, nx = terrain.shape
+            lattice = terrain.source_dem.lattice(
+                terrain.x0_m, terrain.y0_m, terrain.x0_m + (nx - 1) * terrain.dx_m,
+                terrain.y0_m + (ny - 1) * terrain.dy_m)
+            self._elevation = lattice.elevation_m
         else:
             self._elevation = lambda e, n: float(
                 terrain.elevation_m(np.array([e]), np.array([n]))[0])

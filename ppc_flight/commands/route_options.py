@@ -34,10 +34,13 @@ def add_route_arguments(parser: argparse.ArgumentParser) -> None:
                                            "(negative, default -1.5)")
     parser.add_argument("--resolution-m", type=number("--resolution-m"), default=None,
                         help="working grid cell size (m; default 30 for jacksboro, a third of the "
-                             "native cell for a resampled DEM, native for one in the route's UTM zone)")
-    parser.add_argument("--resampling", choices=("max", "bilinear"), default="max",
-                        help="working grid: 'max' (each node the source's maximum around it, never "
-                             "below the source; default) or 'bilinear' (unbiased, cuts peaks)")
+                             "native cell for a resampled DEM, halved while the planner surface's "
+                             "bias is too large, native for a DEM in the route's UTM zone)")
+    parser.add_argument("--resampling", choices=("bounded", "max", "bilinear"), default="bounded",
+                        help="the planner's terrain surface: 'bounded' (the source at the nodes "
+                             "plus one offset per cell: never below the source, bias bounded; "
+                             "default), 'max' (each node the source's maximum around it: biased "
+                             "by slope x cell) or 'bilinear' (unbiased, cuts peaks)")
 
 
 def route_spec(args: argparse.Namespace):

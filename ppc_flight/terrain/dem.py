@@ -5,9 +5,13 @@ the area of interest) with the convention of :mod:`ppc_flight.terrain.sampling`:
 
     elevation[i, j] is the height (m) at east = x0_m + j * dx_m, north = y0_m + i * dy_m
 
-(cell centres, row 0 is the SOUTH edge, dx_m and dy_m > 0), NaN where the DEM has no data.
-Heights between cell centres are bilinear; the numba kernels in :mod:`~ppc_flight.terrain.sampling`
-take ``(terrain.elevation, terrain.x0_m, terrain.y0_m, terrain.dx_m, terrain.dy_m, east, north)``.
+(cell centres, row 0 is the SOUTH edge, dx_m and dy_m > 0), NaN where the DEM has no data, and
+one offset per cell (``offsets`` ``(ny - 1, nx - 1)``, zero unless the grid was built with
+``resampling="bounded"``).  Heights between cell centres are bilinear plus the cell's offset
+(:func:`~ppc_flight.terrain.sampling.surface_elevation`): the planner's surface, ``surface_args()``;
+the numba kernels in :mod:`~ppc_flight.terrain.sampling` take ``(terrain.elevation, terrain.x0_m,
+terrain.y0_m, terrain.dx_m, terrain.dy_m, east, north)`` (``grid_args()``, the nodes alone).  The
+truth is the source raster (:attr:`Terrain.source_dem`, :meth:`Terrain.source_elevation_m`).
 
 Any raster GDAL reads is accepted; its CRS comes from the file or from an explicit override
 (``crs=``, e.g. ``"EPSG:4326"``).  The needed window is reprojected with ``rasterio.warp.reproject``
@@ -39,15 +43,15 @@ from rasterio.io import MemoryFile
 from rasterio.transform import Affine
 
 from ppc_flight.errors import PPCInputError
-from ppc_flight.terrain.sampling import sample_elevation, sample_gradient
-from ppc_flight.terrain.source import SourceDem, support_max_grid
+from ppc_flight.terrain.sampling import sample_gradient, sample_surface
+from ppc_flight.terrain.source import SourceDem, bounded_grid, support_max_grid
 from ppc_flight.util.io import atomic_file
 
 #: largest reprojected grid (cells) that from_file will allocate (8 bytes each: 400 MB)
 MAX_CELLS = 50_000_000
 
 #: working-grid resampling methods of :meth:`Terrain.from_file`
-RESAMPLING = ("bilinear", "max")
+RESAMPLING = ("bounded", "max", "bilinear")
 
 #: metres per degree of latitude (WGS84 mean), used only to pick a default grid resolution
 _M_PER_DEG = 111_320.0
@@ -72,7 +76,10 @@ def parse_crs(crs: object, what: str = "crs") -> CRS:
 
 @dataclass(frozen=True, eq=False)
 class Terrain:
-    """Elevation grid ``(ny, nx)`` float64 (m, NaN = nodata) in the metric CRS ``crs``.
+    """Elevation grid ``(ny, nx)`` float64 (m, NaN = nodata) in the metric CRS ``crs``, with the
+    per-cell ``offsets`` ``(ny - 1, nx - 1)`` of the planner's surface (None: zero) and, where the
+    grid bounds the source, ``bias_bound`` ``(ny - 1, nx - 1)``: each cell's bound of the surface's
+    excess over the source (m; None where not computed).
 
     ``source_crs`` / ``source_bounds`` (left, bottom, right, top in ``source_crs``) describe the
     file it came from, so that :meth:`covers_lonlat` can tell "outside the DEM" from "nodata".
@@ -88,6 +95,8 @@ class Terrain:
     source_crs: CRS | None = field(default=None, repr=False)
     source_bounds: tuple[float, float, float, float] | None = field(default=None, repr=False)
     source_dem: SourceDem | None = field(default=None, repr=False)
+    offsets: np.ndarray | None = field(default=None, repr=False)
+    bias_bound: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         z = np.ascontiguousarray(self.elevation, dtype=np.float64)
@@ -101,6 +110,14 @@ class Terrain:
             raise PPCInputError(f"terrain CRS must be metric (projected), got {self.crs}")
         z.setflags(write=False)
         object.__setattr__(self, "elevation", z)
+        cells = (z.shape[0] - 1, z.shape[1] - 1)
+        offsets = (np.zeros(cells) if self.offsets is None
+                   else np.ascontiguousarray(self.offsets, dtype=np.float64))
+        if offsets.shape != cells:
+            raise PPCInputError(f"terrain offsets must be one per cell {cells}, got shape "
+                                f"{offsets.shape}")
+        offsets.setflags(write=False)
+        object.__setattr__(self, "offsets", offsets)
         for name in ("x0_m", "y0_m", "dx_m", "dy_m"):
             object.__setattr__(self, name, float(getattr(self, name)))
         if self.source_dem is None:              # built in memory: the working grid is the source
@@ -130,15 +147,22 @@ class Terrain:
                 self.y0_m, self.y0_m + (ny - 1) * self.dy_m)
 
     def grid_args(self) -> tuple:
-        """``(elevation, x0_m, y0_m, dx_m, dy_m)``: the leading arguments of the numba samplers."""
+        """``(elevation, x0_m, y0_m, dx_m, dy_m)``: the leading arguments of the numba samplers of
+        the nodes' bilinear surface."""
         return self.elevation, self.x0_m, self.y0_m, self.dx_m, self.dy_m
+
+    def surface_args(self) -> tuple:
+        """``(elevation, offsets, x0_m, y0_m, dx_m, dy_m)``: the leading arguments of
+        :func:`~ppc_flight.terrain.sampling.surface_elevation`, the planner's surface."""
+        return self.elevation, self.offsets, self.x0_m, self.y0_m, self.dx_m, self.dy_m
 
     # ------------------------------------------------------------------ sampling
     def elevation_m(self, east_m, north_m) -> np.ndarray:
-        """Bilinear elevation (m) at points (broadcast arrays, m); NaN outside the grid or on nodata."""
+        """The working surface (m) at points (broadcast arrays, m): bilinear plus the cell's
+        offset; NaN outside the grid or on nodata."""
         e, n = np.broadcast_arrays(np.asarray(east_m, dtype=np.float64),
                                    np.asarray(north_m, dtype=np.float64))
-        out = sample_elevation(*self.grid_args(), e.ravel(), n.ravel())
+        out = sample_surface(*self.surface_args(), e.ravel(), n.ravel())
         return out.reshape(e.shape)
 
     def source_elevation_m(self, east_m, north_m) -> np.ndarray:
@@ -213,11 +237,13 @@ class Terrain:
         geometric mean of x and y).  Nodata becomes NaN.  Raises PPCInputError for a
         missing/unreadable file, a missing CRS, a grid over :data:`MAX_CELLS` or an empty result.
 
-        ``resampling`` is ``"bilinear"`` (``rasterio.warp.reproject``; it cuts peaks that fall
-        between working cell centres) or ``"max"`` (each node the maximum of the source surface
-        over its 2 x 2 working cells, :func:`~ppc_flight.terrain.source.support_max_grid`: the
-        working surface bounds the source from above).  A DEM already in ``local_crs`` at its own
-        cell size is copied either way.  The source pixels read are kept as
+        ``resampling`` is ``"bounded"`` (the source at the nodes and one offset per cell,
+        :func:`~ppc_flight.terrain.source.bounded_grid`: the surface bounds the source from above
+        with a bias bounded by the source's interpolation error), ``"max"`` (each node the maximum
+        of the source surface over its 2 x 2 working cells,
+        :func:`~ppc_flight.terrain.source.support_max_grid`: bounds it too, biased by slope x cell)
+        or ``"bilinear"`` (``rasterio.warp.reproject``; it cuts peaks that fall between working
+        cell centres).  A DEM already in ``local_crs`` at its own cell size is copied either way.  The source pixels read are kept as
         :attr:`source_dem` (:class:`~ppc_flight.terrain.source.SourceDem`), the truth.
         """
         if resampling not in RESAMPLING:
@@ -264,7 +290,12 @@ class Terrain:
         source = SourceDem.from_raster(z_src if z_src.size else np.full((2, 2), np.nan),
                                        src_transform, src_crs, dst_crs, str(path), native_m)
         dst = np.full((ny, nx), np.nan)
-        if z_src.size and resampling == "max" and not aligned:
+        offsets = bias = None
+        if z_src.size and resampling == "bounded" and not aligned:
+            nodes, offsets, bias = bounded_grid(source, west + 0.5 * res, north - (ny - 0.5) * res,
+                                                res, res, (ny, nx))
+            dst = nodes[::-1]
+        elif z_src.size and resampling == "max" and not aligned:
             dst = support_max_grid(source, west + 0.5 * res, north - (ny - 0.5) * res, res, res,
                                    (ny, nx))[::-1]
         elif z_src.size:
@@ -277,7 +308,7 @@ class Terrain:
                                 f"(local bounds {tuple(round(b) for b in bounds_local)} in {dst_crs})")
         return cls(dst[::-1], west + 0.5 * res, north - (ny - 0.5) * res, res, res, dst_crs,
                    source=str(path), source_crs=src_crs, source_bounds=src_bounds,
-                   source_dem=source)
+                   source_dem=source, offsets=offsets, bias_bound=bias)
 
     # ------------------------------------------------------------------ output
     def to_geotiff(self, path: str | Path) -> Path:

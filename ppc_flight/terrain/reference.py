@@ -223,7 +223,7 @@ class ReferenceInfo:
     straight_cost_m: float        # the same for the straight line
     straight: Reference           # straight-line reference with the same vertical limits
     min_agl_m: float              # minimum of alt - SOURCE terrain over the whole track (a bound)
-    min_agl_working_m: float      # exact minimum of alt - working grid over the whole track
+    min_agl_working_m: float      # exact minimum of alt - the planner's surface over the track
     max_lateral_dev_m: float      # largest distance of a track node from the line A-B
     compute_s: float              # seconds spent in make_reference
 
@@ -269,11 +269,12 @@ def make_reference(terrain, start_latlon, end_latlon, config: ReferenceConfig = 
 def _profile(terrain, vertices_m: np.ndarray, config: ReferenceConfig
              ) -> tuple[Reference, float, float]:
     """Filleted track through ``vertices_m`` with its least vertical profile against the source
-    raster; and its minimum AGL against the source (a lower bound) and the working grid (exact)."""
+    raster; and its minimum AGL against the source (a lower bound) and the planner's working
+    surface (exact)."""
     east, north, heading = fillet_track(vertices_m, config.turn_radius_m, config.node_step_m)
     keep = np.concatenate([[True], np.hypot(np.diff(east), np.diff(north)) > 1e-6])
     east, north, heading = east[keep], north[keep], heading[keep]
-    grid = terrain.grid_args()
+    surface = terrain.surface_args()
     # distance along the smooth track: a chord spanning heading change dpsi on an arc of radius R
     # is 2 R sin(dpsi / 2) long and the arc R dpsi, so ds = chord / sinc(dpsi / 2)
     ds = np.hypot(np.diff(east), np.diff(north)) / np.sinc(np.diff(heading) / (2.0 * np.pi))
@@ -297,4 +298,4 @@ def _profile(terrain, vertices_m: np.ndarray, config: ReferenceConfig
                     load_factor_g=load_factor_g(alt, s, config.speed_mps),
                     crs=terrain.crs.to_wkt(), speed_mps=config.speed_mps)
     return (ref, float(source.chord_min_clearance_m(east, north, alt).min()),
-            float(np.nanmin(chord_min_clearance(*grid, east, north, alt))))
+            float(np.nanmin(chord_min_clearance(*surface, east, north, alt))))

@@ -6,32 +6,33 @@ needs, and the terrain-following reference along it (:func:`route_reference`).
 raster file GDAL reads.  :func:`terrain_for_route` loads the DEM reprojected to the local UTM zone
 of the route's centre, covering just the corridor's bounding box.
 
-**The working grid** (what the planner samples, ``Terrain.grid_args()``) cannot cut peaks: a DEM
-that must be resampled (another CRS or cell size) goes to a grid :data:`REFINEMENT` times finer
-than its native cell (30 m for Jacksboro's 3", 83 m cells) with ``resampling="max"``: each node
-holds the exact maximum of the source surface over its 2 x 2 working cells, so the working
-surface is >= the source everywhere (:func:`~ppc_flight.terrain.source.support_max_grid`).  A DEM
-already in the route's UTM zone is copied cell for cell (nothing to cut).  The reference itself
-is computed against the source raster, not this grid.  Measured (2 shared cores, numba warm), over
-the corridor bounding box of the default routes (random points; over-estimate = working - source):
+**The working grid** (the planner's surface, ``Terrain.surface_args()``) cannot cut peaks and
+its bias is bounded: with ``resampling="bounded"`` (the default) its nodes are the source itself
+at the working nodes and every cell carries one offset that lifts the bilinear surface through
+them just above the source in that cell
+(:func:`~ppc_flight.terrain.source.bounded_grid`), so the bias is the source's interpolation
+error, not slope x cell.  The working cell starts at :data:`REFINEMENT` times finer than the
+DEM's native cell (30 m for Jacksboro's 3", 83 m cells) and is halved while the bound of the
+bias over the corridor's cells exceeds :data:`BIAS_P99_M` at the 99th percentile or
+:data:`BIAS_MAX_M` at the maximum, as long as the grid stays within :data:`REFINE_MAX_CELLS`
+(:func:`terrain_for_route`).  ``"max"`` (each node the maximum over its 2 x 2 cells) bounds the
+source too, at a bias of about slope x cell; ``"bilinear"`` cuts peaks.  A DEM already in the
+route's UTM zone is copied cell for cell (nothing to cut, no bias).  The reference is computed
+against the source raster; the plant flies over the source (:mod:`ppc_flight.aircraft.jsbsim_plant`).
+Over the corridors of the default routes, the surface minus the source at 200 000 random points
+(``experiments/terrain_bias.py``; source bilinear in its own CRS):
 
-==========================  =========  =======  ==========  ===================================
-DEM, working grid           cells      memory   build time  cut / over-estimate (m)
-==========================  =========  =======  ==========  ===================================
-Jacksboro, 90 m bilinear    318x212    0.5 MB   0.03 s      cut 15.0
-Jacksboro, 28 m bilinear    1019x673   5.5 MB   0.07 s      cut 4.7
-Jacksboro, 90 m max         318x212    0.5 MB   0.09 s      cut 0 / mean 31.6, p99 62.5, max 80
-Jacksboro, 30 m max (dflt)  940x622    4.7 MB   0.8 s       cut 0 / mean 10.9, p99 22.0, max 31
-Jacksboro, 15 m max         1874x1237  18.5 MB  3.1 s       cut 0 / mean 5.5, p99 11.2, max 16
-Zion 3", 83 m bilinear      370x63     0.2 MB   0.01 s      cut 65.0
-Zion 3", 28 m bilinear      1093x175   1.5 MB   0.02 s      cut 28.3
-Zion 3", 28 m max (dflt)    1093x175   1.5 MB   0.25 s      cut 0 / mean 11.9, p99 58, max 120
-Fort Worth 3", 28 m max     891x165    1.2 MB   0.3 s       cut 0 / mean 0.8, p99 2.9, max 6.8
-==========================  =========  =======  ==========  ===================================
-
-Bilinear resampling keeps cutting (GDAL's warper also places points only to 1/8 pixel); the max
-grid's price is a bias of about slope x cell, which a finer grid shrinks at quadratic memory.
-``RouteSpec(resampling="bilinear")`` (``--resampling bilinear``) gives the old unbiased grid.
+===============================  =========  ============  ==========  =====================
+route, scheme                    cell m     cells         build s     p99 / max bias (m)
+===============================  =========  ============  ==========  =====================
+Jacksboro 3", bounded            30         584 680       6.7         3.0 / 5.8
+Jacksboro 3", max                30         584 680       10.3        22.7 / 32.1
+Zion 3", bounded, refined        14         3 935 890     17.5        3.4 / 16.9
+Zion 3", max                     28         1 021 492     3.0         55.3 / 154
+Zion 15" (averaged), refined     34.5       655 076       3.4         3.3 / 12.4
+Zion 15", max                    138        42 984        0.1         102 / 170
+Big Tujunga 30 m UTM (copied)    30         152 359       0.04        0 / 0
+===============================  =========  ============  ==========  =====================
 
 Example
 -------
@@ -77,6 +78,13 @@ JACKSBORO_RESOLUTION_M = 30.0
 #: allowed cell size after reprojection (m)
 RESOLUTION_RANGE_M = (1.0, 5000.0)
 
+#: the bounds of the planner's surface over the source over the corridor's cells (m): the working
+#: cell is halved while the 99th percentile or the maximum of the bias bound exceeds them
+BIAS_P99_M, BIAS_MAX_M = 10.0, 25.0
+
+#: the most cells a refinement may build (nodes, offsets and bounds: 24 bytes a cell)
+REFINE_MAX_CELLS = 6_000_000
+
 
 @dataclass(frozen=True)
 class RouteSpec:
@@ -97,8 +105,9 @@ class RouteSpec:
     max_pull_g: float = 3.0
     max_push_g: float = -1.5
     resolution_m: float | None = None
-    resampling: str = param("max", choices=RESAMPLING,
-                            doc="working grid: 'max' (>= the source everywhere) or 'bilinear'")
+    resampling: str = param("bounded", choices=RESAMPLING,
+                            doc="working grid: 'bounded' (>= the source, bias bounded; default), "
+                                "'max' (>= the source, biased by slope x cell) or 'bilinear'")
     seed: int = param(0, lo=0, doc="seed of the synthetic DEM")
 
     def __post_init__(self) -> None:
@@ -197,15 +206,16 @@ def _inside(src_crs: CRS, bounds, lat: float, lon: float) -> bool:
 
 
 def terrain_for_route(dem: str | Path, crs: object, start_latlon, end_latlon, corridor_m: float,
-                      resolution_m: float | None = None, resampling: str = "max") -> Terrain:
+                      resolution_m: float | None = None, resampling: str = "bounded") -> Terrain:
     """Load ``dem`` reprojected to the UTM zone of the route's centre, covering the corridor.
 
     Raises PPCInputError when the start or end lies outside the DEM (checked before any reading).
 
     ``resolution_m`` defaults to :data:`JACKSBORO_RESOLUTION_M` for ``jacksboro``, to the native
     cell size for a DEM already in the route's UTM zone (copied, not resampled) and to the native
-    cell / :data:`REFINEMENT` otherwise; ``resampling`` is that of :meth:`Terrain.from_file`
-    (module docstring: the working grid).
+    cell / :data:`REFINEMENT` otherwise, refined (``"bounded"``) until the bias bound over the
+    corridor meets :data:`BIAS_P99_M` and :data:`BIAS_MAX_M` (module docstring); an explicit
+    ``resolution_m`` is kept as it is.  ``resampling`` is that of :meth:`Terrain.from_file`.
     """
     (lat_a, lon_a), (lat_b, lon_b) = start_latlon, end_latlon
     for name, lat, lon in (("start", lat_a, lon_a), ("end", lat_b, lon_b)):
@@ -221,16 +231,49 @@ def terrain_for_route(dem: str | Path, crs: object, start_latlon, end_latlon, co
             raise PPCInputError(f"{name} (lat {lat}, lon {lon}) is outside the DEM {path} "
                                 f"(bounds {tuple(round(b, 5) for b in src_bounds)} in {src_crs})")
     local = utm_crs(0.5 * (lon_a + lon_b), 0.5 * (lat_a + lat_b))
+    refine = resolution_m is None and resampling == "bounded"
     if resolution_m is None:
         resolution_m = native_m if parse_crs(src_crs) == local else native_m / REFINEMENT
     e, n = transform_coords(CRS.from_epsg(4326), local, [lon_a, lon_b], [lat_a, lat_b])
-    u = np.array([e[1] - e[0], n[1] - n[0]])
+    a, b = np.array([e[0], n[0]]), np.array([e[1], n[1]])
+    while True:
+        terrain = _corridor_terrain(path, crs, local, a, b, corridor_m, resolution_m, resampling)
+        if not refine or terrain.bias_bound is None:
+            return terrain
+        bias = corridor_bias(terrain, a, b, corridor_m)
+        small = bias.size == 0 or (float(np.quantile(bias, 0.99)) <= BIAS_P99_M
+                                   and float(bias.max()) <= BIAS_MAX_M)
+        if small or 4 * terrain.elevation.size > REFINE_MAX_CELLS:
+            return terrain
+        resolution_m = 0.5 * resolution_m
+
+
+def _corridor_terrain(path: Path, crs, local: CRS, a: np.ndarray, b: np.ndarray,
+                      corridor_m: float, resolution_m: float, resampling: str) -> Terrain:
+    """The working grid of cell ``resolution_m`` over the bounding box of the corridor of half
+    width ``corridor_m`` around the segment ``a`` - ``b`` (m, in ``local``)."""
+    u = b - a
     length = float(np.hypot(*u))
     v = np.array([-u[1], u[0]]) / length if length > 0.0 else np.zeros(2)
-    corners = np.array([[e[i] + s * corridor_m * v[0], n[i] + s * corridor_m * v[1]]
-                        for i in (0, 1) for s in (-1.0, 1.0)])
-    margin = _MARGIN_CELLS * (resolution_m or native_m)
+    corners = np.array([[p[0] + s * corridor_m * v[0], p[1] + s * corridor_m * v[1]]
+                        for p in (a, b) for s in (-1.0, 1.0)])
+    margin = _MARGIN_CELLS * resolution_m
     bounds = (corners[:, 0].min() - margin, corners[:, 1].min() - margin,
               corners[:, 0].max() + margin, corners[:, 1].max() + margin)
     return Terrain.from_file(path, crs, local_crs=local, bounds_local=bounds,
                              resolution_m=resolution_m, resampling=resampling)
+
+
+def corridor_bias(terrain: Terrain, a: np.ndarray, b: np.ndarray, corridor_m: float) -> np.ndarray:
+    """The bias bounds (m) of the working cells whose centres lie within ``corridor_m`` of the
+    segment ``a`` - ``b`` (m, in the terrain's CRS), finite ones only."""
+    ny, nx = terrain.shape
+    ee, nn = np.meshgrid(terrain.x0_m + terrain.dx_m * (np.arange(nx - 1) + 0.5),
+                         terrain.y0_m + terrain.dy_m * (np.arange(ny - 1) + 0.5))
+    length = float(np.hypot(*(b - a)))
+    u = (b - a) / length if length > 0.0 else np.array([1.0, 0.0])
+    along = (ee - a[0]) * u[0] + (nn - a[1]) * u[1]
+    across = -(ee - a[0]) * u[1] + (nn - a[1]) * u[0]
+    inside = (along >= -corridor_m) & (along <= length + corridor_m) & (np.abs(across) <= corridor_m)
+    bias = terrain.bias_bound[inside]
+    return bias[np.isfinite(bias)]

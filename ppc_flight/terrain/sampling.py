@@ -18,6 +18,11 @@ Along a straight segment the bilinear surface is a quadratic in the segment para
 cell; :func:`segment_max_and_mean` uses that to return the exact maximum and the exact mean of the
 surface over a segment (split at grid lines, vertex of each quadratic, Simpson's rule per piece).
 
+A grid may also carry one **offset per cell**, ``offset[i, j]`` ``(ny - 1, nx - 1)`` for the cell
+between nodes ``(i, j)`` and ``(i + 1, j + 1)``: :func:`surface_elevation` is the bilinear surface
+plus the offset of the cell the point lies in (the planner's conservative surface,
+:func:`~ppc_flight.terrain.source.bounded_grid`).
+
 Example
 -------
 >>> import numpy as np
@@ -49,6 +54,20 @@ def _cell(z, x0, y0, dx, dy, east, north):
 
 
 @kernel
+def _in_cell(z, i, j, tx, ty):
+    """The bilinear patch of cell ``(i, j)`` at fractions ``(tx, ty)``; a zero-weight nodata corner
+    does not poison it."""
+    out = 0.0
+    for di in range(2):
+        wy = ty if di else 1.0 - ty
+        for dj in range(2):
+            w = wy * (tx if dj else 1.0 - tx)
+            if w > 0.0:
+                out += w * z[i + di, j + dj]
+    return out
+
+
+@kernel
 def bilinear_elevation(z, x0, y0, dx, dy, east, north):
     """Bilinear elevation (m) at one point ``(east, north)`` (m); NaN outside or on nodata.
 
@@ -57,14 +76,7 @@ def bilinear_elevation(z, x0, y0, dx, dy, east, north):
     i, j, tx, ty = _cell(z, x0, y0, dx, dy, east, north)
     if i < 0:
         return np.nan
-    out = 0.0
-    for di in range(2):
-        wy = ty if di else 1.0 - ty
-        for dj in range(2):
-            w = wy * (tx if dj else 1.0 - tx)
-            if w > 0.0:                       # a zero-weight nodata corner does not poison
-                out += w * z[i + di, j + dj]
-    return out
+    return _in_cell(z, i, j, tx, ty)
 
 
 @kernel
@@ -76,6 +88,25 @@ def bilinear_gradient(z, x0, y0, dx, dy, east, north):
     gx = ((1.0 - ty) * (z[i, j + 1] - z[i, j]) + ty * (z[i + 1, j + 1] - z[i + 1, j])) / dx
     gy = ((1.0 - tx) * (z[i + 1, j] - z[i, j]) + tx * (z[i + 1, j + 1] - z[i, j + 1])) / dy
     return gx, gy
+
+
+@kernel
+def surface_elevation(z, offset, x0, y0, dx, dy, east, north):
+    """The bilinear surface plus the offset of the cell ``(east, north)`` lies in (module
+    docstring), m; NaN outside the grid, on nodata or where the offset is NaN."""
+    i, j, tx, ty = _cell(z, x0, y0, dx, dy, east, north)
+    if i < 0:
+        return np.nan
+    return _in_cell(z, i, j, tx, ty) + offset[i, j]
+
+
+@kernel
+def sample_surface(z, offset, x0, y0, dx, dy, east, north):
+    """:func:`surface_elevation` at many points: 1-D ``(n,)`` inputs; returns ``(n,)``."""
+    out = np.empty(east.shape[0])
+    for k in range(east.shape[0]):
+        out[k] = surface_elevation(z, offset, x0, y0, dx, dy, east[k], north[k])
+    return out
 
 
 @kernel
@@ -131,6 +162,20 @@ def segment_excess(z, x0, y0, dx, dy, e0, n0, e1, n1, h0, h1):
     quadratic's vertex, and Simpson's rule integrates it exactly.  NaN if any part of the segment
     is outside the grid or touches nodata.
     """
+    return _piecewise_excess(z, z, False, x0, y0, dx, dy, e0, n0, e1, n1, h0, h1)
+
+
+@kernel
+def surface_segment_excess(z, offset, x0, y0, dx, dy, e0, n0, e1, n1, h0, h1):
+    """:func:`segment_excess` of the surface with the cells' ``offset`` (module docstring): each
+    piece lies in one cell, whose offset it adds."""
+    return _piecewise_excess(z, offset, True, x0, y0, dx, dy, e0, n0, e1, n1, h0, h1)
+
+
+@kernel
+def _piecewise_excess(z, offset, with_offset, x0, y0, dx, dy, e0, n0, e1, n1, h0, h1):
+    """The loop of :func:`segment_excess` over the pieces between grid lines; ``with_offset``:
+    each piece's values raised by its cell's ``offset``."""
     nmax = int(abs(e1 - e0) / dx + abs(n1 - n0) / dy) + 4
     ts = np.empty(nmax + 2)
     ts[0] = 0.0
@@ -152,6 +197,12 @@ def segment_excess(z, x0, y0, dx, dy, e0, n0, e1, n1, h0, h1):
         za = bilinear_elevation(z, x0, y0, dx, dy, e0 + ta * de, n0 + ta * dn) - (h0 + ta * dh)
         zb = bilinear_elevation(z, x0, y0, dx, dy, e0 + tb * de, n0 + tb * dn) - (h0 + tb * dh)
         zm = bilinear_elevation(z, x0, y0, dx, dy, e0 + tm * de, n0 + tm * dn) - (h0 + tm * dh)
+        if with_offset:
+            i, j, _, _ = _cell(z, x0, y0, dx, dy, e0 + tm * de, n0 + tm * dn)
+            lift = offset[i, j] if i >= 0 else np.nan
+            za += lift
+            zb += lift
+            zm += lift
         if math.isnan(za) or math.isnan(zb) or math.isnan(zm):
             return np.nan, np.nan
         total += h * (za + 4.0 * zm + zb) / 6.0

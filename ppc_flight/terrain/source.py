@@ -29,7 +29,27 @@ a micrometre.  In the identity case the margin is zero and the maximum is exact.
 :func:`support_max_grid` builds a conservative working grid: each node the exact maximum of the
 source surface over the node's bilinear support (the 2 x 2 working cells around it), so that the
 working bilinear surface is >= the source everywhere.  It over-estimates the terrain by up to
-slope x working cell, so it is an option, not the default (see :mod:`~ppc_flight.terrain.route`).
+slope x working cell (a cliff of slope 2 under a 28 m grid: over 100 m).
+
+:func:`bounded_grid` builds the planner's conservative surface with a bounded bias instead: the
+nodes are the source itself at the working nodes, ``W`` the bilinear surface through them, and
+every working cell gets one offset, ``offset = max_cell (S - W) + margin``, so that ``W + offset
+>= S`` in the cell (:func:`~ppc_flight.terrain.sampling.surface_elevation`).  ``S - W`` is the
+interpolation error of the source, not its slope: it vanishes on a plane and is small on smooth
+slopes, whatever their steepness.  The maximum is taken over a ``k x k`` lattice of sub-squares of
+the cell (``k = SUBCELLS``) with the margin of what a sub-square can hide: ``W`` is bilinear in the
+sub-square, so ``S - W`` exceeds the bilinear interpolant of its corner values by at most what
+``S`` does, ``<= L h / sqrt(2)`` for ``S`` of slope at most ``L`` (m/m, over the source pixels the
+cell touches) and the sub-square's diagonal ``h``; plus the map's bulge ``2 delta G`` (above).  The
+bias of the surface over the source in a cell is at most ``max - min`` of the sampled ``S - W``
+plus twice the margin, returned beside the offsets.
+
+:meth:`SourceDem.lattice` makes a fast sampler of the same surface for per-step use (the plant's
+ground, 120 times a simulated second): the working-to-pixel map is sampled exactly on a lattice of
+:data:`LATTICE_M` spacing and interpolated bilinearly between its nodes (the map's curvature over
+a kilometre moves a point by about a centimetre; tested against the exact map), then the source is
+sampled in pixel space (:func:`lattice_elevation`), about a microsecond a point instead of the
+exact map's few hundred.
 
 Example
 -------
@@ -45,14 +65,49 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 import rasterio.warp
 from rasterio.crs import CRS
 from rasterio.transform import Affine
 
-from ppc_flight.terrain.sampling import sample_elevation, segment_excess, segment_max_and_mean
+from ppc_flight.terrain.sampling import (bilinear_elevation, sample_elevation, segment_excess,
+                                         segment_max_and_mean)
 from ppc_flight.util.jit import kernel
+
+
+#: spacing (m) of the exactly mapped lattice of :meth:`SourceDem.lattice`
+LATTICE_M = 500.0
+
+
+class SourceLattice(NamedTuple):
+    """:meth:`SourceDem.lattice`: the source values ``z``, the exact pixel coordinates ``col``,
+    ``row`` ``(ny, nx)`` of the lattice nodes at ``(x0_m + j step_m, y0_m + i step_m)``."""
+
+    z: np.ndarray
+    col: np.ndarray
+    row: np.ndarray
+    x0_m: float
+    y0_m: float
+    step_m: float
+
+    def elevation_m(self, east_m: float, north_m: float) -> float:
+        """The source surface at one working-CRS point (m); NaN off the lattice or the raster."""
+        return lattice_elevation(self.z, self.col, self.row, self.x0_m, self.y0_m, self.step_m,
+                                 east_m, north_m)
+
+
+@kernel
+def lattice_elevation(z, col, row, x0, y0, step, east, north):
+    """The source surface (m) at ``(east, north)`` through the lattice of :class:`SourceLattice`:
+    the pixel coordinates interpolated bilinearly between lattice nodes, the source bilinear in
+    pixel space; NaN off the lattice, off the raster or on nodata."""
+    c = bilinear_elevation(col, x0, y0, step, step, east, north)
+    r = bilinear_elevation(row, x0, y0, step, step, east, north)
+    if math.isnan(c) or math.isnan(r):
+        return np.nan
+    return bilinear_elevation(z, 0.0, 0.0, 1.0, 1.0, c, r)
 
 
 @dataclass(frozen=True, eq=False)
@@ -116,6 +171,19 @@ class SourceDem:
         its cell-centre hull) or on nodata."""
         col, row = self.pixel(east_m, north_m)
         return sample_elevation(self.z, 0.0, 0.0, 1.0, 1.0, col, row)
+
+    def lattice(self, east_lo_m: float, north_lo_m: float, east_hi_m: float, north_hi_m: float,
+                spacing_m: float | None = None) -> "SourceLattice":
+        """The fast sampler of this surface over the working-CRS box (m): the map to pixel
+        coordinates sampled exactly every ``spacing_m`` (default :data:`LATTICE_M`; module
+        docstring)."""
+        step = float(spacing_m or LATTICE_M)
+        nx = max(2, int(math.ceil((east_hi_m - east_lo_m) / step)) + 1)
+        ny = max(2, int(math.ceil((north_hi_m - north_lo_m) / step)) + 1)
+        ee, nn = np.meshgrid(east_lo_m + step * np.arange(nx), north_lo_m + step * np.arange(ny))
+        col, row = self.pixel(ee, nn)
+        return SourceLattice(self.z, col.reshape(ee.shape), row.reshape(ee.shape),
+                             float(east_lo_m), float(north_lo_m), step)
 
     def chord_max_m(self, east_m: np.ndarray, north_m: np.ndarray) -> np.ndarray:
         """Upper bound ``(n-1,)`` (m) of the source terrain on each chord of the track
@@ -269,3 +337,112 @@ def support_max_grid(source: SourceDem, x0_m: float, y0_m: float, dx_m: float, d
     col, row = source.pixel(ee, nn)
     lip = source.lipschitz_m if source.working_crs is not None else 0.0
     return _support_max(source.z, col.reshape(ee.shape), row.reshape(ee.shape), lip)
+
+
+#: sub-squares per side of a working cell in :func:`bounded_grid`
+SUBCELLS = 8
+
+
+@kernel
+def _pixel_slopes(z):
+    """``(gc, gr)`` ``(rows - 1, cols - 1)``: per source pixel (the patch between source nodes
+    ``(r, c)`` and ``(r + 1, c + 1)``) the largest ``|dS/dcol|`` and ``|dS/drow|`` of its bilinear
+    patch (m per pixel), NaN where a corner is nodata."""
+    rows, cols = z.shape
+    gc = np.empty((rows - 1, cols - 1))
+    gr = np.empty((rows - 1, cols - 1))
+    for r in range(rows - 1):
+        for c in range(cols - 1):
+            gc[r, c] = max(abs(z[r, c + 1] - z[r, c]), abs(z[r + 1, c + 1] - z[r + 1, c]))
+            gr[r, c] = max(abs(z[r + 1, c] - z[r, c]), abs(z[r + 1, c + 1] - z[r, c + 1]))
+    return gc, gr
+
+
+@kernel
+def _cell_offsets(z, col, row, mid_col, mid_row, nodes, dx, dy, k, gc, gr):
+    """Offsets and bias bounds ``(ny - 1, nx - 1)`` of the working cells (module docstring):
+    node pixel coordinates ``col, row`` ``(ny, nx)``, the cells' exact centre pixel coordinates
+    ``mid_col, mid_row`` ``(ny - 1, nx - 1)``, the node values ``nodes`` ``(ny, nx)`` (the source
+    at the nodes), the cell size ``dx, dy`` (m), ``k`` sub-squares per side, the pixel slopes
+    ``gc, gr`` of :func:`_pixel_slopes`."""
+    ny, nx = nodes.shape
+    rows, cols = z.shape
+    offset = np.empty((ny - 1, nx - 1))
+    bias = np.empty((ny - 1, nx - 1))
+    half_diag = 0.5 * math.sqrt(dx * dx + dy * dy) / k
+    for i in range(ny - 1):
+        for j in range(nx - 1):
+            c00, r00 = col[i, j], row[i, j]
+            c01, r01 = col[i, j + 1], row[i, j + 1]
+            c10, r10 = col[i + 1, j], row[i + 1, j]
+            c11, r11 = col[i + 1, j + 1], row[i + 1, j + 1]
+            w00, w01, w10, w11 = nodes[i, j], nodes[i, j + 1], nodes[i + 1, j], nodes[i + 1, j + 1]
+            hi, lo, bad = -np.inf, np.inf, False
+            for a in range(k + 1):
+                tx = a / k
+                for b in range(k + 1):
+                    ty = b / k
+                    p = (1.0 - tx) * (1.0 - ty)
+                    q = tx * (1.0 - ty)
+                    s = (1.0 - tx) * ty
+                    t = tx * ty
+                    c = p * c00 + q * c01 + s * c10 + t * c11
+                    r = p * r00 + q * r01 + s * r10 + t * r11
+                    d = bilinear_elevation(z, 0.0, 0.0, 1.0, 1.0, c, r) - (
+                        p * w00 + q * w01 + s * w10 + t * w11)
+                    if math.isnan(d):
+                        bad = True
+                    else:
+                        hi = max(hi, d)
+                        lo = min(lo, d)
+            if bad:
+                offset[i, j] = np.nan
+                bias[i, j] = np.nan
+                continue
+            # the source's slope (m/m) over the pixels the cell touches: pixel gradients mapped
+            # through the cell's metres-per-pixel (its corner differences)
+            cmin = max(int(math.floor(min(c00, c01, c10, c11))), 0)
+            cmax = min(int(math.ceil(max(c00, c01, c10, c11))), cols - 1)
+            rmin = max(int(math.floor(min(r00, r01, r10, r11))), 0)
+            rmax = min(int(math.ceil(max(r00, r01, r10, r11))), rows - 1)
+            g_c, g_r = 0.0, 0.0
+            for rr in range(rmin, max(rmax, rmin + 1)):
+                for cc in range(cmin, max(cmax, cmin + 1)):
+                    if rr < rows - 1 and cc < cols - 1:
+                        g_c = max(g_c, gc[rr, cc])
+                        g_r = max(g_r, gr[rr, cc])
+            de_c, de_r = abs(c01 - c00), abs(r01 - r00)          # pixels per cell east
+            dn_c, dn_r = abs(c10 - c00), abs(r10 - r00)          # pixels per cell north
+            slope_e = (g_c * de_c + g_r * de_r) / dx
+            slope_n = (g_c * dn_c + g_r * dn_r) / dy
+            slope = math.sqrt(slope_e * slope_e + slope_n * slope_n)
+            # the map's bulge at the cell centre, in pixels
+            delta = math.hypot(mid_col[i, j] - 0.25 * (c00 + c01 + c10 + c11),
+                               mid_row[i, j] - 0.25 * (r00 + r01 + r10 + r11))
+            margin = slope * half_diag + 2.0 * delta * max(g_c, g_r)
+            offset[i, j] = hi + margin
+            bias[i, j] = hi - lo + 2.0 * margin     # the minimum of S - W may hide a margin too
+    return offset, bias
+
+
+def bounded_grid(source: SourceDem, x0_m: float, y0_m: float, dx_m: float, dy_m: float,
+                 shape: tuple[int, int], subcells: int = SUBCELLS
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The planner's conservative surface (module docstring) on the working grid ``shape = (ny,
+    nx)`` (row 0 south; node ``(i, j)`` at ``(x0 + j dx, y0 + i dy)``): ``(nodes (ny, nx), offsets
+    (ny - 1, nx - 1), bias (ny - 1, nx - 1))`` -- the source at the nodes, each cell's offset and
+    the bound of the surface's bias over the source in each cell (m; NaN where a cell leaves the
+    raster or touches nodata)."""
+    ny, nx = shape
+    ee, nn = np.meshgrid(x0_m + dx_m * np.arange(nx), y0_m + dy_m * np.arange(ny))
+    col, row = source.pixel(ee, nn)
+    col, row = col.reshape(ee.shape), row.reshape(ee.shape)
+    nodes = sample_elevation(source.z, 0.0, 0.0, 1.0, 1.0, col.ravel(), row.ravel()).reshape(
+        ee.shape)
+    me, mn = ee[:-1, :-1] + 0.5 * dx_m, nn[:-1, :-1] + 0.5 * dy_m
+    mid_col, mid_row = source.pixel(me, mn)
+    gc, gr = _pixel_slopes(source.z)
+    offsets, bias = _cell_offsets(source.z, col, row, mid_col.reshape(me.shape),
+                                  mid_row.reshape(me.shape), nodes, float(dx_m), float(dy_m),
+                                  int(subcells), gc, gr)
+    return nodes, offsets, bias

@@ -70,7 +70,7 @@ from scipy.optimize import linprog
 
 from ppc_flight.errors import PPCInputError
 
-from ppc_flight.terrain.sampling import segment_excess, segment_max_and_mean
+from ppc_flight.terrain.sampling import segment_max_and_mean, surface_segment_excess
 from ppc_flight.util.jit import kernel
 
 
@@ -85,12 +85,13 @@ def chord_max_terrain(z, x0, y0, dx, dy, east, north):
 
 
 @kernel
-def chord_min_clearance(z, x0, y0, dx, dy, east, north, alt):
-    """Exact minimum of ``alt - terrain`` over each chord, alt linear along it: ``(n-1,)`` (m)."""
+def chord_min_clearance(z, offset, x0, y0, dx, dy, east, north, alt):
+    """Exact minimum of ``alt - surface`` over each chord, alt linear along it: ``(n-1,)`` (m);
+    the surface of a grid with per-cell offsets (``Terrain.surface_args()``)."""
     out = np.empty(east.shape[0] - 1)
     for i in range(east.shape[0] - 1):
-        out[i] = -segment_excess(z, x0, y0, dx, dy, east[i], north[i], east[i + 1], north[i + 1],
-                                 alt[i], alt[i + 1])[0]
+        out[i] = -surface_segment_excess(z, offset, x0, y0, dx, dy, east[i], north[i],
+                                         east[i + 1], north[i + 1], alt[i], alt[i + 1])[0]
     return out
 
 

@@ -122,7 +122,8 @@ class Flight:
     (n_steps, len(STEP_COLUMNS)), ``plant_log`` (n, len(LOG_COLUMNS)), ``ref_at_log`` (n, 3)
     reference east/north/alt at the plant log's times, ``source_ground_m`` (n,) the source DEM's
     elevation under the aircraft at the plant log's times (the truth for AGL: bilinear in the
-    source raster's own CRS), the frame origin, the planner's compute times (first horizon, all
+    source raster's own CRS, the ground the plant flies over), ``surface_ground_m`` (n,) the
+    planner's terrain surface there (``Terrain.elevation_m``), the frame origin, the planner's compute times (first horizon, all
     horizons, and ``compile_s`` for compiling its kernels before the flight) and the whole wall
     time (s)."""
 
@@ -132,6 +133,7 @@ class Flight:
     plant_log: np.ndarray
     ref_at_log: np.ndarray
     source_ground_m: np.ndarray
+    surface_ground_m: np.ndarray
     origin_east_m: float
     origin_north_m: float
     compute_first_s: float
@@ -170,7 +172,8 @@ class Flight:
             "rms_horizontal_dev_m": float(np.sqrt(np.mean(dh ** 2))),
             "rms_vertical_dev_m": float(np.sqrt(np.mean(dv ** 2))),
             "min_agl_m": float(np.nanmin(self.column("h_ft") * M_PER_FT - self.source_ground_m)),
-            "min_agl_working_m": float(self.column("agl_m").min()),
+            "min_agl_working_m": float(np.nanmin(self.column("h_ft") * M_PER_FT
+                                                 - self.surface_ground_m)),
             "mean_vertical_dev_m": float(np.mean(dv)),
             "max_load_factor": float(self.column("nz_g").max()),
             "min_load_factor": float(self.column("nz_g").min()),
@@ -289,10 +292,12 @@ def _flight(status: str, detail: str, aircraft: F16Plant, rows: list, reference,
     ref_log = np.stack([np.interp(t_log, reference.t_s, reference.east_m),
                         np.interp(t_log, reference.t_s, reference.north_m),
                         np.interp(t_log, reference.t_s, reference.alt_m)], axis=1)
-    ground = terrain.source_elevation_m(log[:, LOG_COLUMNS.index("pe_ft")] * M_PER_FT + e0,
-                                        log[:, LOG_COLUMNS.index("pn_ft")] * M_PER_FT + n0)
+    east = log[:, LOG_COLUMNS.index("pe_ft")] * M_PER_FT + e0
+    north = log[:, LOG_COLUMNS.index("pn_ft")] * M_PER_FT + n0
+    ground = terrain.source_elevation_m(east, north)
+    surface = terrain.elevation_m(east, north)
     steps = np.array(rows, dtype=np.float64).reshape(len(rows), len(STEP_COLUMNS))
     compute = steps[:, STEP_COLUMNS.index("compute_s")].tolist()
-    return Flight(status, detail, steps, log, ref_log, ground, e0, n0,
+    return Flight(status, detail, steps, log, ref_log, ground, surface, e0, n0,
                   compute[0] if compute else math.nan, float(sum(compute)), compile_s, wall_s,
                   control_interval_s)

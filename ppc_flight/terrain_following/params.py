@@ -76,11 +76,13 @@ class RewardParams(NamedTuple):
 
 
 class DemGrid(NamedTuple):
-    """The DEM as :func:`~ppc_flight.terrain.sampling.bilinear_elevation` reads it: ``z_m``
-    ``(rows, cols)`` elevation m (NaN nodata), grid origin ``x0_m``, ``y0_m`` and cell sizes
-    ``dx_m``, ``dy_m`` in the terrain CRS."""
+    """The planner's terrain surface as :func:`~ppc_flight.terrain.sampling.surface_elevation`
+    reads it: ``z_m`` ``(rows, cols)`` node elevations m (NaN nodata), ``offset_m`` ``(rows - 1,
+    cols - 1)`` the cells' offsets m, grid origin ``x0_m``, ``y0_m`` and cell sizes ``dx_m``,
+    ``dy_m`` in the terrain CRS (``Terrain.surface_args()``)."""
 
     z_m: np.ndarray
+    offset_m: np.ndarray
     x0_m: float
     y0_m: float
     dx_m: float
@@ -115,7 +117,7 @@ def pack_params(config: TFConfig, terrain, ref_east_m: np.ndarray, ref_north_m: 
     """The kernels' :class:`TFParams`.  ``ref_*`` ``(n,)`` are the reference every ``ref_dt_s``
     seconds from its start (metres in the terrain CRS); ``origin_*`` the frame origin."""
     m, r = config.model, config.reward
-    z, x0, y0, dx, dy = terrain.grid_args()
+    z, offsets, x0, y0, dx, dy = terrain.surface_args()
     ref = Reference(float(ref_dt_s), *(np.array(a, dtype=np.float64)
                                        for a in (ref_east_m, ref_north_m, ref_alt_m)))
     if not ref.east_m.ndim == 1 or not ref.east_m.shape == ref.north_m.shape == ref.alt_m.shape \
@@ -139,6 +141,7 @@ def pack_params(config: TFConfig, terrain, ref_east_m: np.ndarray, ref_north_m: 
             rad(r.alpha_min_deg), rad(r.alpha_max_deg), rad(r.max_sideslip_deg),
             rad(r.attitude_scale_deg), r.min_clearance_m, r.clearance_scale_m,
             r.off_dem_penalty))),
-        terrain=DemGrid(np.ascontiguousarray(z, dtype=np.float64), float(x0), float(y0),
+        terrain=DemGrid(np.ascontiguousarray(z, dtype=np.float64),
+                        np.ascontiguousarray(offsets, dtype=np.float64), float(x0), float(y0),
                         float(dx), float(dy)),
         reference=ref, origin_east_m=float(origin_east_m), origin_north_m=float(origin_north_m))

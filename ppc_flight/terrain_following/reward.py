@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from ppc_flight.aircraft import stevens_lewis as sl
-from ppc_flight.terrain.sampling import bilinear_elevation
+from ppc_flight.terrain.sampling import surface_elevation
 from ppc_flight.terrain_following.state import M_PER_FT, T_S
 from ppc_flight.util.jit import kernel
 
@@ -80,7 +80,7 @@ def position_penalty(pn, pe, h, t, params):
     dv = alt - ra
     c = ((e - re) ** 2 + (n - rn) ** 2) / rw.horizontal_scale_m ** 2 + (dv / rw.vertical_scale_m) ** 2
     c += _hinge(-dv - rw.below_ref_limit_m, rw.below_ref_scale_m)
-    ground = bilinear_elevation(dem.z_m, dem.x0_m, dem.y0_m, dem.dx_m, dem.dy_m, e, n)
+    ground = surface_elevation(dem.z_m, dem.offset_m, dem.x0_m, dem.y0_m, dem.dx_m, dem.dy_m, e, n)
     if ground != ground:
         return c + rw.off_dem_penalty
     return c + _hinge(rw.min_clearance_m - (alt - ground), rw.clearance_scale_m)
