@@ -55,7 +55,7 @@ def _setup(cfg):
     x_sl = trim.x.copy()
     x_sl[sl.PN] = x_sl[sl.PE] = 0.0
     x_sl[sl.PSI] = float(ref.heading_rad[0])
-    x = planner_state(x_sl, trim.u[sl.ELEVATOR:], 0.0, mismatch_prior_mean(cfg, "f16"))
+    x = planner_state(x_sl, trim.u[sl.ELEVATOR:], 0.0, mismatch_prior_mean(cfg, "f16"), np.zeros(3))
     return terrain, ref, frame, x, trim.u
 
 

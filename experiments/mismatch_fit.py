@@ -58,7 +58,7 @@ def prediction_problem(config: TFConfig, aircraft: str) -> TerrainFollowingProbl
 
 def innovations(problem, theta, y, surfaces, t, u) -> np.ndarray:
     """``(K-1, 6)``: observed minus predicted ``INNOVATION_STATES`` over each interval."""
-    rows = np.array([planner_state(y[k], surfaces[k], t[k], theta) for k in range(len(t) - 1)])
+    rows = np.array([planner_state(y[k], surfaces[k], t[k], theta, np.zeros(3)) for k in range(len(t) - 1)])
     pred = np.array([problem.predict(rows[k:k + 1], u[k], per_row=True)[0]
                      for k in range(len(rows))])
     return y[1:, INNOVATION_STATES] - pred[:, INNOVATION_STATES]

@@ -66,5 +66,6 @@ def straight_problem(cfg: TFConfig, terrain: Terrain, alt_m: float = GROUND_M + 
     trim = trim_level(VT_FPS, alt_m / 0.3048)
     x_sl = trim.x.copy()
     x_sl[sl.PN] = x_sl[sl.PE] = 0.0
-    x = planner_state(x_sl, trim.u[sl.ELEVATOR:], 0.0, mismatch_prior_mean(cfg, aircraft))
+    x = planner_state(x_sl, trim.u[sl.ELEVATOR:], 0.0, mismatch_prior_mean(cfg, aircraft),
+                      np.zeros(3))
     return TerrainFollowingProblem(cfg, params), x, trim.u

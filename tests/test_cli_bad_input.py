@@ -71,6 +71,19 @@ def a_file(tmp):
     # a route that cannot be projected into the DEM's CRS
     (["terrain-ref", "--dem", "synthetic", "--start", "0", "0", "--end", "0", "1"],
      ["start (lat 0.0, lon 0.0) is outside the DEM"]),
+    # the weather and the configuration overrides
+    (["fly", "--turbulence", "moderate", "--turbulence-severity", "4"],
+     ["--turbulence = 'moderate'", "give a level or the explicit values, not both"]),
+    (["fly", "--wind-kts", "500"], ["--wind-kts = 500 is out of range: allowed [0, 200]"]),
+    (["fly", "--turbulence", "gusty"], ["--turbulence", "'gusty'", "choose from"]),
+    (["fly", "--set", "planner.iterations_later=0"],
+     ["--set", "planner.iterations_later = 0", "out of range"]),
+    (["run", "--problem", "carhill", "--turbulence", "light"],
+     ["--turbulence", "unknown parameter path 'disturbance.turbulence'",
+      "apply to F-16 terrain following"]),
+    (["run", "--problem", "f16", "--set", "planner.nope=3"],
+     ["--set", "unknown parameter path 'planner.nope'"]),
+    (["compare", "--problem", "f16", "--set", "iterations"], ["--set = 'iterations' must be PATH=VALUE"]),
     # argparse's own errors: one line each
     (["carhill", "--sampler", "bogus"], ["ppc-flight carhill: error:", "--sampler", "'bogus'"]),
     (["carhill", "--no-such-option"], ["ppc-flight: error:", "--no-such-option"]),

@@ -187,10 +187,40 @@ def test_same_seed_same_flight_and_other_seed_other_flight():
     np.testing.assert_array_equal(a, b)
     np.testing.assert_array_equal(oa, ob)
     assert not np.array_equal(a, c)
-    t1, _ = flight(9, jsbsim_turbulence_severity=4)
-    t2, _ = flight(9, jsbsim_turbulence_severity=4)
+    t1, _ = flight(9, turbulence_severity=4, turbulence_wind_20ft_fps=50.0)
+    t2, _ = flight(9, turbulence_severity=4, turbulence_wind_20ft_fps=50.0)
     np.testing.assert_array_equal(t1, t2)
     assert not np.array_equal(t1[:, 1:14], flight(9)[0][:, 1:14])
+
+
+def test_a_steady_wind_drifts_the_ground_track_and_the_air_data_are_air_relative():
+    """30 kt from the west on a northbound aircraft, started trimmed in calm air: the wind blows
+    the air mass east, so the air data see it at once (sideslip from the left, airspeed up by
+    the wind's 15.4 m/s in quadrature) and the ground track starts to drift east."""
+    calm, windy = plant(position_noise_var_ft2=0.0), plant(position_noise_var_ft2=0.0,
+                                                          wind_kts=30.0, wind_from_deg=270.0)
+    wind_fps = 30.0 * 1852.0 / 3600.0 / 0.3048
+    windy.hold(windy.trim.u, 1.0 / 120.0)
+    assert windy.state()[VT] == pytest.approx(math.hypot(calm.state()[VT], wind_fps), rel=1e-3)
+    assert windy.state()[sl.BETA] < -0.05               # the relative wind from the left
+    for p in (calm, windy):
+        p.hold(p.trim.u, 4.0)
+    assert (windy.state()[PE] - calm.state()[PE]) / FT_PER_M > 2.0   # accelerating east
+
+
+def test_turbulence_regime_follows_the_altitude_above_sea_level():
+    from ppc_flight.aircraft.jsbsim_plant import turbulence_regime
+
+    assert turbulence_regime(np.array([500.0, 900.0, 1500.0, 2500.0])) == {
+        "low": 0.5, "blend": 0.25, "high": 0.25}
+
+
+def test_a_property_jsbsim_lacks_is_refused():
+    from ppc_flight.aircraft.jsbsim_plant import _set
+
+    fdm = plant()._fdm
+    with pytest.raises(RuntimeError, match="no property 'atmosphere/wind-nort-fps'"):
+        _set(fdm, {"atmosphere/wind-north-fps"}, "atmosphere/wind-nort-fps", 1.0)
 
 
 def test_holds_keep_the_control_instants_on_time():

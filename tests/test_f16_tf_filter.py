@@ -43,7 +43,7 @@ def test_particle_filter_matches_kalman_filter_on_positions():
         x_true[NAV] += math.sqrt(q) * rng_sim.standard_normal(3)
         y = observe(x_true)
         # the SAME proposal mixture (12) has the Kalman prediction as its law
-        pred = ObservedPredictive(model, post, u, y).sample(20000, rng_pf)
+        pred = ObservedPredictive(model, post, u, y, np.zeros(3)).sample(20000, rng_pf)
         m_pred, p_pred = m + delta, p + q
         np.testing.assert_allclose(pred[:, NAV].mean(axis=0), m_pred, atol=0.25)
         np.testing.assert_allclose(pred[:, NAV].var(axis=0), p_pred, rtol=0.1)

@@ -210,3 +210,34 @@ def test_summary_is_checkpointed_while_flying(uninterrupted, tmp_path, monkeypat
         assert seen[k]["seed"] == 0 and np.isfinite(seen[k]["max_vertical_dev_m"])
     assert seen[3]["control_steps"] == 3 and seen[7]["control_steps"] == 6
     _assert_same_flight(uninterrupted, out)
+
+
+WEATHER = ["--turbulence", "moderate", "--wind-kts", "20", "--wind-from-deg", "300",
+           "--estimate-wind"]
+
+
+def test_a_flight_in_turbulence_and_wind_resumes_bit_identically_and_records_its_weather(
+        tmp_path, capsys):
+    """The turbulence is seeded from the flight's seed: a cut log resumes to the same flight;
+    the weather is in the fingerprint (another wind refuses the log) and the summary."""
+    whole, out = tmp_path / "whole", tmp_path / "cut"
+    assert main([*ARGS, *WEATHER, "--out", str(whole)]) == 0
+    lines = (whole / LOG_NAME).read_bytes().split(b"\n")
+    out.mkdir()
+    (out / LOG_NAME).write_bytes(b"\n".join(lines[: 1 + N_STEPS // 2]) + b"\n")
+    assert main([*ARGS, *WEATHER, "--out", str(out)]) == 0
+    _assert_same_flight(whole, out)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["disturbance"]["turbulence_severity"] == 4
+    assert summary["disturbance"]["turbulence_wind_20ft_fps"] == 50.0
+    assert summary["disturbance"]["wind_kts"] == 20.0
+    assert sum(summary["disturbance"]["turbulence_regime"].values()) == pytest.approx(1.0)
+    assert (out / "fig_wind.png").stat().st_size > 10_000
+    log = np.load(whole / "flight_log.npz")            # turbulence: a varying vertical wind
+    assert np.ptp(log["plant_log"][:, list(log["plant_columns"]).index("wind_down_fps")]) > 0
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / LOG_NAME).write_bytes((whole / LOG_NAME).read_bytes())
+    capsys.readouterr()
+    assert main([*ARGS, *WEATHER, "--wind-kts", "25", "--out", str(other)]) == 2
+    assert "disturbance.wind_kts" in capsys.readouterr().err

@@ -81,3 +81,19 @@ def test_cli_bad_spec_or_option_exits_2_one_line(tmp_path, text, extra, needles)
     proc = run_cli("sweep", str(path), "--out", str(tmp_path / "out"), *extra)
     assert_one_line_error(proc, *needles)
     assert not (tmp_path / "out" / "tasks").exists()
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in (
+    Path(__file__).resolve().parents[1] / "experiments" / "sweeps").glob("*.toml")))
+def test_every_shipped_spec_expands(name):
+    from ppc_flight.sweep.spec import load_spec
+
+    spec = load_spec(Path(__file__).resolve().parents[1] / "experiments" / "sweeps" / name)
+    tasks = spec.tasks()
+    assert tasks and len({t.id for t in tasks}) == len(tasks)
+    if name == "f16_robustness.toml":        # 5 weather points x 2 routes x 10 seeds
+        assert len(tasks) == 100
+        weather = {(t.cfg.disturbance.turbulence, t.cfg.disturbance.wind_kts,
+                    t.cfg.wind_estimate.estimate) for t in tasks}
+        assert weather == {("none", 0.0, False), ("moderate", 0.0, False),
+                           ("severe", 0.0, False), ("none", 30.0, False), ("none", 30.0, True)}

@@ -18,8 +18,8 @@ afterburner, so it gets the book's commanded power ``tgear(thtl) / 50`` (idle 0,
 **State** ``x`` (13,) exactly as ``ppc_flight.aircraft.stevens_lewis``: ``[VT ft/s, alpha, beta, phi,
 theta, psi rad, P, Q, R rad/s, pn ft north, pe ft east, h ft up, pow 0-100]`` with ``pn, pe`` in
 the terrain-grid frame of :mod:`ppc_flight.aircraft.frames` and ``psi`` from grid north (continuous, not
-wrapped).  ``VT, alpha, beta`` are of the velocity relative to the ground (equal to the air-relative
-values without wind).  ``pow``: for ``f16sl`` the engine state of its power-lag system; for the
+wrapped).  ``VT, alpha, beta`` are of the velocity relative to the air mass (the air data; the
+positions are the ground track, so with wind they drift from the air velocity).  ``pow``: for ``f16sl`` the engine state of its power-lag system; for the
 stock ``f16`` the book power level whose Stevens-Lewis thrust equals JSBSim's present thrust at
 the present altitude and Mach (so that the planner's engine starts from the plant's thrust).
 
@@ -30,7 +30,14 @@ terrain elevation, the AGL and ground contact all use it, never the planner's wo
 **Noise** (paper §5.2): position perturbations ``N(0, position_noise_var_ft2)`` per axis
 (pn, pe, h) at control instants, i.e. at the end of every :meth:`F16Plant.hold`; observations are
 the state with ``N(0, gps_noise_var_ft2)`` per axis on ``pn, pe, h`` and the other states exact.
-Optionally JSBSim's own MIL-F-8785C (Tustin) turbulence.  All draws come from the plant's
+Optionally JSBSim's own MIL-F-8785C (Dryden) turbulence, seeded from the plant's generator
+(``simulation/randomseed`` and ``atmosphere/randomseed``), and a steady wind
+(``atmosphere/wind-north-fps``, ``-east-fps``), both set only through properties JSBSim has
+(checked against its catalog).  JSBSim trims in calm air (its trim clears the wind), so the wind
+starts at the trimmed start: the aircraft flies into it, with a step in the air data that the
+controller absorbs within a few seconds.  JSBSim drives the MIL-F-8785C low-altitude model by the altitude
+above *sea level*: above 2000 ft ASL the medium/high-altitude model applies however low the
+aircraft flies over the terrain (:func:`turbulence_regime`).  All draws come from the plant's
 ``numpy.random.Generator``; the same seed gives the same flight.
 
 **Integration**: JSBSim's rotational rate and attitude integrators are set to Adams-Bashforth 3.
@@ -49,7 +56,7 @@ Example
 ...                       agl_m=150.0, psi_deg=45.0)
 >>> plant = F16Plant(PlantConfig(), terrain, ic, np.random.default_rng(0))
 >>> plant.hold(plant.trim.u, 0.32).value, plant.log().data.shape
-('running', (39, 27))
+('running', (39, 30))
 >>> round(float(np.degrees(plant.state()[sl.PSI])), 1)
 45.0
 
@@ -87,8 +94,47 @@ AIRCRAFT = ("f16", "f16sl")
 #: Columns of :attr:`PlantLog.data`.
 LOG_COLUMNS = (("t_s",) + sl.STATE_NAMES + tuple("cmd_" + n for n in CONTROL_NAMES)
                + tuple("pos_" + n for n in CONTROL_NAMES)
-               + ("terrain_m", "agl_m", "nz_g", "thrust_lbf", "mach"))
+               + ("terrain_m", "agl_m", "nz_g", "thrust_lbf", "mach", "wind_north_fps",
+                  "wind_east_fps", "wind_down_fps"))
 _KTS_PER_FPS = 0.3048 * 3600.0 / 1852.0
+
+#: JSBSim's ``atmosphere/turb-type`` of the MIL-F-8785C Dryden model
+MILSPEC_DRYDEN = 3
+#: altitudes above sea level (ft) between which JSBSim's MIL-F-8785C turbulence blends its
+#: low-altitude model into its medium/high-altitude one (``FGWinds::Turbulence(AltitudeASL)``)
+LOW_ALTITUDE_FT, HIGH_ALTITUDE_FT = 1000.0, 2000.0
+
+
+def wind_ned_fps(speed_kts: float, from_deg: float) -> tuple[float, float]:
+    """The (north, east) components (ft/s, true north) of a wind of ``speed_kts`` blowing from
+    ``from_deg`` (degrees from true north, the meteorological convention: 270 blows east).
+
+    >>> [round(v, 6) for v in wind_ned_fps(10.0, 270.0)]
+    [0.0, 16.878099]
+    """
+    speed = speed_kts / _KTS_PER_FPS
+    to = math.radians(from_deg + 180.0)
+    return round(speed * math.cos(to), 12), round(speed * math.sin(to), 12)
+
+
+def turbulence_regime(h_asl_ft: np.ndarray) -> dict:
+    """The shares of the samples ``h_asl_ft`` in each regime of JSBSim's MIL-F-8785C turbulence:
+    ``low`` (below 1000 ft ASL), ``blend`` (1000-2000 ft: the two models interpolated) and
+    ``high`` (above 2000 ft: the medium/high-altitude model, whatever the height above ground)."""
+    h = np.asarray(h_asl_ft, dtype=float)
+    h = h[np.isfinite(h)]
+    n = max(h.size, 1)
+    return {"low": float(np.sum(h < LOW_ALTITUDE_FT)) / n,
+            "blend": float(np.sum((h >= LOW_ALTITUDE_FT) & (h <= HIGH_ALTITUDE_FT))) / n,
+            "high": float(np.sum(h > HIGH_ALTITUDE_FT)) / n}
+
+
+def _set(fdm, catalog: set, name: str, value) -> None:
+    """``fdm[name] = value`` for a property of JSBSim's ``catalog`` (its names;
+    ``set_property_value`` would create a misspelled one silently)."""
+    if name not in catalog:
+        raise RuntimeError(f"JSBSim has no property {name!r}")
+    fdm[name] = value
 _RAD = math.pi / 180.0
 _ADAMS_BASHFORTH_3 = 4   # JSBSim integrator code
 
@@ -155,11 +201,15 @@ class PlantConfig:
                                               "axis at control instants, ft^2")
     gps_noise_var_ft2: float = param(6.0, lo=0.0, hi=1e4,
                                      doc="GPS observation noise variance per axis, ft^2")
-    jsbsim_turbulence_severity: int = param(0, choices=tuple(range(8)),
-                                            doc="JSBSim MIL-F-8785C turbulence severity "
-                                                "(0 off, 3 light, 4 moderate, 6 severe)")
-    jsbsim_turbulence_wind_20ft_kts: float = param(15.0, lo=0.0, hi=100.0,
-                                                   doc="wind at 20 ft AGL for JSBSim turbulence")
+    turbulence_severity: int = param(0, choices=tuple(range(8)),
+                                     doc="JSBSim's MIL-F-8785C turbulence severity (0 off, 3 light, "
+                                         "4 moderate, 6 severe)")
+    turbulence_wind_20ft_fps: float = param(0.0, lo=0.0, hi=300.0,
+                                            doc="wind at 20 ft AGL of the turbulence model, ft/s "
+                                                "(25 / 50 / 75: light / moderate / severe)")
+    wind_kts: float = param(0.0, lo=0.0, hi=200.0, doc="steady wind speed, kt")
+    wind_from_deg: float = param(0.0, lo=0.0, hi=360.0,
+                                 doc="direction the steady wind blows from, deg from true north")
     actuators: ActuatorConfig = field(default_factory=ActuatorConfig)
 
     def __post_init__(self):
@@ -339,8 +389,10 @@ class F16Plant:
         fdm["ic/vt-kts"] = ic.vt_fps * _KTS_PER_FPS
         fdm["ic/psi-true-deg"] = (ic.psi_deg - math.degrees(conv)) % 360.0
         fdm["ic/gamma-deg"] = 0.0
-        if cfg.jsbsim_turbulence_severity > 0:
-            fdm["simulation/randomseed"] = int(self.rng.integers(0, 2**31 - 1))
+        catalog = {entry.split(" (")[0] for entry in fdm.get_property_catalog()}
+        if cfg.turbulence_severity > 0:
+            for seed in ("simulation/randomseed", "atmosphere/randomseed"):
+                _set(fdm, catalog, seed, int(self.rng.integers(0, 2**31 - 1)))
         fdm.run_ic()
         fdm["gear/gear-cmd-norm"] = 0.0
         fdm["gear/gear-pos-norm"] = 0.0
@@ -361,11 +413,15 @@ class F16Plant:
         self._write_controls(u)
         if cfg.aircraft == "f16sl":
             fdm["fcs/sl-direct"] = 1.0
-        if cfg.jsbsim_turbulence_severity > 0:
-            fdm["atmosphere/turb-type"] = 3
-            fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = (
-                cfg.jsbsim_turbulence_wind_20ft_kts / _KTS_PER_FPS)
-            fdm["atmosphere/turbulence/milspec/severity"] = cfg.jsbsim_turbulence_severity
+        if cfg.wind_kts > 0.0:          # after the trim, which JSBSim does in calm air
+            north, east = wind_ned_fps(cfg.wind_kts, cfg.wind_from_deg)
+            _set(fdm, catalog, "atmosphere/wind-north-fps", north)
+            _set(fdm, catalog, "atmosphere/wind-east-fps", east)
+        if cfg.turbulence_severity > 0:
+            _set(fdm, catalog, "atmosphere/turb-type", MILSPEC_DRYDEN)
+            _set(fdm, catalog, "atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps",
+                 cfg.turbulence_wind_20ft_fps)
+            _set(fdm, catalog, "atmosphere/turbulence/milspec/severity", cfg.turbulence_severity)
         if not np.all((u >= self._lo) & (u <= self._hi)):
             raise PPCInputError(f"JSBSim trim of {where} needs controls {np.round(u, 3).tolist()} "
                                 f"outside the limits {self._lo.tolist()} .. {self._hi.tolist()}")
@@ -408,19 +464,27 @@ class F16Plant:
         self._g_el, self._g_ail, self._g_rdr = io.gains
         self._tgear = self.config.aircraft == "f16"
         self._w_terrain = n("position/terrain-elevation-asl-ft")
+        cfg = self.config
+        # the air data: relative to the air mass; in calm air the body velocity relative to the
+        # ground is the same (to JSBSim's rounding, ~1e-12 ft/s) and is read instead
+        calm = cfg.wind_kts == 0.0 and cfg.turbulence_severity == 0
+        velocity = "velocities/{}-fps" if calm else "velocities/{}-aero-fps"
         self._r_nodes = [n(p) for p in (
-            "velocities/u-fps", "velocities/v-fps", "velocities/w-fps", "attitude/phi-rad",
+            *(velocity.format(axis) for axis in "uvw"),
+            "attitude/phi-rad",
             "attitude/theta-rad", "attitude/psi-rad", "velocities/p-rad_sec",
             "velocities/q-rad_sec", "velocities/r-rad_sec", "position/lat-geod-deg",
             "position/long-gc-deg", "position/h-sl-ft", "accelerations/Nz",
-            io.thrust, "velocities/mach", "simulation/sim-time-sec")]
+            io.thrust, "velocities/mach", "simulation/sim-time-sec",
+            "atmosphere/total-wind-north-fps", "atmosphere/total-wind-east-fps",
+            "atmosphere/total-wind-down-fps")]
         self._pow_node = n(io.power) if io.power is not None else None
 
     # ----------------------------------------------------------------------------- stepping
     def _read(self):
         """Read JSBSim into the S-L state, feed it the terrain under the aircraft, check status."""
-        (u, v, w, phi, theta, psi_true, p, q, r, lat, lon, h, nz, thrust, mach, t) = [
-            nd.get_double_value() for nd in self._r_nodes]
+        (u, v, w, phi, theta, psi_true, p, q, r, lat, lon, h, nz, thrust, mach, t, wind_n, wind_e,
+         wind_d) = [nd.get_double_value() for nd in self._r_nodes]
         frame = self.frame
         pn, pe, conv = frame.navigation(lat, lon)
         psi = psi_true + conv
@@ -438,6 +502,8 @@ class F16Plant:
         self._x = [vt, alpha, beta, phi, theta, psi, p, q, r, pn, pe, h, math.nan]
         self._t, self._ground_m, self._nz, self._thrust, self._mach = (
             t - self._t0, ground, nz, thrust, mach)
+        c, s = math.cos(conv), math.sin(conv)       # the wind in the grid frame
+        self._wind = (c * wind_n - s * wind_e, s * wind_n + c * wind_e, wind_d)
         self._agl_m = h / FT_PER_M - ground
         a_lo, a_hi, b_max, phi_max, theta_max = self._limits_rad
         e_lo, e_hi, n_lo, n_hi = self._frame_box_m
@@ -465,7 +531,7 @@ class F16Plant:
     def _log_row(self):
         self._rows.extend((self._t, *self._x[:12], self._pow_or_nan(), *self._u_cmd,
                            *self._u_pos[0].tolist(), self._ground_m, self._agl_m, self._nz, self._thrust,
-                           self._mach))
+                           self._mach, *self._wind))
 
     def _pow_or_nan(self) -> float:
         return self._pow_node.get_double_value() if self._pow_node is not None else math.nan

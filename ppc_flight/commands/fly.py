@@ -34,6 +34,7 @@ import json
 import sys
 from dataclasses import replace
 
+from ppc_flight.commands.config_overrides import add_override_arguments, apply_overrides
 from ppc_flight.commands.options import add_quiet, integer, number, workers
 from ppc_flight.core.evaluators import MAX_HELPER_THREADS
 from ppc_flight.commands.route_options import add_route_arguments, route_spec
@@ -69,6 +70,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "number")
     parser.add_argument("--seed", type=integer("--seed", lo=0), default=0,
                         help="seed of plant and controller (and of --dem synthetic; default 0)")
+    add_override_arguments(parser)
     add_quiet(parser)
     parser.add_argument("--out", default="out/fly",
                         help="output folder (default out/fly); a flight logged there is resumed")
@@ -96,7 +98,8 @@ def _config(args):
         flight = replace(flight, duration_s=args.duration_s)
     if args.mismatch is not None:
         mismatch = replace(mismatch, estimate=args.mismatch == "estimate")
-    return replace(cfg, planner=planner, model=model, flight=flight, mismatch=mismatch)
+    return apply_overrides(replace(cfg, planner=planner, model=model, flight=flight,
+                                   mismatch=mismatch), args)
 
 
 #: the results written at the end, beside the step log
@@ -105,9 +108,8 @@ RESULTS = ("summary.json", "flight_log.npz", "fig5_profile.png", "fig6_map.png",
 
 
 def run(args: argparse.Namespace) -> int:
-    from ppc_flight.aircraft.jsbsim_plant import PlantConfig
     from ppc_flight.terrain.route import route_reference
-    from ppc_flight.terrain_following.flight import STEP_COLUMNS, fly
+    from ppc_flight.terrain_following.flight import STEP_COLUMNS, fly, plant_config
     from ppc_flight.terrain_following.flight_log import (LOG_NAME, FlightInterrupted, FlightLog,
                                                          flight_fingerprint)
     from ppc_flight.util.io import output_folder, write_json_atomic
@@ -116,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     cfg = _config(args)
     spec = route_spec(args)
     out = output_folder(args.out, "--out")
-    plant_cfg = PlantConfig(aircraft=args.plant)
+    plant_cfg = plant_config(cfg, args.plant)
     route = route_reference(spec, out, cfg.flight.speed_kmh)
 
     def summary_of(flight) -> dict:
@@ -162,7 +164,7 @@ def write_results(out, flight, summary: dict, route, cfg) -> None:
     import numpy as np
 
     from ppc_flight.aircraft.jsbsim_plant import LOG_COLUMNS
-    from ppc_flight.terrain_following.figures import figure5, figure6, figure_mismatch
+    from ppc_flight.terrain_following.figures import figure5, figure6, figure_mismatch, figure_wind
     from ppc_flight.terrain_following.flight import STEP_COLUMNS
     from ppc_flight.terrain_following.state import MISMATCH_LABELS, MISMATCH_NAMES
     from ppc_flight.util.io import atomic_file, write_json_atomic
@@ -178,3 +180,5 @@ def write_results(out, flight, summary: dict, route, cfg) -> None:
     figure5(out / "fig5_profile.png", flight, route.reference, route.terrain)
     figure6(out / "fig6_map.png", flight, route.reference, route.terrain, route.config.corridor_m)
     figure_mismatch(out / "fig_mismatch.png", flight, MISMATCH_NAMES, MISMATCH_LABELS)
+    if cfg.wind_estimate.estimate:
+        figure_wind(out / "fig_wind.png", flight)

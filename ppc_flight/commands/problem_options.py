@@ -1,19 +1,22 @@
 """The options that choose a registered problem and its episodes, shared by ``ppc-flight run`` and
-``ppc-flight compare``: ``--problem``, ``--config``, ``--seeds``, ``--steps``, ``--workers``, and
-the :class:`~ppc_flight.harness.experiment.Experiment` they make (validated before any work)."""
+``ppc-flight compare``: ``--problem``, ``--config``, ``--seeds``, ``--steps``, ``--workers``, the
+configuration overrides (``--set``, the F-16's weather: :mod:`ppc_flight.commands.config_overrides`)
+and the :class:`~ppc_flight.harness.experiment.Experiment` they make (validated before any work)."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
+from ppc_flight.commands.config_overrides import add_override_arguments, apply_overrides
 from ppc_flight.commands.options import integer, workers
 
 MAX_SEEDS = 100_000
 
 
 def add_problem_arguments(p: argparse.ArgumentParser, *, default_problem: str | None) -> None:
-    """``--problem`` (from the registry), ``--config``, ``--seeds``, ``--steps``, ``--workers``."""
+    """``--problem`` (from the registry), ``--config``, ``--seeds``, ``--steps``, ``--workers``,
+    ``--set`` and the weather options."""
     from ppc_flight.harness.registry import problem_names
 
     names = problem_names()
@@ -30,6 +33,7 @@ def add_problem_arguments(p: argparse.ArgumentParser, *, default_problem: str | 
                    help="control steps per episode (default: the configuration's)")
     p.add_argument("--workers", type=workers("--workers"), default=1,
                    help="processes running episodes in parallel (default 1: in this process)")
+    add_override_arguments(p)
 
 
 def experiment_of(args: argparse.Namespace, steps: int | None = None):
@@ -47,5 +51,6 @@ def experiment_of(args: argparse.Namespace, steps: int | None = None):
     except PPCInputError as e:
         raise PPCInputError(f"--config = {args.config!r} (problem {entry.name}: "
                             f"{entry.config_choices()}): {e}") from None
+    config = apply_overrides(config, args)
     label = Path(args.config).stem if args.config else (entry.default_config or "default")
     return entry, label, Experiment(entry.name, config, steps=args.steps or steps)

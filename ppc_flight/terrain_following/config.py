@@ -237,9 +237,69 @@ class TFFlightConfig:
         validate(self)
 
 
+#: the named turbulence levels: (MIL-F-8785C severity, wind at 20 ft AGL in ft/s) of JSBSim's
+#: Dryden model
+TURBULENCE_LEVELS = {"none": (0, 0.0), "light": (3, 25.0), "moderate": (4, 50.0),
+                     "severe": (6, 75.0)}
+
+
+@dataclass(frozen=True)
+class TFDisturbanceConfig:
+    """The weather the plant flies in (the truth; the planner knows none of it): JSBSim's
+    MIL-F-8785C turbulence and a steady wind, seeded from the flight's seed.  ``turbulence``
+    names a level of :data:`TURBULENCE_LEVELS` or ``"custom"``, which takes
+    ``turbulence_severity`` and ``turbulence_wind_20ft_fps`` as given."""
+
+    turbulence: str = param("none", choices=tuple(TURBULENCE_LEVELS) + ("custom",),
+                            doc="turbulence level (none, light 3 / 25 ft/s, moderate 4 / 50 ft/s, "
+                                "severe 6 / 75 ft/s) or 'custom'")
+    turbulence_severity: int = param(0, choices=tuple(range(8)),
+                                     doc="MIL-F-8785C severity of 'custom' turbulence (0 off .. 7)")
+    turbulence_wind_20ft_fps: float = param(0.0, lo=0.0, hi=300.0,
+                                            doc="wind at 20 ft AGL of 'custom' turbulence, ft/s")
+    wind_kts: float = param(0.0, lo=0.0, hi=200.0, doc="steady wind speed, kt")
+    wind_from_deg: float = param(0.0, lo=0.0, hi=360.0,
+                                 doc="direction the steady wind blows from, deg from true north")
+
+    def __post_init__(self):
+        validate(self)
+
+    def turbulence_setting(self) -> tuple[int, float]:
+        """``(severity, wind at 20 ft in ft/s)`` of the turbulence."""
+        if self.turbulence == "custom":
+            return int(self.turbulence_severity), float(self.turbulence_wind_20ft_fps)
+        return TURBULENCE_LEVELS[self.turbulence]
+
+    def plant_fields(self) -> dict:
+        """The :class:`~ppc_flight.aircraft.jsbsim_plant.PlantConfig` fields of this weather."""
+        severity, wind_20ft = self.turbulence_setting()
+        return {"turbulence_severity": severity, "turbulence_wind_20ft_fps": wind_20ft,
+                "wind_kts": float(self.wind_kts), "wind_from_deg": float(self.wind_from_deg)}
+
+
+@dataclass(frozen=True)
+class TFWindEstimateConfig:
+    """Online estimation of the steady wind (north, east, down in the terrain grid's frame, ft/s):
+    a Kalman filter of the positions and the wind from the GPS positions against the model's
+    air-relative displacement (:mod:`~ppc_flight.terrain_following.wind`); the planner predicts
+    with its mean.  ``estimate = false``: calm air assumed (the paper's model)."""
+
+    estimate: bool = param(False, doc="estimate the steady wind online")
+    prior_sd_fps: float = param(50.0, lo=0.0, hi=500.0, lo_open=True,
+                                doc="prior standard deviation of each horizontal component, ft/s")
+    prior_sd_down_fps: float = param(5.0, lo=0.0, hi=100.0, lo_open=True,
+                                     doc="prior standard deviation of the vertical component, ft/s")
+    walk_sd_fps: float = param(0.3, lo=0.0, hi=50.0,
+                               doc="random walk of each component per control interval, ft/s")
+
+    def __post_init__(self):
+        validate(self)
+
+
 @dataclass(frozen=True)
 class TFConfig:
-    """Everything of one terrain-following run except the terrain, route and plant."""
+    """Everything of one terrain-following run except the terrain, route and aircraft: the
+    planner and its models, the flight, and the weather the plant flies in (``disturbance``)."""
 
     name: str = param("paper", doc="label of the configuration")
     reward: TFRewardConfig = field(default_factory=TFRewardConfig)
@@ -247,6 +307,8 @@ class TFConfig:
     planner: TFPlannerConfig = field(default_factory=TFPlannerConfig)
     mismatch: TFMismatchConfig = field(default_factory=TFMismatchConfig)
     flight: TFFlightConfig = field(default_factory=TFFlightConfig)
+    wind_estimate: TFWindEstimateConfig = field(default_factory=TFWindEstimateConfig)
+    disturbance: TFDisturbanceConfig = field(default_factory=TFDisturbanceConfig)
 
     def __post_init__(self):
         validate(self)

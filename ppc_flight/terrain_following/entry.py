@@ -3,12 +3,14 @@ f16``, ``compare``, ``sweep``): every controller flies the same flight.
 
 Each episode is :func:`ppc_flight.terrain_following.flight.fly` (the same JSBSim plant, the same
 turbulence and GPS noise for a seed, the same particle filter with its optimal proposal and
-replicate hook) over a route (the scenario: a :class:`~ppc_flight.terrain.route.RouteSpec`,
+replicate hook, the same weather: the configuration's ``disturbance``) over a route (the scenario: a :class:`~ppc_flight.terrain.route.RouteSpec`,
 default the Jacksboro default route of ``ppc-flight fly``; the reference is computed once per
 process and route), with the controller the harness builds; with a step log it resumes mid-way as
 ``ppc-flight fly`` does.  Metrics of a flight: ``ok`` (status ``"ok"``: no terminal plant status),
 max / rms horizontal and vertical deviation from the reference (m), min AGL over the source DEM
-(m), max load factor (g).  The quality plotted first is the rms vertical deviation.  The planner's
+(m), max load factor (g), and the share of the flight above 2000 ft above sea level, where
+JSBSim's MIL-F-8785C turbulence is its medium/high-altitude model whatever the height above the
+ground (the record also holds the summary's ``disturbance``).  The quality plotted first is the rms vertical deviation.  The planner's
 CasADi model is not offered (:mod:`ppc_flight.baselines.nmpc` says why), so NMPC does not apply.
 """
 
@@ -19,12 +21,12 @@ import tempfile
 from dataclasses import replace
 from pathlib import Path
 
-from ppc_flight.aircraft.jsbsim_plant import PlantConfig
+from ppc_flight.aircraft.jsbsim_plant import turbulence_regime
 from ppc_flight.errors import ConfigError, PPCInputError
 from ppc_flight.harness.problem import CompareDefaults, Metric, Problem, Scenarios
 from ppc_flight.terrain.route import RouteSpec, route_reference
 from ppc_flight.terrain_following.config import TFConfig, load_config
-from ppc_flight.terrain_following.flight import fly
+from ppc_flight.terrain_following.flight import fly, plant_config
 from ppc_flight.util.validation import from_mapping, to_dict
 
 #: the shipped configuration's name (``f16_paper.toml``)
@@ -53,13 +55,15 @@ def episode(cfg: TFConfig, build, seed: int, *, steps: int | None = None,
         cfg = replace(cfg, flight=replace(
             cfg.flight, duration_s=steps * cfg.model.control_interval_s + 1e-6))
     route = _route(scenario or RouteSpec(), cfg.flight.speed_kmh)
-    flight = fly(cfg, route.terrain, route.reference, PlantConfig(), seed, progress=False,
+    flight = fly(cfg, route.terrain, route.reference, plant_config(cfg), seed, progress=False,
                  controller=build, log=log)
     summary = flight.summary()
     return {"seed": seed, "status": summary["status"],
             "step_ms": (flight.step_column("compute_s") * 1e3).tolist(),
             "compile_s": flight.compile_s, "duration_s": summary["duration_s"],
-            **{k: summary[k] for k in _METRICS}}
+            **{k: summary[k] for k in _METRICS},
+            "high_altitude_share": turbulence_regime(flight.column("h_ft"))["high"],
+            "disturbance": summary["disturbance"]}
 
 
 def ok(record: dict) -> bool:
@@ -101,7 +105,8 @@ PROBLEM = Problem(
              Metric("rms_horizontal_dev_m", "rms h dev m", "mean", ".1f"),
              Metric("rms_vertical_dev_m", "rms v dev m", "mean", ".1f"),
              Metric("min_agl_m", "min AGL m", "mean", ".1f", lower_is_better=False),
-             Metric("max_load_factor", "max nz g", "mean", ".2f")),
+             Metric("max_load_factor", "max nz g", "mean", ".2f"),
+             Metric("high_altitude_share", "share > 2000 ft ASL", "mean", ".2f")),
     plotted=("rms_vertical_dev_m", "ok", "max_horizontal_dev_m"),
     config_names=(PAPER,),
     default_config=PAPER,

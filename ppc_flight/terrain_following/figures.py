@@ -17,11 +17,13 @@
 * ``figure_mismatch(path, flight, names, labels)``: one panel per estimated parameter ``name``:
   the filter's posterior mean (step column ``est_<name>``) +- 2 standard deviations
   (``sd_<name>``) against time, y label ``labels[i]`` (with units).
+* ``figure_wind(path, flight)``: the online wind estimate (north, east, down in the grid frame,
+  kt; mean +- 2 sd) against the true wind of the plant (steady + turbulence, every JSBSim step).
 
 Each function writes the PNG at ``path`` (120 dpi; the maps are filled bands, not images, to keep
 Figure 6 near 200-250 KB on the Jacksboro route) and returns the (closed) figure for inspection;
 the axes carry labels (``Axes.get_label()``): ``"profile"``, ``"height_error"``, ``"map"``,
-``"route"``, ``"horizontal_error"``, and the parameter names.
+``"route"``, ``"horizontal_error"``, the parameter names and the wind components.
 """
 
 from __future__ import annotations
@@ -251,5 +253,34 @@ def figure_mismatch(path, flight, names, labels):
     axes[0, 0].set_title("online model-mismatch estimates (filter posterior)")
     axes[0, 0].legend(loc="upper right", fontsize=8)
     axes[-1, 0].set_xlabel("time (s)")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+#: kt per ft/s
+_KT_PER_FPS = 0.3048 * 3600.0 / 1852.0
+
+
+def figure_wind(path, flight):
+    """The filter's wind estimate (step columns ``est_wind_*``, ``sd_wind_*``) +- 2 sd against the
+    plant's true wind (log columns ``wind_*_fps``: the steady wind plus JSBSim's turbulence, in
+    the grid frame), one panel per component (north, east, down), in kt."""
+    from ppc_flight.terrain_following.state import WIND_NAMES
+
+    t_step, t_log = flight.step_column("t_s"), flight.column("t_s")
+    fig, axes = plt.subplots(3, 1, figsize=(9, 7.6), sharex=True)
+    for ax, name in zip(axes, WIND_NAMES):
+        mean = flight.step_column("est_" + name) * _KT_PER_FPS
+        sd = flight.step_column("sd_" + name) * _KT_PER_FPS
+        ax.set_label(name)
+        ax.plot(t_log, flight.column(name) * _KT_PER_FPS, color="0.55", lw=0.6,
+                label="true (plant: steady + turbulence)")
+        ax.fill_between(t_step, mean - 2.0 * sd, mean + 2.0 * sd, color="tab:blue", alpha=0.25,
+                        lw=0, label="+- 2 sd")
+        ax.plot(t_step, mean, color="tab:blue", lw=1.2, label="estimate (filter mean)")
+        ax.set_ylabel(name.replace("_fps", "").replace("_", " ") + ", kt")
+    axes[0].set_title("online wind estimate against the plant's wind (grid frame)")
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("time (s)")
     fig.tight_layout()
     return _save(fig, path)

@@ -29,7 +29,10 @@ the Jacobian ``H = d f_c / d theta`` by forward differences (one rollout per par
     theta^ += K (y_c - f_c(x_{k-1}, u; theta^)),   P = (I - K H) P- (I - K H)' + K R K'
 
 runs beside the particles, which carry the positions (the paper's filter, now with
-``f(.; theta^_k)``) and, each, a draw of ``theta`` from ``N(theta^_k, P_k)``.  The navigation
+``f(.; theta^_k)``) and, each, a draw of ``theta`` from ``N(theta^_k, P_k)``.  With
+``wind_estimate.estimate`` a second Kalman filter (:mod:`~ppc_flight.terrain_following.wind`)
+estimates the steady wind from the positions in the same way, and the particles and the planner
+move with its posterior mean ``w^_k`` (``x[WIND]``; zero when it is not estimated).  The navigation
 states use the optimal importance density of their linear-Gaussian observation (Doucet et al.
 2000)::
 
@@ -59,7 +62,8 @@ from ppc_flight.core.filter import FilterState, ParticleFilter, PriorMixture
 from ppc_flight.core.resampling import multinomial
 from ppc_flight.terrain_following.config import TFMismatchConfig
 from ppc_flight.terrain_following.problem import TerrainFollowingProblem
-from ppc_flight.terrain_following.state import MISMATCH, NAV, NX_TF, mismatch_prior_mean
+from ppc_flight.terrain_following.state import MISMATCH, NAV, NX_TF, WIND, mismatch_prior_mean
+from ppc_flight.terrain_following.wind import WindKalman
 
 #: the exactly observed states whose unmodelled change is the evidence on the mismatch
 INNOVATION_STATES = np.array([sl.VT, sl.ALPHA, sl.BETA, sl.P, sl.Q, sl.R])
@@ -101,13 +105,15 @@ class TFStateSpace:
 
     ``x_start`` (NX_TF,) is the first observation; the prior ``p(x_0)`` puts ``N(0, prior_var_ft2)``
     on its navigation states (the GPS variance by default), ``mismatch``'s prior on the mismatch
-    parameters, and takes the rest as observed.
+    parameters, calm air on the wind, and takes the rest as observed.  ``wind`` is the wind's
+    Kalman filter (``None``: not estimated, calm air).
     """
 
     problem: TerrainFollowingProblem
     x_start: np.ndarray
     prior_var_ft2: float
     mismatch: MismatchPrior
+    wind: WindKalman | None = None
 
     nx: int = NX_TF
     nu: int = 4
@@ -130,6 +136,7 @@ class TFStateSpace:
         x = np.tile(self.x_start, (n, 1))
         x[:, NAV] += math.sqrt(self.prior_var_ft2) * rng.standard_normal((n, 3))
         x[:, MISMATCH] = self.mismatch.mean
+        x[:, WIND] = 0.0
         if self.mismatch.estimate:
             x[:, MISMATCH] += self.mismatch.prior_sd * rng.standard_normal((n, MISMATCH.size))
         return x
@@ -157,11 +164,15 @@ def state_space(problem: TerrainFollowingProblem, x_start: np.ndarray, aircraft:
                 prior_var_ft2: float | None = None) -> TFStateSpace:
     """The filter's model for ``problem`` flying ``aircraft`` ('f16' or 'f16sl'): the mismatch
     prior of ``problem.config.mismatch`` around ``mismatch_prior_mean``, the position prior
-    ``prior_var_ft2`` (default: the GPS variance) around ``x_start`` (NX_TF,)."""
+    ``prior_var_ft2`` (default: the GPS variance) around ``x_start`` (NX_TF,), and the wind's
+    filter of ``problem.config.wind_estimate`` when it estimates the wind."""
     config = problem.config
+    m = config.model
     prior = MismatchPrior.from_config(config.mismatch, mismatch_prior_mean(config, aircraft))
-    var = config.model.gps_noise_var_ft2 if prior_var_ft2 is None else prior_var_ft2
-    return TFStateSpace(problem, np.asarray(x_start, dtype=np.float64), float(var), prior)
+    var = m.gps_noise_var_ft2 if prior_var_ft2 is None else prior_var_ft2
+    wind = (WindKalman(config.wind_estimate, m.control_interval_s, m.position_noise_var_ft2,
+                       m.gps_noise_var_ft2) if config.wind_estimate.estimate else None)
+    return TFStateSpace(problem, np.asarray(x_start, dtype=np.float64), float(var), prior, wind)
 
 
 @dataclass(frozen=True)
@@ -199,11 +210,20 @@ class MismatchKalman:
 
 @dataclass(frozen=True)
 class TFFilterState(FilterState):
-    """The particles (positions, each with a draw of the mismatch) and the Kalman posterior of
-    the mismatch: ``mismatch_mean`` (9,), ``mismatch_cov`` (9, 9)."""
+    """The particles (positions, each with a draw of the mismatch) and the Kalman posteriors of
+    the mismatch, ``mismatch_mean`` (9,), ``mismatch_cov`` (9, 9), and of the positions and wind,
+    ``wind_mean`` (6,), ``wind_cov`` (6, 6) (:mod:`~ppc_flight.terrain_following.wind`; zeros
+    when the wind is not estimated)."""
 
     mismatch_mean: np.ndarray
     mismatch_cov: np.ndarray
+    wind_mean: np.ndarray
+    wind_cov: np.ndarray
+
+    @property
+    def wind(self) -> np.ndarray:
+        """The posterior mean of the wind (3,), ft/s (north, east, down; grid frame)."""
+        return self.wind_mean[3:]
 
 
 def _draws(mean: np.ndarray, cov: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -218,18 +238,21 @@ def _draws(mean: np.ndarray, cov: np.ndarray, n: int, rng: np.random.Generator) 
 class OptimalProposal:
     """The optimal importance density of the linear-Gaussian position observation under the
     mismatch estimate ``mismatch_mean`` (9,), each new particle with a draw of ``N(mismatch_mean,
-    mismatch_cov)`` (module doc); a :class:`~ppc_flight.core.filter.Proposal`.  Without them, the
-    particles' own mismatch."""
+    mismatch_cov)`` (module doc), and in the ``wind`` (3,) ft/s; a
+    :class:`~ppc_flight.core.filter.Proposal`.  Without them, the particles' own."""
 
     model: TFStateSpace
     mismatch_mean: np.ndarray | None = None
     mismatch_cov: np.ndarray | None = None
+    wind: np.ndarray | None = None
 
     def sample(self, x_prev, u_prev, y, rng):
         sv2, sw2 = self.model.noise_var_ft2, self.model.gps_var_ft2
         x_prev = np.array(x_prev, dtype=np.float64)
         if self.mismatch_mean is not None:
             x_prev[:, MISMATCH] = self.mismatch_mean
+        if self.wind is not None:
+            x_prev[:, WIND] = self.wind
         pred = self.model.problem.predict(x_prev, u_prev,
                                           per_row=self.mismatch_mean is None and self.model.mismatch.estimate)
         m = pred[:, NAV]
@@ -238,6 +261,7 @@ class OptimalProposal:
         x = np.tile(y, (x_prev.shape[0], 1))
         x[:, NAV] = m + gain * (y[NAV] - m) + math.sqrt(var) * rng.standard_normal(m.shape)
         x[:, MISMATCH] = x_prev[:, MISMATCH]
+        x[:, WIND] = x_prev[:, WIND]
         if self.mismatch_mean is not None and self.model.mismatch.estimate:
             x[:, MISMATCH] = _draws(self.mismatch_mean, self.mismatch_cov, x.shape[0], rng)
         return x, _log_normal3(m - y[NAV], sv2 + sw2)
@@ -258,21 +282,34 @@ class TFFilter:
         """Step 0: the particle prior; the mismatch's prior (``y_0`` says nothing about it)."""
         state = self.particles.initialise(y0, rng)
         mean, cov = self.kalman.initial()
+        wind = self.model.wind
+        wind_mean, wind_cov = (wind.initial(y0[NAV]) if wind is not None
+                               else (np.zeros(6), np.zeros((6, 6))))
         return TFFilterState(state.particles, state.weights, state.log_likelihood, state.ess,
-                             mean, cov)
+                             mean, cov, wind_mean, wind_cov)
 
     def update(self, state: TFFilterState, u_prev: np.ndarray, y: np.ndarray,
                rng: np.random.Generator) -> TFFilterState:
-        """The Kalman step of the mismatch from the observed ``x_{k-1}``, then the particles'
-        step under its new estimate."""
+        """The Kalman step of the mismatch from the observed ``x_{k-1}``, the wind's from the
+        model's air-relative displacement under the new mismatch estimate, then the particles'
+        step under both."""
         mean, cov, log_evidence = state.mismatch_mean, state.mismatch_cov, 0.0
+        x_prev = state.mean()
         if self.model.mismatch.estimate:
-            x_prev = state.mean()
             mean, cov, log_evidence = self.kalman.update(mean, cov, x_prev, u_prev, y)
+        wind_mean, wind_cov = state.wind_mean, state.wind_cov
+        if self.model.wind is not None:
+            row = x_prev[None, :].copy()
+            row[:, MISMATCH] = mean
+            row[:, WIND] = 0.0
+            displacement = self.model.problem.predict(row, u_prev)[0, NAV] - x_prev[NAV]
+            wind_mean, wind_cov = self.model.wind.update(wind_mean, wind_cov, displacement,
+                                                         y[NAV])
         new = self.particles.update(state, u_prev, y, rng,
-                                    proposal=OptimalProposal(self.model, mean, cov))
+                                    proposal=OptimalProposal(self.model, mean, cov,
+                                                             wind_mean[3:]))
         return TFFilterState(new.particles, new.weights, new.log_likelihood + log_evidence,
-                             new.ess, mean, cov)
+                             new.ess, mean, cov, wind_mean, wind_cov)
 
     def predictive(self, state: TFFilterState, u_prev: np.ndarray):
         return self.particles.predictive(state, u_prev)
@@ -287,18 +324,20 @@ def mismatch_moments(posterior: TFFilterState) -> tuple[np.ndarray, np.ndarray]:
 class ObservedPredictive:
     """The predicted filter (12) for the SAME state sampler, with the exactly observed states of
     ``y`` (NX_TF,): ancestors from ``previous``, mismatch walked and navigation states propagated
-    with noise; with ``mismatch`` (9,) given, every draw takes that mismatch instead (structure
-    path: one nominal rollout for all)."""
+    with noise in the ``wind`` (3,) ft/s; with ``mismatch`` (9,) given, every draw takes that
+    mismatch instead (structure path: one nominal rollout for all)."""
 
     model: TFStateSpace
     previous: FilterState
     u_prev: np.ndarray
     y: np.ndarray
+    wind: np.ndarray
     mismatch: np.ndarray | None = None
 
     def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
         idx = multinomial(self.previous.weights, rng, n)
         ancestors = self.previous.particles[idx]
+        ancestors[:, WIND] = self.wind
         if self.mismatch is None:
             nxt = self.model.sample_transition(ancestors, self.u_prev, rng)
         else:
@@ -308,19 +347,24 @@ class ObservedPredictive:
         x = np.tile(self.y, (n, 1))
         x[:, NAV] = nxt[:, NAV]
         x[:, MISMATCH] = nxt[:, MISMATCH]
+        x[:, WIND] = self.wind
         return x
 
 
 @dataclass(frozen=True)
-class _WithMismatch:
-    """Draws of ``sampler`` with every row's mismatch set to ``mismatch`` (9,)."""
+class _WithShared:
+    """Draws of ``sampler`` with every row's wind set to ``wind`` (3,) and, when given, its
+    mismatch to ``mismatch`` (9,)."""
 
     sampler: object
-    mismatch: np.ndarray
+    wind: np.ndarray
+    mismatch: np.ndarray | None
 
     def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
         x = self.sampler.sample(n, rng)
-        x[:, MISMATCH] = self.mismatch
+        x[:, WIND] = self.wind
+        if self.mismatch is not None:
+            x[:, MISMATCH] = self.mismatch
         return x
 
 
@@ -329,19 +373,19 @@ class ReplicateSource:
     """Where the planner's replicates come from at each control instant (the controller's
     ``replicates`` hook, :class:`~ppc_flight.core.controller.RecedingHorizonController`): the
     posterior they start from and the predictive (12) they are proposed from, with the observed
-    states of ``y`` and, on the structure path, the posterior mean of the mismatch (module doc)."""
+    states of ``y``, the posterior mean of the wind and, on the structure path, of the mismatch
+    (module doc)."""
 
     model: TFStateSpace
 
     def __call__(self, previous: TFFilterState | None, posterior: TFFilterState,
                  u_prev: np.ndarray | None, y: np.ndarray):
         shared = posterior.mismatch_mean if self.model.shared_mismatch else None
+        wind = posterior.wind
         if previous is None:
-            predictive = PriorMixture(self.model)
-            if shared is not None:
-                predictive = _WithMismatch(predictive, shared)
+            predictive = _WithShared(PriorMixture(self.model), wind, shared)
         else:
-            predictive = ObservedPredictive(self.model, previous, u_prev, y, shared)
+            predictive = ObservedPredictive(self.model, previous, u_prev, y, wind, shared)
         if shared is not None:
             particles = posterior.particles.copy()
             particles[:, MISMATCH] = shared

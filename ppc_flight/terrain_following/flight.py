@@ -39,7 +39,8 @@ import numpy as np
 
 from ppc_flight.aircraft import stevens_lewis as sl
 from ppc_flight.aircraft.frames import LocalFrame
-from ppc_flight.aircraft.jsbsim_plant import LOG_COLUMNS, F16Plant, InitialCondition, PlantConfig
+from ppc_flight.aircraft.jsbsim_plant import (LOG_COLUMNS, F16Plant, InitialCondition, PlantConfig,
+                                              turbulence_regime, wind_ned_fps)
 from ppc_flight.aircraft.trim import trim_level
 from ppc_flight.core.controller import Controller, RecedingHorizonController
 from ppc_flight.core.episode import episode_streams
@@ -54,12 +55,14 @@ from ppc_flight.util.interrupts import interrupted
 from ppc_flight.terrain_following.params import pack_params
 from ppc_flight.terrain_following.problem import TerrainFollowingProblem
 from ppc_flight.terrain_following.state import (M_PER_FT, MISMATCH_NAMES, NAV, NX_SL, T_S,
-                                                planner_state)
+                                                WIND_NAMES, planner_state)
+from ppc_flight.terrain_following.wind import wind_moments
 
 #: per-control-step record columns (``Flight.steps``)
 STEP_COLUMNS = (("t_s",) + tuple("y_" + n for n in sl.STATE_NAMES)
                 + tuple("est_" + sl.STATE_NAMES[i] for i in NAV)
                 + tuple("est_" + n for n in MISMATCH_NAMES) + tuple("sd_" + n for n in MISMATCH_NAMES)
+                + tuple("est_" + n for n in WIND_NAMES) + tuple("sd_" + n for n in WIND_NAMES)
                 + tuple("u_" + n for n in sl.INPUT_NAMES)
                 + ("ref_east_m", "ref_north_m", "ref_alt_m", "horizontal_dev_m", "vertical_dev_m",
                    "filter_ess", "rho", "acceptance_control", "acceptance_state",
@@ -100,9 +103,32 @@ class TerrainFollowingPlant:
 
 def observation(plant: F16Plant) -> np.ndarray:
     """``y`` (NX_TF,): the plant's observation, its actuator positions, its time, and the observed
-    altitude as the structure path's atmosphere altitude; the mismatch is not observed (NaN)."""
+    altitude as the structure path's atmosphere altitude; the mismatch and the wind are not
+    observed (NaN)."""
     return planner_state(plant.observe(), plant.u_pos[sl.ELEVATOR:], plant.t_s,
-                         np.full(len(MISMATCH_NAMES), np.nan))
+                         np.full(len(MISMATCH_NAMES), np.nan), np.full(len(WIND_NAMES), np.nan))
+
+
+def plant_config(config: TFConfig, aircraft: str = "f16") -> PlantConfig:
+    """The plant of ``aircraft`` ('f16' or 'f16sl') in the weather of ``config.disturbance``."""
+    return PlantConfig(aircraft=aircraft, **config.disturbance.plant_fields())
+
+
+def disturbance_summary(plant: PlantConfig, convergence_rad: float, h_asl_ft: np.ndarray) -> dict:
+    """The weather a flight had: turbulence severity and wind at 20 ft (ft/s), the steady wind
+    (kt, from deg true) and its (north, east, down) components in the grid frame (ft/s; grid
+    azimuth = true azimuth + the meridian convergence ``convergence_rad``,
+    :mod:`ppc_flight.aircraft.frames`), and the shares of the flown altitudes ``h_asl_ft`` in each
+    regime of JSBSim's MIL-F-8785C turbulence (which it selects by the altitude above sea level,
+    not above the ground)."""
+    north, east = wind_ned_fps(plant.wind_kts, plant.wind_from_deg)
+    c, s = math.cos(convergence_rad), math.sin(convergence_rad)
+    return {"turbulence_severity": plant.turbulence_severity,
+            "turbulence_wind_20ft_fps": plant.turbulence_wind_20ft_fps,
+            "wind_kts": plant.wind_kts, "wind_from_deg": plant.wind_from_deg,
+            "wind_grid_fps": [c * north - s * east, s * north + c * east, 0.0],
+            "turbulence_regime": (turbulence_regime(h_asl_ft)
+                                  if plant.turbulence_severity > 0 else None)}
 
 
 def initial_controls(config: TFConfig, y: np.ndarray) -> np.ndarray:
@@ -125,7 +151,7 @@ class Flight:
     source raster's own CRS, the ground the plant flies over), ``surface_ground_m`` (n,) the
     planner's terrain surface there (``Terrain.elevation_m``), the frame origin, the planner's compute times (first horizon, all
     horizons, and ``compile_s`` for compiling its kernels before the flight) and the whole wall
-    time (s)."""
+    time (s), and the weather (:func:`disturbance_summary`)."""
 
     status: str
     status_detail: str
@@ -141,6 +167,7 @@ class Flight:
     compile_s: float
     wall_s: float
     control_interval_s: float
+    disturbance: dict
 
     def column(self, name: str) -> np.ndarray:
         """A column of the plant log by name (``LOG_COLUMNS``), or of ``ref_at_log``
@@ -188,6 +215,10 @@ class Flight:
             "mismatch_final": {n: {"mean": float(self.step_column("est_" + n)[-1]),
                                    "sd": float(self.step_column("sd_" + n)[-1])}
                                for n in MISMATCH_NAMES},
+            "disturbance": self.disturbance,
+            "wind_final": {n: {"mean": float(self.step_column("est_" + n)[-1]),
+                               "sd": float(self.step_column("sd_" + n)[-1])}
+                           for n in WIND_NAMES},
         }
 
 
@@ -252,7 +283,8 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
                         true[sl.PN] * M_PER_FT + n0 - ref_north)
         dv = true[sl.H] * M_PER_FT - ref_alt
         rows.append(np.concatenate([
-            [y[T_S]], y[:NX_SL], post.mean()[NAV], *mismatch_moments(post), step.u, ref,
+            [y[T_S]], y[:NX_SL], post.mean()[NAV], *mismatch_moments(post),
+            *wind_moments(post.wind_mean, post.wind_cov), step.u, ref,
             [dh, dv, post.ess], _planner_columns(step), [step.wall_s]]))
         if log is not None:
             log.step(step.k, y, step.u, step.plan.u, step.wall_s, rows[-1],
@@ -298,6 +330,9 @@ def _flight(status: str, detail: str, aircraft: F16Plant, rows: list, reference,
     surface = terrain.elevation_m(east, north)
     steps = np.array(rows, dtype=np.float64).reshape(len(rows), len(STEP_COLUMNS))
     compute = steps[:, STEP_COLUMNS.index("compute_s")].tolist()
+    lon, lat = aircraft.frame.to_lonlat(0.0, 0.0)
+    convergence = float(aircraft.frame.lonlat_to_en_conv(lat, lon)[2][0])
+    weather = disturbance_summary(aircraft.config, convergence, log[:, LOG_COLUMNS.index("h_ft")])
     return Flight(status, detail, steps, log, ref_log, ground, surface, e0, n0,
                   compute[0] if compute else math.nan, float(sum(compute)), compile_s, wall_s,
-                  control_interval_s)
+                  control_interval_s, weather)

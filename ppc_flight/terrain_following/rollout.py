@@ -4,7 +4,10 @@ plant's actuators (paper Section 5.2.1).
 Per RK4 step of ``dt_s`` (0.02 s): the actuators advance with the held command
 (``actuator_row_step``), then one classical RK4 step of the Stevens-Lewis derivative with the
 surfaces at their new positions and the row's mismatch biases (16 steps per 0.32 s interval).
-The aileron and rudder deflections are multiplied by the row's control-power factors.  With
+The aileron and rudder deflections are multiplied by the row's control-power factors, and the
+row's steady wind ``x[WIND]`` (north, east, down, ft/s) moves the aircraft with the air mass:
+``pn += w_n dt``, ``pe += w_e dt``, ``h -= w_d dt`` after each RK4 step (the Stevens-Lewis
+state is air-relative; zero wind changes no number).  With
 ``model.far_dt_s`` > 0 the intervals from ``model.far_from`` on (the far part of the horizon,
 re-planned before it is flown) take RK4 steps of ``far_dt_s`` instead; 0 (the default) keeps
 ``dt_s`` throughout, with the same numbers as without the option.  With
@@ -25,7 +28,7 @@ from ppc_flight.aircraft import stevens_lewis as sl
 from ppc_flight.aircraft.actuators import actuator_row_step, step_constants
 from ppc_flight.terrain_following.state import (ACT_ELEVATOR, AILERON_POWER, BIAS_FIRST, H_ATM,
                                                 N_BIAS, N_SURFACES, NX_SL, NX_TF, RUDDER_POWER,
-                                                SPOOL_RATE, T_S)
+                                                SPOOL_RATE, T_S, WIND)
 from ppc_flight.util.jit import kernel
 
 
@@ -71,6 +74,7 @@ def rollout_intervals(x_init, v_row, add_noise, u, ro, states, nz, surfaces, pos
     bias = x_init[BIAS_FIRST:BIAS_FIRST + N_BIAS].copy()
     bias[SPOOL_RATE - BIAS_FIRST] = math.exp(bias[SPOOL_RATE - BIAS_FIRST])
     atm = sl.atmosphere(x_init[H_ATM] if ro.frozen_atmosphere else np.nan)
+    wind_n, wind_e, wind_d = x_init[WIND[0]], x_init[WIND[1]], x_init[WIND[2]]
     pos = np.empty(sl.NU)
     if start == 0:
         x = x_init[:NX_SL].copy()
@@ -101,6 +105,9 @@ def rollout_intervals(x_init, v_row, add_noise, u, ro, states, nz, surfaces, pos
             ue[sl.AILERON] = pos[sl.AILERON] * ail
             ue[sl.RUDDER] = pos[sl.RUDDER] * rud
             sl.rk4_step(x, ue, model, dt_i, x, work, atm, bias)
+            x[sl.PN] += wind_n * dt_i
+            x[sl.PE] += wind_e * dt_i
+            x[sl.H] -= wind_d * dt_i
         if add_noise:
             x[sl.PN] += v_row[i, 0]
             x[sl.PE] += v_row[i, 1]

@@ -14,13 +14,15 @@ every index below is derived from :data:`FIELDS` (nothing is typed by hand)::
                      force biases, the lift's slope in alpha, a pitching-acceleration bias and its
                      slope in alpha, the log of the engine's spool-rate factor, roll damping) and
                      the aileron and rudder control-power factors (multiplying the deflections)
+    wind        (3)  the steady wind (WIND_NAMES: north, east, down, ft/s in the grid's frame)
+                     that the rollouts add to the air-relative motion (zero: calm air)
 
 The paper's uncertain states are the navigation states ``x[NAV] = (pn, pe, h)`` (every other
-state is observed exactly and deterministic); the mismatch parameters are estimated by the filter
-(:mod:`~ppc_flight.terrain_following.filter`).
+state is observed exactly and deterministic); the mismatch parameters and the wind are estimated
+by the filter (:mod:`~ppc_flight.terrain_following.filter`, :mod:`~ppc_flight.terrain_following.wind`).
 
 >>> NX_TF, T_S, MISMATCH[:2].tolist(), AILERON_POWER
-(27, 16, [18, 19], 25)
+(30, 16, [18, 19], 25)
 """
 
 from __future__ import annotations
@@ -51,7 +53,7 @@ N_SURFACES = 3
 
 #: the state's fields in order, ``(name, size)`` (module docstring)
 FIELDS = (("aircraft", sl.NX), ("surfaces", N_SURFACES), ("t_s", 1), ("h_atm", 1),
-          ("mismatch", len(MISMATCH_NAMES)))
+          ("mismatch", len(MISMATCH_NAMES)), ("wind", 3))
 
 
 def field_offsets(fields: tuple[tuple[str, int], ...]) -> dict[str, int]:
@@ -84,20 +86,24 @@ SPOOL_RATE = BIAS_FIRST + MISMATCH_NAMES.index("log_spool_rate")
 AILERON_POWER = BIAS_FIRST + MISMATCH_NAMES.index("aileron_power")
 RUDDER_POWER = BIAS_FIRST + MISMATCH_NAMES.index("rudder_power")
 NAV = np.array([sl.PN, sl.PE, sl.H])
+#: the steady wind (north, east, down; ft/s in the terrain grid's frame)
+WIND = np.arange(_AT["wind"], _AT["wind"] + 3)
+WIND_NAMES = ("wind_north_fps", "wind_east_fps", "wind_down_fps")
 
 
 def planner_state(x_sl: np.ndarray, surfaces_deg: np.ndarray, t_s: float,
-                  mismatch: np.ndarray) -> np.ndarray:
+                  mismatch: np.ndarray, wind_fps: np.ndarray) -> np.ndarray:
     """One state row ``(NX_TF,)`` from its parts (module docstring): the Stevens-Lewis state
     ``x_sl`` (NX_SL,), the elevator/aileron/rudder actuator positions ``surfaces_deg`` (3,), the
-    time ``t_s`` since the reference start and the ``mismatch`` parameters (9,); the atmosphere
-    altitude is ``x_sl``'s."""
+    time ``t_s`` since the reference start, the ``mismatch`` parameters (9,) and the wind
+    ``wind_fps`` (3,); the atmosphere altitude is ``x_sl``'s."""
     x = np.empty(NX_TF)
     x[:NX_SL] = x_sl
     x[SURFACES] = surfaces_deg
     x[T_S] = t_s
     x[H_ATM] = x_sl[sl.H]
     x[MISMATCH] = mismatch
+    x[WIND] = wind_fps
     return x
 
 

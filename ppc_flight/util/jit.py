@@ -12,14 +12,49 @@ tests compare the kernels with and without it), and inf or NaN where it is (no k
 by a quantity that can be zero in a valid state; a NaN log-reward is handled by the samplers'
 NaN rule instead of an exception inside a compiled loop).  Integer division by zero gives 0; the
 kernels divide integers only by sizes and counts >= 1.
+
+**The disk cache is keyed by the whole package's source.**  numba invalidates a cached kernel
+only when the file that defines it changes, not when a kernel it calls or inlines from another
+module does: an edit of the rollout would leave the reward kernel that inlines it running the old
+rollout from the cache.  So every kernel's cache lives in a folder named by a digest of all of
+``ppc_flight``'s Python sources (:func:`cache_folder`), under ``$NUMBA_CACHE_DIR`` if it is set,
+else ``$XDG_CACHE_HOME/ppc-flight/numba`` (``~/.cache/ppc-flight/numba``): any change of the
+package compiles afresh, and processes of the same installation share the kernels.
 """
 
 from __future__ import annotations
 
+import hashlib
+import os
+from pathlib import Path
+
+import numba
 from numba import njit
 
 #: the options every kernel shares
 KERNEL_OPTIONS = {"cache": True, "error_model": "numpy"}
+
+PACKAGE_ROOT = Path(__file__).resolve().parents[1]
+
+
+def source_digest(root: Path = PACKAGE_ROOT) -> str:
+    """16 hex digits of SHA-256 over every ``*.py`` file under ``root`` (relative path and bytes,
+    in sorted order)."""
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def cache_folder(root: Path = PACKAGE_ROOT) -> Path:
+    """The kernels' cache folder for the sources under ``root`` (module docstring)."""
+    base = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "ppc-flight", "numba")
+    return Path(base) / source_digest(root)
+
+
+# numba reads the folder when a kernel is decorated, so it is set before any kernel exists
+numba.config.CACHE_DIR = str(cache_folder())
 
 
 def kernel(function=None, /, **options):
