@@ -1,4 +1,4 @@
-"""Figures 5 and 6 and the mismatch figure on a synthetic flight (no JSBSim, no planner).
+"""Figures 5 and 6 and the mismatch and wind figures on a synthetic flight (no JSBSim, no planner).
 
 The flight is built from arrays: the aircraft flies the first ``FLOWN_S`` of a 30 s reference
 over a small wavy DEM, 20 m north of it and 10 m below it.
@@ -11,12 +11,12 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from ppc_flight.aircraft.jsbsim_plant import LOG_COLUMNS
+from ppc_flight.aircraft.jsbsim_plant import LOG_COLUMNS, PlantConfig
 from ppc_flight.errors import PPCInputError
 from ppc_flight.terrain.dem import Terrain
 from ppc_flight.terrain.reference import ReferenceConfig, make_reference
-from ppc_flight.terrain_following.figures import figure5, figure6, figure_mismatch
-from ppc_flight.terrain_following.flight import STEP_COLUMNS, Flight
+from ppc_flight.terrain_following.figures import figure5, figure6, figure_mismatch, figure_wind
+from ppc_flight.terrain_following.flight import STEP_COLUMNS, Flight, disturbance_summary
 from ppc_flight.terrain_following.state import M_PER_FT
 
 MAX_PNG_BYTES = 300_000
@@ -52,7 +52,8 @@ def synthetic_flight(reference, flown_s: float, dt_s: float = 0.05) -> Flight:
                   surface_ground_m=np.zeros(t.size),
                   origin_east_m=e0, origin_north_m=n0,
                   compute_first_s=0.0, compute_s=0.0, compile_s=0.0, wall_s=0.0,
-                  control_interval_s=0.32)
+                  control_interval_s=0.32,
+                  disturbance=disturbance_summary(PlantConfig(), 0.0, log[:, LOG_COLUMNS.index("h_ft")]))
 
 
 def _axes(fig, label):
@@ -87,7 +88,8 @@ def test_each_figure_writes_a_png_under_300_kb(route, tmp_path):
     figure6(tmp_path / "fig6.png", flight, reference, terrain, CORRIDOR_M)
     figure_mismatch(tmp_path / "mismatch.png", _mismatch_flight(_estimates(["a", "b"])),
                     ["a", "b"], ["a (-)", "b (m)"])
-    for name in ("fig5.png", "fig6.png", "mismatch.png"):
+    figure_wind(tmp_path / "wind.png", flight)
+    for name in ("fig5.png", "fig6.png", "mismatch.png", "wind.png"):
         assert 0 < _png_size(tmp_path / name) < MAX_PNG_BYTES, name
 
 

@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import hashlib
 import os
+from importlib import resources
+from importlib.resources.abc import Traversable
 from pathlib import Path
 
 import numba
@@ -34,19 +36,29 @@ from numba import njit
 #: the options every kernel shares
 KERNEL_OPTIONS = {"cache": True, "error_model": "numpy"}
 
-PACKAGE_ROOT = Path(__file__).resolve().parents[1]
+#: the installed package, whose sources key the cache
+PACKAGE_ROOT = resources.files("ppc_flight")
 
 
-def source_digest(root: Path = PACKAGE_ROOT) -> str:
+def _sources(folder: Traversable, prefix: str = ""):
+    """``(relative path, file)`` of every ``*.py`` file under ``folder``."""
+    for entry in folder.iterdir():
+        if entry.is_dir():
+            yield from _sources(entry, f"{prefix}{entry.name}/")
+        elif entry.name.endswith(".py"):
+            yield prefix + entry.name, entry
+
+
+def source_digest(root: Traversable = PACKAGE_ROOT) -> str:
     """16 hex digits of SHA-256 over every ``*.py`` file under ``root`` (relative path and bytes,
     in sorted order)."""
     digest = hashlib.sha256()
-    for path in sorted(root.rglob("*.py")):
-        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
+    for name, entry in sorted(_sources(root), key=lambda item: item[0]):
+        digest.update(name.encode() + b"\0" + entry.read_bytes())
     return digest.hexdigest()[:16]
 
 
-def cache_folder(root: Path = PACKAGE_ROOT) -> Path:
+def cache_folder(root: Traversable = PACKAGE_ROOT) -> Path:
     """The kernels' cache folder for the sources under ``root`` (module docstring)."""
     base = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(
         os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "ppc-flight", "numba")
