@@ -97,3 +97,17 @@ def test_every_shipped_spec_expands(name):
                     t.cfg.wind_estimate.estimate) for t in tasks}
         assert weather == {("none", 0.0, False), ("moderate", 0.0, False),
                            ("severe", 0.0, False), ("none", 30.0, False), ("none", 30.0, True)}
+
+
+def test_chosen_points_share_one_axis_and_a_product_gets_one_per_parameter():
+    from ppc_flight.sweep.results import point_label, sparse_points
+
+    chosen = parse_spec({"problem": "carhill", "points": [
+        {"planner.particles": 10}, {"planner.horizon": 10}]}, Path("."))
+    assert sparse_points(chosen)
+    assert [point_label({p: point.get(p, "") for p in chosen.paths}, chosen.paths)
+            for point in chosen.points] == ["base", "particles=10", "horizon=10"]
+    product = parse_spec({"problem": "carhill", "grid": {"planner.particles": [10, 20],
+                                                         "planner.horizon": [10, 20]}},
+                         Path("."))
+    assert not sparse_points(product)

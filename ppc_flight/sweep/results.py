@@ -10,6 +10,7 @@ Rows and summaries of a problem with scenarios (the F-16's routes) carry the sce
 from __future__ import annotations
 
 import csv
+import math
 from pathlib import Path
 
 import numpy as np
@@ -98,24 +99,43 @@ def _plotted(spec: SweepSpec) -> list[tuple[tuple[str, str, str], str]]:
     return out + [(("step_ms_mean", "step_ms_lo", "step_ms_hi"), "compute per step, ms")]
 
 
+def sparse_points(spec: SweepSpec) -> bool:
+    """Whether the spec's points are a few chosen combinations of several parameters rather than
+    their product (then :func:`plot` puts the points side by side on one axis)."""
+    combos = {tuple(repr(point.get(p, "")) for p in spec.paths) for point in spec.points}
+    return len(spec.paths) > 1 and len(combos) < math.prod(
+        len({repr(point.get(p, "")) for point in spec.points}) for p in spec.paths)
+
+
+def point_label(row: dict, paths: tuple[str, ...]) -> str:
+    """A point's short label: ``turbulence=moderate, wind_kts=30.0`` (last path parts), or
+    ``base`` for the base configuration."""
+    return ", ".join(f"{p.rsplit('.', 1)[-1]}={row[p]}" for p in paths if row[p] != "") or "base"
+
+
 def plot(spec: SweepSpec, summary: list[dict], path: Path) -> None:
     """Each plotted metric (rows) against each swept parameter (columns); one line per controller
-    and value of the other parameters, with the 95 % intervals."""
+    and value of the other parameters, with the 95 % intervals.  Points that are not a product
+    of their parameters' values (:func:`sparse_points`) share one column, one tick per point."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     metrics = _plotted(spec)
-    paths = spec.paths or ("controller",)
+    paths, others = spec.paths or ("controller",), spec.paths
+    if sparse_points(spec):
+        summary = [dict(s, point=point_label(s, spec.paths)) for s in summary]
+        paths, others = ("point",), ()
     fig, axes = plt.subplots(len(metrics), len(paths), squeeze=False,
-                             figsize=(4.2 * len(paths), 2.8 * len(metrics)))
+                             figsize=(7.5 if paths == ("point",) else 4.2 * len(paths),
+                                      2.8 * len(metrics)))
     for j, p in enumerate(paths):
         values = list(dict.fromkeys(s[p] for s in summary))
         numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
         xs = {v: (v if numeric else i) for i, v in enumerate(values)}
         lines: dict[str, list[dict]] = {}
         for s in summary:
-            other = ", ".join(f"{q}={s[q]}" for q in spec.paths if q != p and s[q] != "")
+            other = ", ".join(f"{q}={s[q]}" for q in others if q != p and s[q] != "")
             if len(spec.scenarios) > 1:
                 other = ", ".join(filter(None, (s["scenario"], other)))
             label = s["controller"] + (f" ({other})" if other else "")
@@ -131,7 +151,9 @@ def plot(spec: SweepSpec, summary: list[dict], path: Path) -> None:
                 ax.errorbar(x, y, yerr=[np.nan_to_num(y - lo), np.nan_to_num(hi - y)],
                             marker="o", capsize=3, label=label)
             if not numeric:
-                ax.set_xticks(list(xs.values()), [str(v) for v in values])
+                ax.set_xticks(list(xs.values()), [str(v) for v in values],
+                              rotation=20 if p == "point" else 0,
+                              ha="right" if p == "point" else "center", fontsize=7)
             ax.set_xlabel(p)
             ax.set_ylabel(title)
             ax.grid(alpha=0.3)
