@@ -7,17 +7,20 @@ from __future__ import annotations
 import contextlib
 import json
 
+import numpy as np
 import pytest
 from test_carhill_cli import TINY
 from test_cli_bad_input import assert_one_line_error, run_cli
 
 from ppc_flight.carhill.config import load_config
+from ppc_flight.carhill.entry import box_depth
 from ppc_flight.carhill.problem import setting
 from ppc_flight.cli import main
 from ppc_flight.core.controller import Controller, RecedingHorizonController
 from ppc_flight.errors import PPCInputError
 from ppc_flight.harness import registry
 from ppc_flight.harness.controllers import FIRST_FACTOR, ppc_config
+from ppc_flight.harness.comparison import ComparisonSpec, figure, summarise
 from ppc_flight.harness.experiment import Experiment
 from ppc_flight.util.io import JsonLines
 
@@ -141,3 +144,28 @@ def test_an_entry_point_that_cannot_be_loaded_is_one_line(monkeypatch):
     with pytest.raises(PPCInputError, match="ppc_flight.controllers:broken .* cannot be loaded"):
         registry.controller("broken")
     registry.refresh()
+
+
+def test_the_figure_is_drawn_when_every_episode_succeeded(tiny_cfg, tmp_path):
+    """Six episodes, all successes: the interval's upper bound is 1 exactly (it once rounded
+    below the rate and the figure raised); every plotted metric gets its panel."""
+    cfg, _ = tiny_cfg
+    experiment = Experiment("carhill", cfg)
+    records = [{"controller": name, "budget_ms": budget, "seed": seed, "status": "ok",
+                "step_ms": [3.0, budget, budget], "success": True, "time_to_goal_s": 1.0,
+                "cost": 4.0 + seed / 10, "violations": 0, "box_depth_z_m": 0.0,
+                "box_depth_zdot_m_s": 0.0, "trapped_in_valley": False}
+               for name in ("ppc", "mppi") for budget in (5.0, 10.0) for seed in range(6)]
+    spec = ComparisonSpec(("ppc", "mppi"), (5.0, 10.0), tuple(range(6)))
+    summary = summarise(experiment, spec, {}, records)
+    assert all(r["success_rate"] == 1.0 == r["success_rate_hi"] for r in summary["rows"])
+    fig = tmp_path / "compare.png"
+    figure(experiment, summary, fig)
+    assert fig.stat().st_size > 0
+
+
+def test_box_depth_is_the_worst_excursion_of_either_state():
+    cfg = load_config("hard")
+    fine = np.array([[0.0, 0.0], [0.5, 1.0], [1.2, 0.5], [0.9, -2.7], [1.05, 0.0]])
+    assert box_depth(cfg, fine) == pytest.approx((0.2, 0.7))
+    assert box_depth(cfg, np.zeros((5, 2))) == (0.0, 0.0)

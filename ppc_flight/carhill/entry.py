@@ -15,7 +15,13 @@ Metrics of one episode (true states at the control instants ``x_k``, k = 0..K):
 * ``cost``: the closed-loop cost ``(1/K) sum_{k=1..K} e_k' Q e_k``, ``e_k = x_k - goal``: minus the
   mean per-step log-reward (21) of the true states;
 * ``violations``: the control intervals in which the true car left the state box
-  (``model.z_bounds`` x ``model.zdot_bounds``) at any Euler step.
+  (``model.z_bounds`` x ``model.zdot_bounds``) at any Euler step;
+* ``box_depth_z_m``, ``box_depth_zdot_m_s``: how far outside the box the true car went at worst,
+  over all Euler steps (0 inside it): violations counted and weighed;
+* ``success_in_box``: success and no violation.
+
+Every controller sees the same cost, the configuration's treatment of the box included; these
+metrics judge the true car against the box whatever the planner was told.
 """
 
 from __future__ import annotations
@@ -51,6 +57,21 @@ def box_violations(cfg: CarHillConfig, fine_states: np.ndarray) -> int:
     return int(out.any(axis=1).sum())
 
 
+def box_depth(cfg: CarHillConfig, fine_states: np.ndarray) -> tuple[float, float]:
+    """``(z, zdot)``: the largest distance outside the state box over the Euler steps of
+    ``fine_states`` ``(1 + K substeps, 2)`` (m, m/s; 0 where the car stayed inside)."""
+    m = cfg.model
+    x = fine_states[1:]
+    depth = [np.maximum(np.maximum(low - x[:, i], x[:, i] - high), 0.0).max(initial=0.0)
+             for i, (low, high) in enumerate((m.z_bounds, m.zdot_bounds))]
+    return float(depth[0]), float(depth[1])
+
+
+def success_in_box(record: dict) -> bool:
+    """Whether the episode succeeded without leaving the state box."""
+    return bool(record["success"]) and record["violations"] == 0
+
+
 def episode(cfg: CarHillConfig, build, seed: int, *, steps: int | None = None,
             scenario=None, log=None) -> dict:
     """The controller ``build(setting, stack)`` on the car for ``steps`` control steps (default
@@ -59,13 +80,14 @@ def episode(cfg: CarHillConfig, build, seed: int, *, steps: int | None = None,
     with contextlib.ExitStack() as stack:
         controller = build(setting(cfg), stack)
         plant, loop = run_episode(cfg, controller, plant_rng, ctrl_rng, steps)
-    states = np.array(plant.states)
+    states, fine = np.array(plant.states), np.array(plant.fine_states)
     record = {"seed": seed, "status": loop.status,
               "step_ms": [d.wall_s * 1e3 for d in loop.decisions],
               "compile_s": loop.compile_s, "states": states.tolist(),
               "controls": [u[0] for u in plant.controls],
               "cost": closed_loop_cost(cfg, states),
-              "violations": box_violations(cfg, np.array(plant.fine_states))}
+              "violations": box_violations(cfg, fine)}
+    record["box_depth_z_m"], record["box_depth_zdot_m_s"] = box_depth(cfg, fine)
     record.update(closed_loop_metrics(cfg, states))
     return record
 
@@ -94,9 +116,13 @@ PROBLEM = Problem(
              Metric("reached", "reached", "rate", of=reached, lower_is_better=False),
              Metric("time_to_goal_s", "time to goal s", "mean", ".2f"),
              Metric("cost", "closed-loop cost", "mean"),
+             Metric("success_in_box", "success in box", "rate", of=success_in_box,
+                    lower_is_better=False),
              Metric("violations", "box violations/episode", "mean", ".2f"),
+             Metric("box_depth_z_m", "worst z excursion m", "mean", ".3f"),
+             Metric("box_depth_zdot_m_s", "worst zdot excursion m/s", "mean", ".3f"),
              Metric("trapped_in_valley", "trapped in valley", "rate")),
-    plotted=("success", "cost"),
+    plotted=("success", "cost", "success_in_box", "box_depth_z_m"),
     config_names=tuple(NAMED),
     default_config=DEFAULT_CONFIG,
     symbolic=True,

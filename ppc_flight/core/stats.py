@@ -6,8 +6,8 @@
 
 >>> [round(v, 3) for v in wilson_interval(19, 20)]
 [0.764, 0.991]
->>> wilson_interval(0, 20)[0]
-0.0
+>>> wilson_interval(0, 20)[0], wilson_interval(6, 6)[1]
+(0.0, 1.0)
 >>> [round(v, 3) for v in t_interval([1.0, 2.0, 3.0])]
 [2.0, -0.484, 4.484]
 """
@@ -27,7 +27,10 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> list[float] | No
     p, z2 = successes / n, z * z
     centre = (p + z2 / (2 * n)) / (1 + z2 / n)
     half = z * np.sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / (1 + z2 / n)
-    return [max(0.0, float(centre - half)), min(1.0, float(centre + half))]  # round-off at 0 and 1
+    # at 0 and n successes the bound is exactly 0 and 1; computed, it may round to either side
+    lower = 0.0 if successes == 0 else max(0.0, float(centre - half))
+    upper = 1.0 if successes == n else min(1.0, float(centre + half))
+    return [min(lower, p), max(upper, p)]
 
 
 def t_interval(values: list[float]) -> tuple[float | None, float | None, float | None]:

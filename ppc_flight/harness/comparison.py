@@ -14,8 +14,8 @@
   (median and p95 over the later steps of all episodes, the median first step) and the problem's
   metrics with their 95 % intervals (:mod:`ppc_flight.harness.summary`); rewritten atomically
   after every episode, with ``compare.md`` (the table);
-* ``compare.png`` -- quality (the problem's first ``plotted`` metric) against the median compute
-  per step, one line per controller, log x axis.
+* ``compare.png`` -- each of the problem's ``plotted`` metrics against the median compute per
+  step, one panel each, one line per controller, log x axis, the Pareto front marked.
 
 ``experiment`` is an :class:`~ppc_flight.harness.experiment.Experiment`: a registered problem under
 one configuration.  Calibrations run one at a time (nothing else runs while they are timed), then
@@ -55,10 +55,12 @@ class ComparisonSpec:
 
 def fingerprint(experiment: Experiment, spec: ComparisonSpec) -> dict:
     """What the runs of a comparison depend on besides the controller, budget and seed: the
-    experiment's fingerprint, the first-horizon factor and each controller's fixed settings."""
+    experiment's fingerprint, the first-horizon factor, each controller's fixed settings and the
+    metrics an episode record carries."""
     settings = {name: to_dict(registry.controller(name).settings)
                 for name in spec.controllers if registry.controller(name).settings is not None}
-    return {**experiment.fingerprint(), "first_factor": FIRST_FACTOR, "controllers": settings}
+    return {**experiment.fingerprint(), "first_factor": FIRST_FACTOR, "controllers": settings,
+            "metrics": [m.key for m in experiment.entry.metrics]}
 
 
 def cell_key(name: str, budget_ms: float) -> str:
@@ -148,37 +150,74 @@ def table(experiment: Experiment, summary: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def pareto_front(points: list[tuple[float, float]], lower_is_better: bool) -> list[int]:
+    """Indices of the points ``(compute, quality)`` on the front: no other point has less or equal
+    compute and better or equal quality with one of the two strictly better.
+
+    >>> pareto_front([(1.0, 5.0), (2.0, 3.0), (3.0, 4.0), (4.0, 1.0)], lower_is_better=True)
+    [0, 1, 3]
+    """
+    sign = 1.0 if lower_is_better else -1.0
+    front = []
+    for i, (c, q) in enumerate(points):
+        if not any(c2 <= c and sign * q2 <= sign * q and (c2 < c or sign * q2 < sign * q)
+                   for j, (c2, q2) in enumerate(points) if j != i):
+            front.append(i)
+    return front
+
+
 def figure(experiment: Experiment, summary: dict, path: Path) -> None:
-    """``compare.png``: quality against the median compute per step (log x), one line each."""
+    """``compare.png``: one panel per plotted metric of the problem (success and cost, ...)
+    against the median measured compute per step (log x), one line per controller with its 95 %
+    intervals; the Pareto front over all controllers and budgets ringed in black."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
 
     from ppc_flight.util.io import write_figure_atomic
 
-    metric = experiment.entry.metric(summary["quality"])
-    value, lo, hi = summary_keys(metric)
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
-    for name in summary["controllers"]:
-        rows = [r for r in summary["rows"] if r["controller"] == name
-                and r["median_step_ms"] is not None and r.get(value) is not None]
-        rows.sort(key=lambda r: r["median_step_ms"])
-        if not rows:
-            continue
-        x = [r["median_step_ms"] for r in rows]
-        y = [r[value] for r in rows]
-        line, = ax.plot(x, y, "o-", label=name)
-        if all(r.get(lo) is not None for r in rows):
-            ax.errorbar(x, y, yerr=[[v - r[lo] for v, r in zip(y, rows)],
-                                    [r[hi] - v for v, r in zip(y, rows)]],
-                        fmt="none", ecolor=line.get_color(), alpha=0.5, capsize=3)
-    ax.set_xscale("log")
-    ax.set_xlabel("median compute per control step (ms, measured)")
-    ax.set_ylabel(metric.title + (" (lower is better)" if metric.lower_is_better else ""))
-    ax.set_title(f"{summary['problem']}: quality vs compute ({len(summary['seeds'])} seeds)")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
+    metrics = [experiment.entry.metric(k) for k in experiment.entry.plotted]
+    cols = min(len(metrics), 2)
+    rows_ = -(-len(metrics) // cols)
+    fig, axes = plt.subplots(rows_, cols, figsize=(5.6 * cols, 4.2 * rows_ + 0.4), squeeze=False)
+    for ax in axes.flat[len(metrics):]:
+        ax.set_visible(False)
+    for ax, metric in zip(axes.flat, metrics):
+        value, lo, hi = summary_keys(metric)
+        points = []
+        for name in summary["controllers"]:
+            rows = sorted((r for r in summary["rows"] if r["controller"] == name
+                           and r["median_step_ms"] is not None and r.get(value) is not None),
+                          key=lambda r: r["median_step_ms"])
+            if not rows:
+                continue
+            x = np.array([r["median_step_ms"] for r in rows])
+            y = np.array([r[value] for r in rows])
+            line, = ax.plot(x, y, "o-", label=name)
+            if all(r.get(lo) is not None for r in rows):
+                low = np.array([r[lo] for r in rows])
+                high = np.array([r[hi] for r in rows])
+                ax.errorbar(x, y, yerr=[np.maximum(y - low, 0.0), np.maximum(high - y, 0.0)],
+                            fmt="none", ecolor=line.get_color(), alpha=0.5, capsize=3)
+            points += list(zip(x, y))
+        front = [points[i] for i in pareto_front(points, metric.lower_is_better)]
+        if front:
+            ax.scatter(*zip(*front), s=140, facecolors="none", edgecolors="k", lw=1.2,
+                       label="Pareto front", zorder=3)
+        ax.set_xscale("log")
+        ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        ax.xaxis.set_major_formatter(ScalarFormatter())
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_xlabel("median compute per control step (ms, measured)")
+        ax.set_ylabel(metric.title + (" (lower is better)" if metric.lower_is_better
+                                      else " (higher is better)"))
+        ax.grid(True, which="both", alpha=0.3)
+    axes.flat[0].legend(fontsize=8)
+    config = getattr(experiment.config, "name", None)
+    fig.suptitle(f"{summary['problem']}" + (f" ({config})" if config else "")
+                 + f": quality vs compute, {len(summary['seeds'])} seeds, 95 % intervals")
     fig.tight_layout()
     write_figure_atomic(fig, path, dpi=120)
     plt.close(fig)
