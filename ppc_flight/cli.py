@@ -27,6 +27,7 @@ COMMANDS = {
     "bench": "ppc_flight.commands.bench",
     "run": "ppc_flight.commands.run",
     "compare": "ppc_flight.commands.compare",
+    "tune": "ppc_flight.commands.tune",
     "terrain-ref": "ppc_flight.commands.terrain_ref",
     "sweep": "ppc_flight.commands.sweep",
 }

@@ -74,7 +74,7 @@ def test_compare_writes_its_files_and_resumes(tiny_cfg, tmp_path, capsys):
         for key in ("success_rate", "success_rate_lo", "success_rate_hi", "time_to_goal_s_mean",
                     "cost_mean", "median_step_ms", "p95_step_ms", "violations_mean", "units"):
             assert key in row
-    assert "| ppc | 3 |" in (out / "compare.md").read_text()
+    assert "| ppc | defaults | 3 |" in (out / "compare.md").read_text()
     assert (out / "compare.png").stat().st_size > 5000
     cal = json.loads((out / "calibration.json").read_text())
     assert set(cal) == {f"{n}@{b}" for n in ("ppc", "mppi", "cem") for b in (1, 3)}

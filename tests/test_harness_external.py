@@ -134,7 +134,7 @@ def test_an_installed_problem_runs_through_run_and_compare(installed, tmp_path, 
                  "--quiet"]) == 0
     rows = json.loads((cmp / "compare.json").read_text())["rows"]
     assert [(r["controller"], r["episodes"]) for r in rows] == [("ppc", 2), ("mppi", 2)]
-    assert "| ppc | 2 |" in (cmp / "compare.md").read_text()
+    assert "| ppc | defaults | 2 |" in (cmp / "compare.md").read_text()
 
 
 def test_the_problem_is_unknown_without_its_package(tmp_path, capsys):

@@ -21,7 +21,6 @@ ppc_flight.errors.ConfigError: elite_fraction = 0.0 is out of range: allowed (0.
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,7 +41,9 @@ class CEMConfig:
     iterations: int = param(4, lo=1, doc="refits per plan")
     replicates: int = param(8, lo=1, doc="R: replicates (x0, v) each candidate is scored on")
     init_std: tuple[float, ...] = param((1.0,), lo=0.0, lo_open=True,
-                                        doc="initial spread per control component (one for all)")
+                                        doc="initial spread per control component (one for "
+                                            "all); the registry's controller reads it in units "
+                                            "of the problem's exploration std")
     std_floor: float = param(0.05, lo=0.0, doc="floor on the refitted spread")
     momentum: float = param(0.0, lo=0.0, hi=1.0, hi_open=True,
                             doc="alpha: weight of the previous mean/spread in each refit")
@@ -84,7 +85,18 @@ class CEMPlanner(SamplingPlanner):
                     {"elite_cost": elite_costs, "std": spreads}, evaluations)
 
 
+def search(trial, base: CEMConfig, nu: int) -> dict:
+    """CEM's hyperparameters for ``ppc-flight tune``: the elite fraction, the refits per plan,
+    the initial spread per control (a factor of the problem's exploration std), the momentum and
+    the replicates."""
+    return {"elite_fraction": trial.suggest_float("elite_fraction", 0.02, 0.5, log=True),
+            "iterations": trial.suggest_int("iterations", 1, 8),
+            "init_std": [trial.suggest_float(f"init_std_{i}", 0.1, 10.0, log=True)
+                         for i in range(nu)],
+            "momentum": trial.suggest_float("momentum", 0.0, 0.9),
+            "replicates": trial.suggest_int("replicates", 1, 16, log=True)}
+
+
 #: the registry entry (entry point ``ppc_flight.controllers``)
-CONTROLLER = ControllerSpec("cem", "population", 4, 1_000_000,
-                            functools.partial(CEMPlanner.controller, CEMConfig()),
-                            settings=CEMConfig())
+CONTROLLER = ControllerSpec("cem", "population", 4, 1_000_000, CEMPlanner.controller,
+                            settings=CEMConfig(), search=search)

@@ -26,7 +26,6 @@ ppc_flight.errors.ConfigError: samples = 0 is out of range: allowed [1, inf) (K:
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,7 +44,9 @@ class MPPIConfig:
     iterations: int = param(1, lo=1, doc="updates of the nominal per plan")
     replicates: int = param(8, lo=1, doc="R: replicates (x0, v) each sequence is scored on")
     sigma: tuple[float, ...] = param((1.0,), lo=0.0, lo_open=True,
-                                     doc="exploration noise std per control component (one for all)")
+                                     doc="exploration noise std per control component (one for "
+                                         "all); the registry's controller reads it in units of "
+                                         "the problem's exploration std")
     temperature: float = param(1.0, lo=0.0, lo_open=True, doc="lambda")
     control_cost: float = param(0.0, lo=0.0, hi=1.0, doc="gamma: weight of the control-cost term")
     smoothing: int = param(1, lo=1, doc="width of the moving average on the update (1 = none)")
@@ -105,7 +106,17 @@ class MPPIPlanner(SamplingPlanner):
         return Plan(u, {"best_cost": best_costs, "ess": ess}, evaluations)
 
 
+def search(trial, base: MPPIConfig, nu: int) -> dict:
+    """MPPI's hyperparameters for ``ppc-flight tune``: the noise per control (a factor of the
+    problem's exploration std), the temperature, the smoothing of the update, the replicates and
+    the updates per plan."""
+    return {"sigma": [trial.suggest_float(f"sigma_{i}", 0.1, 10.0, log=True) for i in range(nu)],
+            "temperature": trial.suggest_float("temperature", 1e-3, 1e2, log=True),
+            "smoothing": trial.suggest_int("smoothing", 1, 7),
+            "replicates": trial.suggest_int("replicates", 1, 16, log=True),
+            "iterations": trial.suggest_int("iterations", 1, 4)}
+
+
 #: the registry entry (entry point ``ppc_flight.controllers``)
-CONTROLLER = ControllerSpec("mppi", "samples", 2, 1_000_000,
-                            functools.partial(MPPIPlanner.controller, MPPIConfig()),
-                            settings=MPPIConfig())
+CONTROLLER = ControllerSpec("mppi", "samples", 2, 1_000_000, MPPIPlanner.controller,
+                            settings=MPPIConfig(), search=search)

@@ -49,7 +49,7 @@ So the F-16 problem offers no CasADi model and its comparisons run PPC, MPPI and
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -271,10 +271,10 @@ class NMPCPlanner(PlanOnce):
 MAX_ITERATIONS = 500
 
 
-def _build(setting, units: int, stack):
+def _build(setting, units: int, stack, settings: NMPCConfig):
     """The registry's builder: IPOPT capped at ``units`` iterations per start (the first horizon
     alike; IPOPT stops when it converges)."""
-    config = NMPCConfig(max_iterations=units)
+    config = replace(settings, max_iterations=units)
     first, later = setting.problems
     planner = NMPCPlanner(first, config)
     return baseline(setting, planner, planner if later is first else NMPCPlanner(later, config))
@@ -284,5 +284,14 @@ def _build(setting, units: int, stack):
 #: its step time hardly grows with the iteration cap until the cap binds (near car-hill's hill top,
 #: where the friction's sign(zdot) is not smooth); the cap is bounded so that a flat calibration
 #: cannot pick an unbounded one, and its measured compute per step is what the tables report
+def search(trial, base: NMPCConfig, nu: int) -> dict:
+    """NMPC's hyperparameters for ``ppc-flight tune``: IPOPT's tolerance, the restarts from the
+    box faces and random sequences, and the scenarios of the expected cost (1: the mean)."""
+    return {"tolerance": trial.suggest_float("tolerance", 1e-8, 1e-2, log=True),
+            "restarts": trial.suggest_int("restarts", 0, 3),
+            "scenarios": trial.suggest_int("scenarios", 1, 8, log=True)}
+
+
 CONTROLLER = ControllerSpec("nmpc", "IPOPT iterations", 1, MAX_ITERATIONS, _build,
-                            settings=NMPCConfig(), needs_symbolic=True, check=casadi)
+                            settings=NMPCConfig(), needs_symbolic=True, check=casadi,
+                            search=search)

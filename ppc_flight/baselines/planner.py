@@ -72,12 +72,15 @@ class SamplingPlanner(PlanOnce):
         return np.clip(np.asarray(u, dtype=np.float64), self.low, self.high)
 
     @classmethod
-    def controller(cls, config: Any, setting, units: int, stack):
-        """The registry's builder (``functools.partial(cls.controller, config)``): ``units`` of
-        the knob, the setting's exploration std; the first horizon runs ``FIRST_FACTOR`` times the
-        iterations of the later ones."""
+    def controller(cls, setting, units: int, stack, config: Any):
+        """The registry's builder: ``units`` of the knob; the exploration std is the config's
+        ``scale_field`` in units of the setting's exploration std (per control, or one factor for
+        all); the first horizon runs ``FIRST_FACTOR`` times the iterations of the later ones."""
+        nu = len(setting.exploration_std)
+        scale = per_component(getattr(config, cls.scale_field), nu) * np.asarray(
+            setting.exploration_std, dtype=np.float64)
         later = replace(config, **{cls.units_field: units,
-                                   cls.scale_field: tuple(setting.exploration_std)})
+                                   cls.scale_field: tuple(float(v) for v in scale)})
         first = replace(later, iterations=FIRST_FACTOR * later.iterations)
         first_problem, later_problem = setting.problems
         return baseline(setting, cls(first_problem, first), cls(later_problem, later))

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import os
+from dataclasses import replace
 
 from ppc_flight.commands.options import add_quiet, number
 from ppc_flight.commands.problem_options import add_problem_arguments, experiment_of
@@ -43,25 +44,60 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                                                           lo_open=True),
                    default=None, help="compute budgets per control step, ms (default: the "
                                       "problem's, e.g. car-hill 5 20, f16 1000)")
+    p.add_argument("--tuned", default="shipped",
+                   help="the controllers' settings: 'shipped' (default: the tuned files in "
+                        "ppc_flight/configs/tuned/ for this problem and configuration, defaults "
+                        "where there is none), 'none' (every controller's defaults) or a folder "
+                        "of tuned files <problem>-<config>-<controller>.toml")
     p.add_argument("--out", default=None, help="output folder (default runs/compare-<problem>-<config>)")
     add_quiet(p)
+
+
+def tuned_documents(option: str, entry, config: str | None, label: str, controllers) -> dict:
+    """The tuned documents ``--tuned option`` selects (controller -> document).  Shipped ones
+    apply to the shipped configurations only (not to a TOML file of the same name)."""
+    from pathlib import Path
+
+    from ppc_flight.errors import PPCInputError
+    from ppc_flight.harness.tuning import read_tuned, shipped, tuned_file_name
+
+    if option == "none":
+        return {}
+    if option == "shipped":
+        if config is not None and config not in entry.config_names:
+            return {}
+        return shipped(entry.name, label, controllers)
+    folder = Path(option)
+    if not folder.is_dir():
+        raise PPCInputError(f"--tuned = {option!r}: allowed 'shipped', 'none' or a folder of "
+                            "tuned files")
+    out = {}
+    for name in controllers:
+        path = folder / tuned_file_name(entry.name, label, name)
+        if path.is_file():
+            out[name] = read_tuned(path)
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
     from ppc_flight.errors import PPCInputError
     from ppc_flight.harness.comparison import ComparisonSpec, run_comparison
     from ppc_flight.harness.registry import check_controllers, problem
+    from ppc_flight.harness.tuning import describe
     from ppc_flight.util.io import output_folder
 
     entry = problem(args.problem)
     check_controllers(args.controllers, entry)
     defaults = entry.compare
     entry, label, experiment = experiment_of(args, defaults.steps)
+    documents = tuned_documents(args.tuned, entry, args.config, label, args.controllers)
+    experiment = replace(experiment, tuned={n: d["overrides"] for n, d in documents.items()})
     budgets = tuple(args.budget_ms or defaults.budgets_ms)
     if len(set(budgets)) != len(budgets):
         raise PPCInputError(f"--budget-ms {' '.join(f'{b:g}' for b in budgets)}: repeated budget")
     seeds = args.seeds or defaults.seeds
-    spec = ComparisonSpec(tuple(args.controllers), budgets, tuple(range(seeds)))
+    spec = ComparisonSpec(tuple(args.controllers), budgets, tuple(range(seeds)),
+                          {n: describe(documents.get(n)) for n in args.controllers})
     out = output_folder(args.out or os.path.join("runs", f"compare-{entry.name}-{label}"), "--out")
     summary = run_comparison(experiment, spec, out, workers=args.workers, progress=not args.quiet)
     with open(out / "compare.md") as fh:

@@ -26,7 +26,7 @@ same run, on the same machine, so ratios between controllers are what the number
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -46,11 +46,15 @@ from ppc_flight.util.validation import to_dict
 
 @dataclass(frozen=True)
 class ComparisonSpec:
-    """The controllers, budgets (ms per control step) and seeds of a comparison."""
+    """The controllers, budgets (ms per control step) and seeds of a comparison, and how each
+    controller's settings were found (``settings``: name -> e.g. ``defaults`` or ``tuned: 20
+    trials ...``, :func:`ppc_flight.harness.tuning.describe`; the settings themselves are the
+    experiment's ``tuned`` overrides)."""
 
     controllers: tuple[str, ...]
     budgets_ms: tuple[float, ...]
     seeds: tuple[int, ...]
+    settings: dict = field(default_factory=dict)
 
 
 def fingerprint(experiment: Experiment, spec: ComparisonSpec) -> dict:
@@ -111,6 +115,7 @@ def summarise(experiment: Experiment, spec: ComparisonSpec, calibrations: dict,
             cal = calibrations.get(key)
             rows.append({
                 "controller": name, "budget_ms": budget, "knob": registry.controller(name).knob,
+                "settings": spec.settings.get(name, "defaults"),
                 "units": cal["units"] if cal else None,
                 "calibrated_ms": cal["measured_s"] * 1e3 if cal else None,
                 "budget_met": (not cal["below_floor"]) if cal else None,
@@ -136,11 +141,12 @@ def _cell(row: dict, metric) -> str:
 def table(experiment: Experiment, summary: dict) -> str:
     """``compare.md``: one row per controller and budget; rates with their 95 % interval."""
     metrics = experiment.entry.metrics
-    head = ["controller", "budget ms", "knob", "episodes", "median ms/step", "p95 ms/step"]
+    head = ["controller", "settings", "budget ms", "knob", "episodes", "median ms/step",
+            "p95 ms/step"]
     head += [m.title + (" (95 % CI)" if m.kind == "rate" else "") for m in metrics]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for row in summary["rows"]:
-        cells = [row["controller"], f"{row['budget_ms']:g}",
+        cells = [row["controller"], row["settings"], f"{row['budget_ms']:g}",
                  f"{row['units']} {row['knob']}" if row["units"] is not None else "-",
                  str(row["episodes"])]
         cells += ["-" if row[k] is None else format(row[k], ".3g")

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import shutil
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -48,12 +48,15 @@ from ppc_flight.util.validation import to_dict
 class Experiment:
     """A registered ``problem`` (its name) under ``config``, on ``scenario`` (problems with
     scenarios; None: the problem's default), episodes of ``steps`` control steps (None: the
-    config's).  Picklable: a worker looks the problem up by name."""
+    config's), each controller with its ``tuned`` overrides (controller name -> overrides,
+    :func:`~ppc_flight.harness.controllers.with_overrides`; absent: its defaults).  Picklable: a
+    worker looks the problem up by name."""
 
     problem: str
     config: Any
     scenario: Any = None
     steps: int | None = None
+    tuned: dict = field(default_factory=dict)
 
     @property
     def entry(self) -> Problem:
@@ -67,6 +70,8 @@ class Experiment:
             out["scenario"] = self.entry.scenarios.to_dict(self.scenario)
         if self.steps is not None:
             out["steps"] = self.steps
+        if self.tuned:
+            out["tuned"] = self.tuned
         return out
 
     def episode(self, controller: str, units: int | None, seed: int, *,
@@ -74,7 +79,8 @@ class Experiment:
         """Controller ``controller`` with ``units`` of its knob (None: PPC as configured) on seed
         ``seed``: the problem's episode record; ``log`` a step log (``resumable`` problems)."""
         def build(setting, stack):
-            return registry.build_controller(controller, setting, units, stack)
+            return registry.build_controller(controller, setting, units, stack,
+                                             self.tuned.get(controller))
 
         entry = self.entry
         return entry.episode(self.config, build, seed, steps=self.steps if steps is None else steps,

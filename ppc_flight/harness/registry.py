@@ -111,13 +111,25 @@ def check_controllers(names, entry, option: str = "--controllers") -> None:
                 raise PPCInputError(f"{option} {name}: {e}") from None
 
 
-def build_controller(name: str, setting, units: int | None, stack):
+def build_controller(name: str, setting, units: int | None, stack, overrides: dict | None = None):
     """Controller ``name`` on ``setting`` with ``units`` of its knob (clipped to its range);
     ``units`` None: the controller as the setting configures it (one that is ``configured`` by
-    the setting: PPC)."""
+    the setting: PPC).  ``overrides`` (tuned hyperparameters,
+    :func:`~ppc_flight.harness.controllers.with_overrides`) apply to the controller's settings, or
+    for a ``configured`` controller to the setting's planner configuration."""
+    from dataclasses import replace
+
+    from ppc_flight.harness.controllers import with_overrides
+
     spec = controller(name)
+    settings = spec.settings
+    if spec.configured:
+        setting = replace(setting, planner=with_overrides(setting.planner, overrides))
+    else:
+        settings = with_overrides(settings, overrides)
     if units is None:
         if not spec.configured:
             raise PPCInputError(f"controller {name!r} needs a knob ({spec.knob})")
-        return spec.build(setting, None, stack)
-    return spec.build(setting, int(min(max(units, spec.min_units), spec.max_units)), stack)
+        return spec.build(setting, None, stack, settings)
+    return spec.build(setting, int(min(max(units, spec.min_units), spec.max_units)), stack,
+                      settings)

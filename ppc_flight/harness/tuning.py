@@ -1,0 +1,341 @@
+"""Tuning a controller's own hyperparameters on a problem at a compute budget (``ppc-flight tune``).
+
+The protocol is the same for every controller, so a comparison of tuned controllers is fair:
+
+* **trials**: ``trials`` draws from the controller's search space
+  (:attr:`~ppc_flight.harness.controllers.ControllerSpec.search`) by an optuna sampler (TPE by
+  default; random; CMA-ES where the ``cmaes`` package is installed), seeded per trial from
+  ``sampler_seed`` and the trial's number, so a resumed tuning draws what an uninterrupted one
+  would have drawn from the same results;
+* **one trial**: the controller with the trial's overrides is calibrated to ``budget_ms`` per
+  control step (its knob, :mod:`ppc_flight.baselines.budget`: a setting that costs more per unit
+  gets fewer units), then runs one episode on each **tuning seed** (by default
+  ``TUNING_SEED0 ..``, apart from the evaluation seeds ``0 ..`` of ``run`` and ``compare``);
+* **the objective**: the mean over the tuning seeds of the problem's first plotted mean metric
+  (:func:`objective_metric`; car-hill and the pendulum: the closed-loop cost, the F-16: the rms
+  vertical deviation), lower is better; a trial with an episode whose status is not ``ok`` or
+  whose metric is missing scores ``inf``, and so does one whose median measured compute per
+  later step exceeds the budget by more than ``BUDGET_TOLERANCE`` (a setting cannot win by
+  overspending);
+* **storage** (``out``): ``study.db`` (optuna's SQLite storage: a re-run continues to ``trials``
+  finished trials; a trial a kill interrupted is marked failed and its parameters run again),
+  ``tune_config.json`` (what the trials belong to; a re-run into the same folder must match it),
+  ``trials.csv`` (one row per trial: parameters, knob, measured ms/step, objective) and
+  ``tuned.toml``, the best trial's overrides with their provenance, rewritten after every trial.
+
+``ppc-flight compare`` reads tuned files from ``ppc_flight/configs/tuned/`` by default
+(:func:`shipped`): a file made by this module, copied there under
+``<problem>-<config>-<controller>.toml``.  The objective depends on measured compute (the
+calibrated knob), so two tunings on different machines may pick different settings.
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime
+import math
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from ppc_flight.errors import PPCInputError
+from ppc_flight.harness import registry
+from ppc_flight.harness.comparison import calibrate_controller
+from ppc_flight.harness.experiment import Experiment, check_out_dir
+from ppc_flight.harness.problem import CALIBRATION_SEED, Metric
+from ppc_flight.util.io import atomic_file, write_json_atomic
+from ppc_flight.util.procpool import run_all
+from ppc_flight.util.progress import Progress
+
+#: the first tuning seed (tuning seeds ``TUNING_SEED0 + i``; evaluation seeds are ``0 ..``)
+TUNING_SEED0 = 1000
+#: the samplers of ``--sampler``
+SAMPLERS = ("tpe", "random", "cmaes")
+#: how far a trial's median compute per later step may exceed the budget
+BUDGET_TOLERANCE = 0.10
+#: the folder of the shipped tuned settings inside the package
+TUNED_PACKAGE = "ppc_flight.configs.tuned"
+
+
+@dataclass(frozen=True)
+class TuningSpec:
+    """One tuning: ``controller`` at ``budget_ms`` per control step, ``trials`` trials on the
+    tuning ``seeds``, drawn by ``sampler`` from ``sampler_seed``."""
+
+    controller: str
+    budget_ms: float
+    trials: int
+    seeds: tuple[int, ...]
+    sampler: str = "tpe"
+    sampler_seed: int = 0
+
+
+def objective_metric(entry) -> Metric:
+    """The problem's first plotted metric that is a mean with lower better: what tuning
+    minimises."""
+    for key in entry.plotted:
+        metric = entry.metric(key)
+        if metric.kind == "mean" and metric.lower_is_better:
+            return metric
+    raise PPCInputError(f"problem {entry.name} plots no mean metric that is lower-is-better "
+                        f"(plotted: {', '.join(entry.plotted)}), so it cannot be tuned")
+
+
+def median_later_ms(records: list[dict]) -> float | None:
+    """The median compute (ms) of the later control steps of ``records``."""
+    later = [t for r in records for t in r["step_ms"][1:]]
+    return float(np.median(later)) if later else None
+
+
+def trial_value(records: list[dict], metric: Metric, budget_ms: float) -> float:
+    """The mean of ``metric`` over ``records``; ``inf`` where an episode failed or lacks it, or
+    where the median compute per later step exceeds ``budget_ms`` by more than
+    ``BUDGET_TOLERANCE``.
+
+    >>> m = Metric("cost", "cost", "mean")
+    >>> ok = [{"status": "ok", "cost": 2.0, "step_ms": [9.0, 10.0]},
+    ...       {"status": "ok", "cost": 4.0, "step_ms": [9.0, 10.9]}]
+    >>> trial_value(ok, m, 10.0), trial_value(ok, m, 9.0)
+    (3.0, inf)
+    >>> trial_value(ok[:1] + [{"status": "non_finite", "cost": 0.0, "step_ms": [1.0]}], m, 10.0)
+    inf
+    """
+    values = [metric.value(r) for r in records]
+    if any(r["status"] != "ok" for r in records) or any(
+            v is None or not math.isfinite(v) for v in values):
+        return math.inf
+    median_ms = median_later_ms(records)
+    if median_ms is not None and median_ms > (1 + BUDGET_TOLERANCE) * budget_ms:
+        return math.inf
+    return float(np.mean(values))
+
+
+class _SettingCaptured(Exception):
+    pass
+
+
+def experiment_setting(experiment: Experiment):
+    """The :class:`~ppc_flight.core.setting.Setting` the experiment's controllers are built on
+    (the problem builds it at the start of an episode; the episode is stopped there)."""
+    captured = []
+
+    def build(setting, stack):
+        captured.append(setting)
+        raise _SettingCaptured
+
+    try:
+        experiment.entry.episode(experiment.config, build, CALIBRATION_SEED, steps=1,
+                                 scenario=experiment.scenario)
+    except _SettingCaptured:
+        return captured[0]
+    raise RuntimeError(f"problem {experiment.problem}: its episode built no controller")
+
+
+def sampler(name: str, seed: int):
+    """The optuna sampler ``name`` (:data:`SAMPLERS`) seeded with ``seed``."""
+    import optuna
+
+    if name == "tpe":
+        return optuna.samplers.TPESampler(seed=seed)
+    if name == "random":
+        return optuna.samplers.RandomSampler(seed=seed)
+    if name == "cmaes":
+        try:
+            import cmaes  # noqa: F401  (optuna's CMA-ES sampler needs it)
+        except ImportError:
+            raise PPCInputError("--sampler cmaes needs the cmaes package (pip install cmaes)") \
+                from None
+        return optuna.samplers.CmaEsSampler(seed=seed, warn_independent_sampling=False)
+    raise PPCInputError(f"--sampler = {name!r}: allowed {', '.join(SAMPLERS)}")
+
+
+def _episode(experiment: Experiment, controller: str, units: int, seed: int) -> dict:
+    record = experiment.episode(controller, units, seed)
+    return {"seed": seed, **record}
+
+
+def _trial_rows(study) -> list[dict]:
+    rows = []
+    for t in study.trials:
+        rows.append({"trial": t.number, "state": t.state.name, "objective": t.value,
+                     "units": t.user_attrs.get("units"),
+                     "median_step_ms": t.user_attrs.get("median_step_ms"),
+                     **{f"param_{k}": v for k, v in sorted(t.params.items())}})
+    return rows
+
+
+def _write_results(study, experiment: Experiment, spec: TuningSpec, label: str, metric: Metric,
+                   out: Path) -> dict | None:
+    import optuna
+
+    rows = _trial_rows(study)
+    keys = list(dict.fromkeys(k for r in rows for k in r))
+    with atomic_file(out / "trials.csv") as fh:
+        writer = csv.DictWriter(fh, fieldnames=keys)
+        writer.writeheader()
+        writer.writerows(rows)
+    done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    finite = [t for t in done if math.isfinite(t.value)]
+    if not finite:
+        return None
+    best = min(finite, key=lambda t: t.value)
+    seeds = spec.seeds
+    result = {
+        "provenance": {
+            "problem": experiment.problem, "config": label, "controller": spec.controller,
+            "budget_ms": spec.budget_ms, "trials": len(done), "sampler": spec.sampler,
+            "sampler_seed": spec.sampler_seed, "tuning_seeds": f"{seeds[0]}-{seeds[-1]}",
+            "objective": f"mean {metric.key} over the tuning seeds",
+            "best_trial": best.number, "best_objective": best.value,
+            "units_at_budget": best.user_attrs["units"],
+            "median_step_ms": best.user_attrs["median_step_ms"],
+            "date": datetime.date.today().isoformat(),
+            "ppc_flight": _version()},
+        "overrides": best.user_attrs["overrides"]}
+    with atomic_file(out / "tuned.toml") as fh:
+        fh.write(to_toml(result))
+    return result
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("ppc-flight")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def to_toml(result: dict) -> str:
+    """A tuned-settings document (``provenance`` and ``overrides`` tables) as TOML text.
+
+    >>> print(to_toml({"provenance": {"trials": 2}, "overrides": {"a": [1.5], "s": {"b": "x"}}}))
+    [provenance]
+    trials = 2
+    <BLANKLINE>
+    [overrides]
+    a = [1.5]
+    <BLANKLINE>
+    [overrides.s]
+    b = "x"
+    <BLANKLINE>
+    """
+    def value(v) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, (int, float)):
+            return repr(float(v)) if isinstance(v, float) else str(v)
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        if isinstance(v, (list, tuple)):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        raise TypeError(f"cannot write {v!r} as TOML")
+
+    def table(name: str, d: dict) -> list[str]:
+        lines = [f"[{name}]"] + [f"{k} = {value(v)}" for k, v in d.items()
+                                 if not isinstance(v, dict) and v is not None]
+        for k, v in d.items():
+            if isinstance(v, dict):
+                lines += [""] + table(f"{name}.{k}", v)
+        return lines
+
+    lines: list[str] = []
+    for name, d in result.items():
+        lines += table(name, d) + [""]
+    return "\n".join(lines)
+
+
+def run_tuning(experiment: Experiment, spec: TuningSpec, out: str | Path, *, label: str,
+               workers: int = 1, progress: bool = True) -> dict | None:
+    """Run (or resume) the tuning ``spec`` into ``out`` (module docstring); returns the tuned
+    document (None while no trial has a finite objective).  ``label`` names the configuration."""
+    import optuna
+
+    entry = experiment.entry
+    controller = registry.controller(spec.controller, "--controller")
+    if controller.search is None:
+        raise PPCInputError(f"--controller {spec.controller}: it names no hyperparameters to tune")
+    metric = objective_metric(entry)
+    if set(spec.seeds) & set(range(entry.compare.seeds)):
+        raise PPCInputError(f"--seed0 {spec.seeds[0]}: the tuning seeds {spec.seeds[0]}-"
+                            f"{spec.seeds[-1]} overlap the evaluation seeds 0-"
+                            f"{entry.compare.seeds - 1}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    check_out_dir(out / "tune_config.json",
+                  {**experiment.fingerprint(), "controller": spec.controller,
+                   "budget_ms": spec.budget_ms, "seeds": list(spec.seeds),
+                   "sampler": spec.sampler, "sampler_seed": spec.sampler_seed,
+                   "objective": metric.key}, "a tuning")
+    setting = experiment_setting(experiment)
+    base = setting.planner if controller.configured else controller.settings
+    nu = len(setting.exploration_std)
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study(study_name="tune", storage=f"sqlite:///{out / 'study.db'}",
+                                direction="minimize", load_if_exists=True,
+                                sampler=sampler(spec.sampler, spec.sampler_seed))
+    for stale in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
+        study.tell(stale.number, state=optuna.trial.TrialState.FAIL)
+        study.enqueue_trial(stale.params)
+    finished = sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
+    label_bar = f"tune[{experiment.problem} {spec.controller}@{spec.budget_ms:g}]"
+    with Progress(spec.trials, label_bar, enabled=progress and finished < spec.trials,
+                  initial=min(finished, spec.trials)) as bar:
+        while finished < spec.trials:
+            study.sampler = sampler(spec.sampler, spec.sampler_seed + len(study.trials))
+            trial = study.ask()
+            overrides = controller.search(trial, base, nu)
+            tuned = Experiment(experiment.problem, experiment.config, experiment.scenario,
+                               experiment.steps, {**experiment.tuned, spec.controller: overrides})
+            cal = calibrate_controller(tuned, spec.controller, spec.budget_ms)
+            records = list(run_all([(_episode, (tuned, spec.controller, cal["units"], s))
+                                    for s in spec.seeds], workers))
+            value = trial_value(records, metric, spec.budget_ms)
+            trial.set_user_attr("overrides", overrides)
+            trial.set_user_attr("units", cal["units"])
+            trial.set_user_attr("median_step_ms", median_later_ms(records))
+            study.tell(trial, value)
+            finished += 1
+            _write_results(study, experiment, spec, label, metric, out)
+            bar.update(1, f"trial {trial.number}: {metric.key} {value:.4g}")
+    return _write_results(study, experiment, spec, label, metric, out)
+
+
+def tuned_file_name(problem: str, config: str, controller: str) -> str:
+    """``<problem>-<config>-<controller>.toml``, the name of a shipped tuned file."""
+    return f"{problem}-{config}-{controller}.toml"
+
+
+def read_tuned(path) -> dict:
+    """A tuned-settings document (``provenance``, ``overrides``) from a TOML file."""
+    import tomllib
+
+    with open(path, "rb") if isinstance(path, (str, Path)) else path.open("rb") as fh:
+        doc = tomllib.load(fh)
+    if not isinstance(doc.get("overrides"), dict) or not isinstance(doc.get("provenance"), dict):
+        raise PPCInputError(f"{path}: a tuned-settings file has [provenance] and [overrides]")
+    return doc
+
+
+def shipped(problem: str, config: str, controllers) -> dict[str, dict]:
+    """The shipped tuned documents of ``controllers`` on ``problem`` under ``config`` (controller
+    name -> document; controllers without one are absent)."""
+    folder = resources.files(TUNED_PACKAGE)
+    out = {}
+    for name in controllers:
+        path = folder / tuned_file_name(problem, config, name)
+        if path.is_file():
+            out[name] = read_tuned(path)
+    return out
+
+
+def describe(document: dict | None) -> str:
+    """How a controller's settings were found, for tables: ``defaults`` or e.g. ``tuned: 20
+    trials (tpe), seeds 1000-1004, 20 ms``."""
+    if document is None:
+        return "defaults"
+    p = document["provenance"]
+    return (f"tuned: {p['trials']} trials ({p['sampler']}), seeds {p['tuning_seeds']}, "
+            f"{p['budget_ms']:g} ms")

@@ -1,0 +1,103 @@
+"""``ppc-flight tune``: the tuned overrides reach the controller; a tuning writes its files,
+resumes to more trials without redoing any, reruns a trial a kill interrupted, and its file is
+what ``compare --tuned`` uses; bad options are one line."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import shutil
+
+import numpy as np
+import optuna
+import pytest
+from test_cli_bad_input import assert_one_line_error, run_cli
+
+from ppc_flight.cli import main
+from ppc_flight.core.schedules import StepSchedule
+from ppc_flight.errors import ConfigError
+from ppc_flight.harness import registry, tuning
+from ppc_flight.harness.controllers import with_overrides
+from ppc_flight.harness.experiment import Experiment
+from ppc_flight.harness.tuning import (TuningSpec, experiment_setting, read_tuned, run_tuning,
+                                       tuned_file_name)
+from ppc_flight.pendulum.config import load_config
+
+TUNE = ["tune", "--problem", "pendulum", "--controller", "mppi", "--budget-ms", "4",
+        "--seeds", "2", "--steps", "8", "--quiet"]
+
+
+def _csv_rows(path):
+    return path.read_text().strip().splitlines()[1:]
+
+
+def test_overrides_reach_the_controllers_settings():
+    cfg = load_config()
+    setting = experiment_setting(Experiment("pendulum", cfg))
+    std = np.asarray(setting.exploration_std)
+    with contextlib.ExitStack() as stack:
+        mppi = registry.build_controller("mppi", setting, 16, stack, {"sigma": [2.0],
+                                                                      "temperature": 0.3})
+        ppc = registry.build_controller("ppc", setting, None, stack,
+                                        {"later_schedule": {"hold": 10, "every": 7}})
+    later = mppi.later_planner
+    assert later.config.temperature == 0.3
+    np.testing.assert_allclose(later.scale, 2.0 * std)
+    np.testing.assert_array_equal(ppc.later_planner.rho, StepSchedule(hold=10, every=7)
+                                  .rho_sequence(cfg.planner.iterations_later))
+    with pytest.raises(ConfigError, match="no field 'sigmas'"):
+        with_overrides(registry.controller("mppi").settings, {"sigmas": [1.0]})
+
+
+@pytest.fixture
+def any_compute(monkeypatch):
+    """Trials within any compute (what these tests check does not depend on the load of the
+    machine; the budget rule is ``trial_value``'s doctest)."""
+    monkeypatch.setattr(tuning, "BUDGET_TOLERANCE", math.inf)
+
+
+def test_tune_writes_resumes_and_compare_uses_its_file(tmp_path, any_compute):
+    out = tmp_path / "tune"
+    assert main(TUNE + ["--trials", "1", "--out", str(out)]) == 0
+    first = _csv_rows(out / "trials.csv")
+    assert len(first) == 1
+    assert main(TUNE + ["--trials", "2", "--out", str(out)]) == 0
+    rows = _csv_rows(out / "trials.csv")
+    assert len(rows) == 2 and rows[:1] == first
+    doc = read_tuned(out / "tuned.toml")
+    assert doc["provenance"]["trials"] == 2 and doc["provenance"]["tuning_seeds"] == "1000-1001"
+    assert set(doc["overrides"]) == {"sigma", "temperature", "smoothing", "replicates",
+                                     "iterations"}
+    tuned = tmp_path / "tuned"
+    tuned.mkdir()
+    shutil.copy(out / "tuned.toml", tuned / tuned_file_name("pendulum", "swingup", "mppi"))
+    cmp = tmp_path / "cmp"
+    assert main(["compare", "--problem", "pendulum", "--controllers", "mppi", "--budget-ms", "4",
+                 "--seeds", "1", "--steps", "4", "--tuned", str(tuned), "--out", str(cmp),
+                 "--quiet"]) == 0
+    table = (cmp / "compare.md").read_text()
+    assert "tuned: 2 trials (tpe), seeds 1000-1001, 4 ms" in table
+    assert '"tuned"' in (cmp / "compare_config.json").read_text()
+
+
+def test_a_trial_interrupted_by_a_kill_runs_again(tmp_path, any_compute):
+    experiment = Experiment("pendulum", load_config(), steps=6)
+    spec = TuningSpec("cem", 4.0, 1, (1000,))
+    study = optuna.create_study(study_name="tune", storage=f"sqlite:///{tmp_path / 'study.db'}",
+                                direction="minimize")
+    killed = study.ask({"elite_fraction": optuna.distributions.FloatDistribution(0.02, 0.5,
+                                                                                  log=True)})
+    result = run_tuning(experiment, spec, tmp_path, label="swingup", progress=False)
+    study = optuna.load_study(study_name="tune", storage=f"sqlite:///{tmp_path / 'study.db'}")
+    states = [t.state for t in study.trials]
+    assert states == [optuna.trial.TrialState.FAIL, optuna.trial.TrialState.COMPLETE]
+    assert study.trials[1].params["elite_fraction"] == killed.params["elite_fraction"]
+    assert result["overrides"]["elite_fraction"] == killed.params["elite_fraction"]
+
+
+@pytest.mark.parametrize("argv, needles", [
+    (["--trials", "0"], ["--trials", "0"]),
+    (["--trials", "2", "--seed0", "3"], ["tuning seeds 3-4", "evaluation seeds"]),
+])
+def test_bad_tune_options_are_one_line(argv, needles, tmp_path):
+    assert_one_line_error(run_cli(*TUNE, *argv, "--out", str(tmp_path / "t")), *needles)
