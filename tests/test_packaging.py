@@ -54,7 +54,7 @@ def test_wheel_carries_every_module_and_the_package_data(wheel):
     names = set(wheel.namelist())
     modules = {p.relative_to(ROOT).as_posix() for p in PACKAGE.rglob("*.py")}
     assert modules <= names, sorted(modules - names)
-    data = {f"ppc_flight/configs/{p.name}" for p in (PACKAGE / "configs").glob("*.toml")}
+    data = {p.relative_to(ROOT).as_posix() for p in (PACKAGE / "configs").rglob("*.toml")}
     data |= {"ppc_flight/jsbsim_aircraft/" + p.relative_to(ROOT / "aircraft").as_posix()
              for p in (ROOT / "aircraft").rglob("*.xml")}
     assert {"ppc_flight/configs/f16_paper.toml", "ppc_flight/configs/carhill_hard.toml",

@@ -101,3 +101,18 @@ def test_a_trial_interrupted_by_a_kill_runs_again(tmp_path, any_compute):
 ])
 def test_bad_tune_options_are_one_line(argv, needles, tmp_path):
     assert_one_line_error(run_cli(*TUNE, *argv, "--out", str(tmp_path / "t")), *needles)
+
+
+def test_every_shipped_tuned_file_applies_to_its_controller():
+    from importlib import resources
+
+    files = [p for p in resources.files(tuning.TUNED_PACKAGE).iterdir() if p.name.endswith(".toml")]
+    assert files
+    for path in files:
+        doc = read_tuned(path)
+        p = doc["provenance"]
+        assert path.name == tuned_file_name(p["problem"], p["config"], p["controller"])
+        entry, spec = registry.problem(p["problem"]), registry.controller(p["controller"])
+        base = entry.load_config(p["config"]).planner if spec.configured else spec.settings
+        tuned = with_overrides(base, doc["overrides"])
+        assert tuned != base, path.name
