@@ -97,8 +97,7 @@ def test_calibration_meets_the_budget(fixed, per_unit):
 
     budget = 8e-3
     cal = calibrate(measure, budget, min_units=2, max_units=10 ** 7)
-    assert cal.measured_s <= budget * 1.15 and not cal.below_floor
-    assert cal.measured_s >= 0.7 * budget          # and uses most of it
+    assert abs(cal.measured_s / budget - 1) <= 0.10 and not cal.below_floor
     assert [n for n, _ in cal.points] == calls
 
 

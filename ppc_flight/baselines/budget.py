@@ -4,9 +4,9 @@ Compute per (later) control step is close to affine in a controller's knob ``n``
 MPPI samples, CEM population, IPOPT iterations): ``t(n) = a + b n``.  :func:`calibrate` measures
 ``t`` at two sizes with ``measure(n)`` (the median wall time of a few real control steps, e.g. a
 short closed loop on a calibration seed that no experiment uses), fits ``a`` and ``b``, takes
-``n = (budget - a) / b`` and measures once more; if that step is slower than the budget by more
-than ``tolerance``, ``n`` is scaled down by the ratio and measured again (at most ``max_checks``
-times).  Every measurement is kept in the :class:`Calibration`: the budget is what was measured,
+``n = (budget - a) / b`` and measures once more; while that step is off the budget by more
+than ``tolerance`` (10 %) either way, ``n`` is scaled by the ratio and measured again (at most
+``max_checks`` times).  Every measurement is kept in the :class:`Calibration`: the budget is what was measured,
 not what was assumed.  A budget below the controller's fixed cost ``a`` gives the smallest knob
 (``below_floor``).
 
@@ -43,10 +43,11 @@ class Calibration:
 
 
 def calibrate(measure: Callable[[int], float], budget_s: float, *, min_units: int,
-              max_units: int, probe_units: int | None = None, tolerance: float = 0.15,
-              max_checks: int = 2) -> Calibration:
-    """The largest knob whose measured step time fits ``budget_s`` (module docstring).
-    ``probe_units`` is the first size measured (default ``max(min_units, 16)``)."""
+              max_units: int, probe_units: int | None = None, tolerance: float = 0.10,
+              max_checks: int = 3) -> Calibration:
+    """The knob whose measured step time is within ``tolerance`` of ``budget_s`` either way
+    (module docstring).  ``probe_units`` is the first size measured (default
+    ``max(min_units, 16)``)."""
     n0 = max(min_units, probe_units or 16)
     n1 = min(max_units, 4 * n0)
     points = [(n0, measure(n0)), (n1, measure(n1))]
@@ -59,9 +60,10 @@ def calibrate(measure: Callable[[int], float], budget_s: float, *, min_units: in
     t = measure(units)
     points.append((units, t))
     for _ in range(max_checks):
-        if t <= budget_s * (1 + tolerance) or units == min_units:
+        if (abs(t / budget_s - 1) <= tolerance or (units == min_units and t > budget_s)
+                or (units == max_units and t < budget_s)):
             break
-        units = max(min_units, int(units * budget_s / t))
+        units = max(min_units, min(max_units, int(units * budget_s / t)))
         t = measure(units)
         points.append((units, t))
     return Calibration(float(budget_s), int(units), float(t), bool(below or t > budget_s *

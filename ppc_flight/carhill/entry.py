@@ -126,7 +126,6 @@ PROBLEM = Problem(
     config_names=tuple(NAMED),
     default_config=DEFAULT_CONFIG,
     symbolic=True,
-    calibration_steps=5,
     compare=CompareDefaults(budgets_ms=(5.0, 20.0), seeds=10),
     figure=trajectories,
 )

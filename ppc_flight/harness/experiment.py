@@ -4,7 +4,7 @@ experiment over seeds (``ppc-flight run``), resumable.
 :class:`Experiment` is the picklable shape every consumer of the registry uses (the comparison,
 the sweep's tasks, ``run``): a registered problem's name, its config, its scenario and the episode
 length.  :meth:`Experiment.episode` runs one controller on one seed; :meth:`Experiment.measure`
-times a short episode for the budget calibration; :meth:`Experiment.fingerprint` is what its
+times an episode for the budget calibration; :meth:`Experiment.fingerprint` is what its
 records depend on.
 
 ``run_experiment(experiment, controller, units, seeds, out)`` writes into ``out``:
@@ -87,8 +87,9 @@ class Experiment:
                              scenario=self.scenario, log=log)
 
     def measure(self, controller: str, units: int) -> float:
-        """Median wall time (s) of the later steps of a short episode
-        (``calibration_steps``) on the calibration seed: what a budget calibration measures."""
+        """Median wall time (s) of the later steps of an episode on the calibration seed (the
+        problem's ``calibration_steps`` long; None: a whole episode, what the budget is met on):
+        what a budget calibration measures."""
         record = self.episode(controller, units, CALIBRATION_SEED,
                               steps=self.entry.calibration_steps)
         return float(np.median(record["step_ms"][1:])) / 1e3

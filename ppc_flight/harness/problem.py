@@ -41,7 +41,7 @@ from ppc_flight.core.setting import Setting
 #: go on the :class:`contextlib.ExitStack` ``stack``)
 ControllerFactory = Callable[[Setting, contextlib.ExitStack], Controller]
 
-#: the seed of the budget calibration's short episodes (no experiment uses it)
+#: the seed of the budget calibration's episodes (no experiment uses it)
 CALIBRATION_SEED = 1_000_003
 
 
@@ -110,7 +110,7 @@ class Problem:
     controllers: tuple[str, ...] | None = None
     symbolic: bool = False
     resumable: bool = False
-    calibration_steps: int = 5
+    calibration_steps: int | None = None
     compare: CompareDefaults = CompareDefaults()
     scenarios: Scenarios | None = None
     figure: Callable[[Any, list[dict], Path], None] | None = None
