@@ -13,8 +13,9 @@ The protocol is the same for every controller, so a comparison of tuned controll
   ``TUNING_SEED0 ..``, apart from the evaluation seeds ``0 ..`` of ``run`` and ``compare``);
 * **the objective**: the mean over the tuning seeds of the problem's first plotted mean metric
   (:func:`objective_metric`; car-hill and the pendulum: the closed-loop cost, the F-16: the rms
-  vertical deviation), lower is better; a trial with an episode whose status is not ``ok`` or
-  whose metric is missing scores ``inf``, and so does one whose median measured compute per
+  vertical deviation), lower is better; a trial with an episode that ended in a terminal status
+  (not ``ok``, or ``running`` for a record that keeps the loop's status) or whose metric is
+  missing scores ``inf``, and so does one whose median measured compute per
   later step exceeds the budget by more than ``BUDGET_TOLERANCE`` (a setting cannot win by
   overspending);
 * **storage** (``out``): ``study.db`` (optuna's SQLite storage: a re-run continues to ``trials``
@@ -40,6 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ppc_flight.core.episode import OK
+from ppc_flight.core.loop import RUNNING
 from ppc_flight.errors import PPCInputError
 from ppc_flight.harness import registry
 from ppc_flight.harness.comparison import calibrate_controller
@@ -101,9 +104,11 @@ def trial_value(records: list[dict], metric: Metric, budget_ms: float) -> float:
     (3.0, inf)
     >>> trial_value(ok[:1] + [{"status": "non_finite", "cost": 0.0, "step_ms": [1.0]}], m, 10.0)
     inf
+    >>> trial_value([dict(ok[0], status="running")], m, 10.0)     # all steps run (car-hill)
+    2.0
     """
     values = [metric.value(r) for r in records]
-    if any(r["status"] != "ok" for r in records) or any(
+    if any(r["status"] not in (OK, RUNNING) for r in records) or any(
             v is None or not math.isfinite(v) for v in values):
         return math.inf
     median_ms = median_later_ms(records)
