@@ -31,7 +31,7 @@ from ppc_flight.aircraft.trim import trim_level
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from f16_numpy_reference import xdot_numpy  # noqa: E402
 
-REALTIME_ROLLOUT_S = 80e-6  # ~4000 MCMC iterations per 0.32 s horizon (issue 3)
+REALTIME_ROLLOUT_S = 80e-6  # ~4000 MCMC iterations per 0.32 s horizon
 
 
 def best_time(fn, repeats: int, min_s: float = 0.2) -> float:

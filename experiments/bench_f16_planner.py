@@ -5,7 +5,7 @@ approximation.  Writes ``DIR/bench_f16_planner.json``; all ratios come from one 
     python experiments/bench_f16_planner.py --out DIR [--iterations 4000] [--workers 2]
                                             [--only-realtime] [--step-scales 0.5,0.7,1,1.4]
 
-``realtime`` (issue 11): for each configuration of :data:`REALTIME_CONFIGS` the per-horizon time,
+``realtime``: for each configuration of :data:`REALTIME_CONFIGS` the per-horizon time,
 its speed-up over the baseline and its realtime factor (horizon time / 0.32 s control interval),
 the log-reward the plan reaches (scored by the reference model; mean over 3 seeds) and the
 chain's log-reward at each quarter of the iterations.  ``step_scale`` (with ``--step-scales``): the
@@ -97,7 +97,7 @@ def _plan(problem, x0, u_trim, evaluator, rho, seed=0):
     return time.perf_counter() - t, state, diag
 
 
-#: the real-time configurations (issue 11), each a set of ``model`` fields over the shipped ones
+#: the real-time configurations, each a set of ``model`` fields over the shipped ones
 #: and the evaluator's helper threads; the first is the baseline of the speed-up ratios, the
 #: third the shipped settings
 REALTIME_CONFIGS = {
@@ -195,7 +195,7 @@ def main() -> None:
     ap.add_argument("--iterations", type=int, default=4000)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--only-realtime", action="store_true",
-                    help="only the real-time configurations (issue 11)")
+                    help="only the real-time configurations")
     ap.add_argument("--step-scales", default="",
                     help="comma-separated factors of the random-walk step, e.g. 0.5,1,1.4: the "
                          "log-reward reached after 3000 and 4000 iterations, 4 seeds each")

@@ -6,7 +6,7 @@ trim + frame fit; after one warm-up so that numba's cache and JSBSim's file read
 stepping speed of :meth:`F16Plant.hold` over ``--seconds`` of simulated flight, including every
 per-step wrapper task (actuators, terrain feed, state read-out, status check, log row), as steps/s
 and as a multiple of real time; next to it, in the same run, bare ``FGFDMExec.run()`` on the same
-trimmed aircraft (the ratio is the wrapper's cost).  Targets (issue 5): >= 200x real time,
+trimmed aircraft (the ratio is the wrapper's cost).  Targets: >= 200x real time,
 create + trim <= 50 ms.
 """
 

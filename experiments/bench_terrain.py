@@ -1,4 +1,4 @@
-"""Benchmark of ``ppc-flight terrain-ref`` (issue 4 targets).
+"""Benchmark of ``ppc-flight terrain-ref`` (its targets).
 
 Measures, in one run:
 

@@ -1,4 +1,4 @@
-"""Helper threads (issue 11): the task board's protocol, the atomics under two threads, an
+"""Helper threads: the task board's protocol, the atomics under two threads, an
 anticipated rollout equal to a fresh one (whole, continued from the rest, resumed after a pause),
 and plans bit-identical with 0, 1 and 2 helper threads."""
 

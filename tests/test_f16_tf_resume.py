@@ -1,4 +1,4 @@
-"""A flight is never lost (issue 10): ``fly`` logs every control step as it flies; Ctrl-C or SIGKILL
+"""A flight is never lost: ``fly`` logs every control step as it flies; Ctrl-C or SIGKILL
 at a random step leaves a readable log, and a re-run with the same ``--out`` resumes it
 bit-identically to an uninterrupted flight; a log of another flight is refused.
 

@@ -1,5 +1,5 @@
 """A lock-free board of anticipated control evaluations, shared by the planner's thread and helper
-threads (issue 11: the second core).
+threads (the second core).
 
 The controls the SAME chain evaluates next are known in advance for each outcome of the moves
 before them (every random increment is pre-drawn, :class:`~ppc_flight.core.same_kernels.Draws`):
