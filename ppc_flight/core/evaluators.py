@@ -32,8 +32,8 @@ import numpy as np
 
 from ppc_flight.core import taskboard
 from ppc_flight.core.model import HorizonProblem, check_problem, no_anticipation
-from ppc_flight.core.same_kernels import (Chain, ControlWalk, Draws, Scratch, Trace, run_block,
-                                         run_block_batched)
+from ppc_flight.core.same_kernels import Chain, ControlWalk, Draws, Scratch, Trace, run_block
+from ppc_flight.core.specialised import specialised_block
 from ppc_flight.errors import ConfigError
 from ppc_flight.util.interrupts import spawning_workers
 from ppc_flight.util.procpool import MAX_WORKERS
@@ -72,6 +72,12 @@ class InProcessEvaluator:
         #: whether blocks run as :func:`run_block_batched` (the problem's ``kernel_each``)
         self.batches_iterations = bool(batch_iterations and self._kernel_each is not None
                                        and self._anticipation is None)
+        if self.batches_iterations:
+            bound = ("run_block_batched", problem.kernel, self._kernel_each)
+        else:
+            bound = ("run_block", problem.kernel,
+                     self._anticipation.kernel if self._anticipation else no_anticipation)
+        self._block = specialised_block(*bound)
 
     def evaluate(self, x0, v, u, out) -> None:
         """``out[b] = log r((x0[b], v[b]), u)``."""
@@ -79,19 +85,14 @@ class InProcessEvaluator:
 
     def run_block(self, walk: ControlWalk, chain: Chain, draws: Draws, trace: Trace,
                   scratch: Scratch) -> None:
-        """One block of iterations (:func:`~ppc_flight.core.same_kernels.run_block`), compiled,
-        with the helper threads running beside it."""
-        if self.batches_iterations:
-            run_block_batched(self.problem.kernel, self._kernel_each, self._params, self._memo,
-                              walk, chain, draws, trace, scratch)
-            return
+        """One block of iterations (:func:`~ppc_flight.core.same_kernels.run_block`, or
+        :func:`~ppc_flight.core.same_kernels.run_block_batched`, specialised to the problem's
+        kernels: :mod:`ppc_flight.core.specialised`), with the helper threads running beside it."""
         if self._anticipation is None:
-            run_block(self.problem.kernel, no_anticipation, self._params, self._memo, walk, chain,
-                      draws, trace, scratch)
+            self._block(self._params, self._memo, walk, chain, draws, trace, scratch)
             return
         with self._helpers():
-            run_block(self.problem.kernel, self._anticipation.kernel, self._params, self._memo,
-                      walk, chain, draws, trace, scratch)
+            self._block(self._params, self._memo, walk, chain, draws, trace, scratch)
 
     @contextmanager
     def _helpers(self):

@@ -18,10 +18,11 @@ Both consume the same pre-drawn numbers and sum replicate log-rewards in the sam
 give bit-identical chains.  :func:`run_block_batched` is the compiled variant for a problem with a
 ``kernel_each`` (one control trajectory per replicate): it gathers every chain's evaluations of an
 iteration into one call, and takes every decision on the same numbers, so its chains are
-bit-identical too.  ``run_block`` itself is compiled without numba's disk cache: a
-first-class function argument makes its cache key depend on the kernel's address in the process,
-so a cached entry could never be reused and concurrent processes would race on the cache index;
-it is compiled once per process (a few seconds) while every helper and kernel it calls is cached.
+bit-identical too.  ``run_block`` itself is compiled without numba's disk cache:
+a first-class function argument makes its cache key depend on the kernel's address in the
+process.  The evaluators run it inlined into a module generated for the problem's kernels, which
+numba does cache (:mod:`ppc_flight.core.specialised`); called directly, it is compiled once per
+process.
 Chains are batched over a leading axis K (K > 1: parallel tempering, chain 0 is the cold chain
 whose diagnostics are recorded).
 
@@ -379,7 +380,7 @@ def _guess_next(u, eps, l, walk, tried, accepted, guesses):
     return n
 
 
-@kernel(cache=False, nogil=True)
+@kernel(cache=False, nogil=True, inline="always")
 def run_block(evaluate, anticipate, params, memo, walk, chain, draws, trace, scratch):
     """Run SAME iterations ``l = 0..L-1`` of one block (Algorithm 1, lines 3-6) in place.
 
@@ -489,7 +490,7 @@ LOOK_AHEAD_MIN_SHARE = 0.5
 LOOK_AHEAD_WEIGHT = 0.05
 
 
-@kernel(cache=False, nogil=True)
+@kernel(cache=False, nogil=True, inline="always")
 def run_block_batched(evaluate, evaluate_each, params, memo, walk, chain, draws, trace, scratch):
     """:func:`run_block` (without anticipation) with the evaluations of one iteration of every
     chain gathered into one call of the problem's ``evaluate_each(x0, v, controls, which, params,
