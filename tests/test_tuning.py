@@ -63,11 +63,19 @@ def test_tune_writes_resumes_and_compare_uses_its_file(tmp_path, any_compute):
     assert len(first) == 1
     assert main(TUNE + ["--trials", "2", "--out", str(out)]) == 0
     rows = _csv_rows(out / "trials.csv")
-    assert len(rows) == 2 and rows[:1] == first
+    # the resumed trial keeps its row; the columns of the parameters drawn later stay empty
+    assert len(rows) == 2 and rows[0].rstrip(",") == first[0]
+    study = optuna.load_study(study_name="tune", storage=f"sqlite:///{out / 'study.db'}")
+    defaults, drawn = study.trials
+    assert defaults.user_attrs["defaults"] and defaults.params == {}
+    assert defaults.user_attrs["overrides"] == {}
+    assert set(drawn.params) >= {"temperature", "smoothing", "replicates", "iterations"}
     doc = read_tuned(out / "tuned.toml")
     assert doc["provenance"]["trials"] == 2 and doc["provenance"]["tuning_seeds"] == "1000-1001"
-    assert set(doc["overrides"]) == {"sigma", "temperature", "smoothing", "replicates",
-                                     "iterations"}
+    best = min(study.trials, key=lambda t: t.value)
+    assert doc["provenance"]["best_trial"] == best.number
+    assert doc["provenance"]["best_is_defaults"] == (best.number == 0)
+    assert doc.get("overrides", {}) == best.user_attrs["overrides"]
     tuned = tmp_path / "tuned"
     tuned.mkdir()
     shutil.copy(out / "tuned.toml", tuned / tuned_file_name("pendulum", "swingup", "mppi"))
@@ -76,13 +84,14 @@ def test_tune_writes_resumes_and_compare_uses_its_file(tmp_path, any_compute):
                  "--seeds", "1", "--steps", "4", "--tuned", str(tuned), "--out", str(cmp),
                  "--quiet"]) == 0
     table = (cmp / "compare.md").read_text()
-    assert "tuned: 2 trials (tpe), seeds 1000-1001, 4 ms" in table
+    assert ("defaults best of" if best.number == 0 else "tuned:") + \
+        " 2 trials (tpe), seeds 1000-1001, 4 ms" in table
     assert '"tuned"' in (cmp / "compare_config.json").read_text()
 
 
 def test_a_trial_interrupted_by_a_kill_runs_again(tmp_path, any_compute):
     experiment = Experiment("pendulum", load_config(), steps=6)
-    spec = TuningSpec("cem", 4.0, 1, (1000,))
+    spec = TuningSpec("cem", 4.0, 2, (1000,))
     study = optuna.create_study(study_name="tune", storage=f"sqlite:///{tmp_path / 'study.db'}",
                                 direction="minimize")
     killed = study.ask({"elite_fraction": optuna.distributions.FloatDistribution(0.02, 0.5,
@@ -90,9 +99,11 @@ def test_a_trial_interrupted_by_a_kill_runs_again(tmp_path, any_compute):
     result = run_tuning(experiment, spec, tmp_path, label="swingup", progress=False)
     study = optuna.load_study(study_name="tune", storage=f"sqlite:///{tmp_path / 'study.db'}")
     states = [t.state for t in study.trials]
-    assert states == [optuna.trial.TrialState.FAIL, optuna.trial.TrialState.COMPLETE]
-    assert study.trials[1].params["elite_fraction"] == killed.params["elite_fraction"]
-    assert result["overrides"]["elite_fraction"] == killed.params["elite_fraction"]
+    assert states == [optuna.trial.TrialState.FAIL] + [optuna.trial.TrialState.COMPLETE] * 2
+    rerun = [t for t in study.trials if t.params]
+    assert rerun[1].params["elite_fraction"] == killed.params["elite_fraction"]
+    assert sum(bool(t.user_attrs.get("defaults")) for t in study.trials) == 1
+    assert result["provenance"]["trials"] == 2
 
 
 @pytest.mark.parametrize("argv, needles", [

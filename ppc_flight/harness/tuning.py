@@ -2,7 +2,9 @@
 
 The protocol is the same for every controller, so a comparison of tuned controllers is fair:
 
-* **trials**: ``trials`` draws from the controller's search space
+* **trials**: ``trials`` trials, the first of them the controller's own settings untouched (so
+  that a tuned setting is one that beat the defaults on the tuning seeds), the others draws from
+  the controller's search space
   (:attr:`~ppc_flight.harness.controllers.ControllerSpec.search`) by an optuna sampler (TPE by
   default; random; CMA-ES where the ``cmaes`` package is installed), seeded per trial from
   ``sampler_seed`` and the trial's number, so a resumed tuning draws what an uninterrupted one
@@ -165,6 +167,7 @@ def _trial_rows(study) -> list[dict]:
     rows = []
     for t in study.trials:
         rows.append({"trial": t.number, "state": t.state.name, "objective": t.value,
+                     "defaults": bool(t.user_attrs.get("defaults")),
                      "units": t.user_attrs.get("units"),
                      "median_step_ms": t.user_attrs.get("median_step_ms"),
                      **{f"param_{k}": v for k, v in sorted(t.params.items())}})
@@ -194,6 +197,7 @@ def _write_results(study, experiment: Experiment, spec: TuningSpec, label: str, 
             "sampler_seed": spec.sampler_seed, "tuning_seeds": f"{seeds[0]}-{seeds[-1]}",
             "objective": f"mean {metric.key} over the tuning seeds",
             "best_trial": best.number, "best_objective": best.value,
+            "best_is_defaults": bool(best.user_attrs.get("defaults")),
             "units_at_budget": best.user_attrs["units"],
             "median_step_ms": best.user_attrs["median_step_ms"],
             "date": datetime.date.today().isoformat(),
@@ -289,22 +293,32 @@ def run_tuning(experiment: Experiment, spec: TuningSpec, out: str | Path, *, lab
     with Progress(spec.trials, label_bar, enabled=progress and finished < spec.trials,
                   initial=min(finished, spec.trials)) as bar:
         while finished < spec.trials:
-            study.sampler = sampler(spec.sampler, spec.sampler_seed + len(study.trials))
-            trial = study.ask()
-            overrides = controller.search(trial, base, nu)
+            if not any(t.user_attrs.get("defaults") for t in study.trials
+                       if t.state == optuna.trial.TrialState.COMPLETE):
+                trial, overrides = None, {}     # the controller's own settings, untouched
+            else:
+                study.sampler = sampler(spec.sampler, spec.sampler_seed + len(study.trials))
+                trial = study.ask()
+                overrides = controller.search(trial, base, nu)
             tuned = Experiment(experiment.problem, experiment.config, experiment.scenario,
                                experiment.steps, {**experiment.tuned, spec.controller: overrides})
             cal = calibrate_controller(tuned, spec.controller, spec.budget_ms)
             records = list(run_all([(_episode, (tuned, spec.controller, cal["units"], s))
                                     for s in spec.seeds], workers))
             value = trial_value(records, metric, spec.budget_ms)
-            trial.set_user_attr("overrides", overrides)
-            trial.set_user_attr("units", cal["units"])
-            trial.set_user_attr("median_step_ms", median_later_ms(records))
-            study.tell(trial, value)
+            attrs = {"overrides": overrides, "units": cal["units"],
+                     "median_step_ms": median_later_ms(records), "defaults": trial is None}
+            if trial is None:
+                study.add_trial(optuna.trial.create_trial(value=value, user_attrs=attrs))
+                number = len(study.trials) - 1
+            else:
+                for key, attr in attrs.items():
+                    trial.set_user_attr(key, attr)
+                study.tell(trial, value)
+                number = trial.number
             finished += 1
             _write_results(study, experiment, spec, label, metric, out)
-            bar.update(1, f"trial {trial.number}: {metric.key} {value:.4g}")
+            bar.update(1, f"trial {number}: {metric.key} {value:.4g}")
     return _write_results(study, experiment, spec, label, metric, out)
 
 
@@ -337,10 +351,12 @@ def shipped(problem: str, config: str, controllers) -> dict[str, dict]:
 
 
 def describe(document: dict | None) -> str:
-    """How a controller's settings were found, for tables: ``defaults`` or e.g. ``tuned: 20
-    trials (tpe), seeds 1000-1004, 20 ms``."""
+    """How a controller's settings were found, for tables: ``defaults``, e.g. ``tuned: 20
+    trials (tpe), seeds 1000-1004, 20 ms``, or ``defaults best of 20 trials ...`` where the
+    tuning's best trial was the controller's own settings."""
     if document is None:
         return "defaults"
     p = document["provenance"]
-    return (f"tuned: {p['trials']} trials ({p['sampler']}), seeds {p['tuning_seeds']}, "
+    found = "defaults best of" if p.get("best_is_defaults") else "tuned:"
+    return (f"{found} {p['trials']} trials ({p['sampler']}), seeds {p['tuning_seeds']}, "
             f"{p['budget_ms']:g} ms")
