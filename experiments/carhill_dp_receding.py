@@ -1,5 +1,5 @@
 """The receding-horizon optimum of a car configuration's reward on the noise-free car: how soon any
-planner of that reward can reach the goal (the README's time-to-goal evidence).
+planner of that reward can reach the goal (the time-to-goal evidence of the carhill guide).
 
     python experiments/carhill_dp_receding.py --configs hard paper-open --out runs/dp-receding
 

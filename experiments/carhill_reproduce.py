@@ -5,7 +5,7 @@ u0; >= 50 seeds; the DP grid-convergence table.
     python experiments/carhill_reproduce.py --seeds 50 --out runs/carhill-reproduce
 
 writes ``OUT/<config>-<sampler>-u0_<u0>/`` (the ``ppc-flight carhill`` outputs, resumable),
-``OUT/dp_convergence.json`` and ``OUT/table.md`` (the README's results table, one row per run
+``OUT/dp_convergence.json`` and ``OUT/table.md`` (the results table, one row per run
 folder in OUT, so that a later invocation with other ``--samplers``/``--u0`` adds rows).
 """
 

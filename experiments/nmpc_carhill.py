@@ -1,6 +1,6 @@
 """Gradient NMPC (CasADi + IPOPT) on the car up the hill: the first-horizon plan against the DP
 optimum, the basins of the initial guesses, and closed-loop episodes with the solve time per
-control step (the README's "NMPC baseline" numbers).
+control step (the numbers of the carhill guide's NMPC baseline).
 
     python experiments/nmpc_carhill.py --seeds 10 --out runs/nmpc-carhill
 

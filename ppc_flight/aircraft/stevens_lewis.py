@@ -207,7 +207,7 @@ class Atmosphere(NamedTuple):
     """The book's atmosphere (``ADC``) at one altitude: ``h_ft`` (ft), ``sound_fps`` (speed of
     sound, ft/s) and ``density`` (slug/ft^3).  Built by :func:`atmosphere`; a rollout that holds
     the atmosphere at one altitude builds it once instead of once per derivative (its power and
-    square root: a rollout about 1.03x faster, README *Towards real time*)."""
+    square root: a rollout about 1.03x faster)."""
 
     h_ft: float
     sound_fps: float

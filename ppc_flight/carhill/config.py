@@ -37,7 +37,7 @@ NAMED = {"paper": "carhill_paper.toml", "paper-open": "carhill_paper_open.toml",
 NAMED_LIST = ", ".join(repr(n) for n in NAMED)
 #: the configuration run without ``--config`` (``ppc-flight carhill``, ``run``, ``compare``): the
 #: paper's car under the reading that holds the goal (50 seeds: held 50, against 1 for the literal
-#: ``paper``; README, *Reproducing the paper's car-up-the-hill results*)
+#: ``paper``; docs: the carhill guide)
 DEFAULT_CONFIG = "paper-open"
 
 
@@ -50,10 +50,11 @@ class CarModelConfig:
     friction_mean: float = param(0.05, lo=0.0, doc="mean of the friction coefficient v_k")
     friction_std: float = param(0.02, lo=0.0, doc="std of v_k")
     u_max: float = param(5.0, lo=0.0, lo_open=True, doc="thrust limit |u| <= u_max [N]")
-    mass_kg: float = param(1.0, lo=0.0, lo_open=True)
-    g_mps2: float = param(9.81, lo=0.0, lo_open=True)
+    mass_kg: float = param(1.0, lo=0.0, lo_open=True, doc="mass of the car, kg")
+    g_mps2: float = param(9.81, lo=0.0, lo_open=True, doc="gravity, m/s^2")
     dt_s: float = param(0.02, lo=0.0, lo_open=True, doc="Euler step")
-    control_interval_s: float = param(0.1, lo=0.0, lo_open=True)
+    control_interval_s: float = param(0.1, lo=0.0, lo_open=True,
+                                      doc="sample-and-hold interval, s")
     z_bounds: tuple[float, float] = param((-1.0, 1.0), doc="state box in z [m]")
     zdot_bounds: tuple[float, float] = param((-2.0, 2.0), doc="state box in zdot [m/s]")
     plant_bounds: str = param("none", choices=("none", "clamp"),

@@ -102,8 +102,7 @@ def acceleration(z, zd, u, fric, p):
     Computed as ``a = (u/m) sqrt(1/d) - g (h'/d + fric s/d)``, ``d = 1 + h'^2``, where on the hill
     (z >= 0, ``h' = c^(-1/2)`` with ``c = (1 + 5 z^2)^3``) ``1/d = c/(c + 1)`` and ``h'/d =
     sqrt(c)/(c + 1)``: two square roots and one division on either side of z = 0, where the
-    printed form takes two and three (the divisions and roots bound the replicate loop's speed:
-    README, *Performance*).  Equal to the printed form with :func:`slope` to rounding (tests;
+    printed form takes two and three (the divisions and roots bound the replicate loop's speed).  Equal to the printed form with :func:`slope` to rounding (tests;
     also against :mod:`ppc_flight.carhill.numpy_reference`)."""
     hp_valley = 2.0 * z + 1.0
     s = 1.0 + 5.0 * z * z

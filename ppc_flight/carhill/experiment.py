@@ -69,7 +69,7 @@ def _median(values):
 
 
 def summarise(cfg: CarHillConfig, records: list[dict], ref: dict) -> dict:
-    """The aggregate of ``summary.json`` (fields documented in the README)."""
+    """The aggregate of ``summary.json`` (fields documented in the carhill guide of the docs)."""
     records = sorted(records, key=lambda r: r["seed"])
     dp_value = ref["first_horizon_log_reward"]
     tol = cfg.experiment.optimal_rel_tol

@@ -32,7 +32,7 @@ def scheduler(text: str) -> str:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("spec", metavar="SPEC.toml", help="the sweep spec (see the README)")
+    p.add_argument("spec", metavar="SPEC.toml", help="the sweep spec (see the sweep guide of the docs)")
     p.add_argument("--out", required=True, help="output folder (re-run with the same one to resume)")
     p.add_argument("--scheduler", type=scheduler, default="local",
                    help="'local' (a LocalCluster, default), tcp://HOST:PORT of a running "

@@ -63,7 +63,8 @@ class PlannerConfig:
 
     horizon: int = param(20, lo=1, hi=10_000, doc="N control intervals per planning horizon")
     particles: int = param(20, lo=1, doc="particle-filter size I")
-    resampling: str = param("systematic", choices=("systematic", "multinomial"))
+    resampling: str = param("systematic", choices=("systematic", "multinomial"),
+                             doc="resampling scheme of the particle filter")
     iterations_first: int = param(3000, lo=1, doc="SAME iterations L on the first horizon")
     iterations_later: int = param(300, lo=1, doc="SAME iterations L on later horizons")
     first_schedule: StepSchedule = field(default_factory=lambda: StepSchedule(hold=600, every=120))
@@ -72,7 +73,8 @@ class PlannerConfig:
                             doc="next horizon's start: shift by one and append zero / repeat last")
     same: SameConfig = field(default_factory=SameConfig)
     same_later: SameConfig | None = None
-    evaluator: str = param("inprocess", choices=("inprocess", "pool"))
+    evaluator: str = param("inprocess", choices=("inprocess", "pool"),
+                            doc="where the replicate rewards are computed: this process or a pool")
     pool_workers: int = param(2, lo=1, hi=MAX_WORKERS, doc="processes of the pool evaluator")
     helper_threads: int = param(1, lo=0, hi=MAX_HELPER_THREADS,
                                 doc="threads of the in-process evaluator that compute the chain's "

@@ -21,9 +21,9 @@ class PendulumModelConfig(Validated):
     """Gym's pendulum (SI units, angle from upright) and the noise of the plant and the filter."""
 
     dt_s: float = param(0.05, lo=0.0, lo_open=True, hi=1.0, doc="step = control interval, s")
-    gravity_mps2: float = param(10.0, lo=0.0, lo_open=True)
-    mass_kg: float = param(1.0, lo=0.0, lo_open=True)
-    length_m: float = param(1.0, lo=0.0, lo_open=True)
+    gravity_mps2: float = param(10.0, lo=0.0, lo_open=True, doc="gravity, m/s^2")
+    mass_kg: float = param(1.0, lo=0.0, lo_open=True, doc="mass of the bob, kg")
+    length_m: float = param(1.0, lo=0.0, lo_open=True, doc="length of the rod, m")
     max_speed_radps: float = param(8.0, lo=0.0, lo_open=True, doc="the rate is clipped to this")
     max_torque_nm: float = param(2.0, lo=0.0, lo_open=True, doc="control box |u| <= this")
     start: tuple[float, float] = param((math.pi, 0.0), doc="true initial (angle rad, rate rad/s)")
@@ -40,8 +40,8 @@ class PendulumRewardConfig(Validated):
     """Gym's cost ``wrap(th)^2 + rate_weight thd^2 + torque_weight u^2`` per step, times
     ``scale`` in the log-reward (SAME's inverse temperature)."""
 
-    rate_weight: float = param(0.1, lo=0.0)
-    torque_weight: float = param(0.001, lo=0.0)
+    rate_weight: float = param(0.1, lo=0.0, doc="cost weight of the squared rate")
+    torque_weight: float = param(0.001, lo=0.0, doc="cost weight of the squared torque")
     scale: float = param(50.0, lo=0.0, lo_open=True, hi=1e6, doc="log r = -scale x cost")
 
 

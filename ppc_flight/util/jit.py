@@ -4,9 +4,8 @@ IEEE division (``error_model="numpy"``).
 numba's default error model checks every floating-point division for a zero divisor, to raise
 ``ZeroDivisionError`` as Python would.  That check is a branch to an exception path at each
 division: it keeps LLVM from vectorising a loop that divides (the car-up-the-hill replicate loop)
-and from scheduling the Stevens-Lewis derivative's eleven divisions freely (README, *Towards real
-time* and *Performance*: an F-16 nominal rollout 1.24x faster, the car's 40-replicate horizon
-kernel 1.6x, the same numbers).  With ``"numpy"`` a division is the plain IEEE operation: the
+and from scheduling the Stevens-Lewis derivative's eleven divisions freely (an F-16 nominal
+rollout about 1.2x faster, the car's 40-replicate horizon kernel about 1.6x, the same numbers).  With ``"numpy"`` a division is the plain IEEE operation: the
 same number wherever the divisor is not zero (so every result is bit-identical: the identity
 tests compare the kernels with and without it), and inf or NaN where it is (no kernel here divides
 by a quantity that can be zero in a valid state; a NaN log-reward is handled by the samplers'

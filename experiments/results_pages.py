@@ -1,0 +1,188 @@
+"""Generate the documentation's results pages: run a command, then write its page from the run's
+own output files (``ppc_flight.harness.results_page``: the command, commit, date and machine in
+the header, the tables and figures below).
+
+    python experiments/results_pages.py fly          # 30 s F-16 flight over Jacksboro
+    python experiments/results_pages.py robustness   # the same flight in turbulence and wind
+    python experiments/results_pages.py carhill      # car up the hill, 3 readings x 20 seeds
+    python experiments/results_pages.py compare      # pendulum: every controller, 4 budgets
+    python experiments/results_pages.py bench        # the core's benchmark on car up the hill
+    python experiments/results_pages.py all
+
+``--quick`` runs each at a toy size (what the tests do, to check every generator still runs);
+``--pages DIR`` writes elsewhere than ``docs/pages/results``; ``--runs DIR`` keeps the outputs
+(default ``out/results``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+from pathlib import Path
+
+from ppc_flight.cli import main as ppc_flight
+from ppc_flight.harness.results_page import table, write_page
+
+PAGES = Path(__file__).resolve().parents[1] / "docs" / "pages" / "results"
+
+
+def _run(argv: list[str]) -> str:
+    """Run ``ppc-flight argv`` in this process; returns the command line."""
+    code = ppc_flight(argv)
+    if code:
+        raise SystemExit(f"ppc-flight {shlex.join(argv)} failed with exit code {code}")
+    return "ppc-flight " + shlex.join(argv)
+
+
+def fly(runs: Path, pages: Path, quick: bool) -> Path:
+    out = runs / "fly"
+    command = _run(["fly", "--out", str(out), "--restart", "--quiet"]
+                   + (["--duration-s", "1"] if quick else []))
+    s = json.loads((out / "summary.json").read_text())
+    rows = [{"quantity": k, "value": s.get(k)} for k in (
+        "status", "duration_s", "max_horizontal_dev_m", "max_vertical_dev_m",
+        "rms_horizontal_dev_m", "rms_vertical_dev_m", "min_agl_m", "max_load_factor",
+        "compile_s", "realtime_factor_later")]
+    body = ["The default flight: the JSBSim F-16 (stock `f16`) along a terrain-following "
+            "reference 50 m above the Jacksboro DEM, controlled by PPC with the shipped "
+            "configuration.  Deviations are from the reference; the minimum AGL is against the "
+            "source DEM.", "", *table(rows, [("quantity", "quantity", "s"), ("value", "value", ".4g")])]
+    return write_page(pages / "f16-flight.md", "F-16 terrain following: the default flight",
+                      command, body, [("Figure 5: profile", out / "fig5_profile.png"),
+                                      ("Figure 6: map", out / "fig6_map.png")])
+
+
+def carhill(runs: Path, pages: Path, quick: bool) -> Path:
+    configs = ("paper-open", "paper", "hard")
+    sizes = (["--seeds", "1", "--steps", "5", "--iterations-first", "2000",
+              "--iterations-later", "200"] if quick else ["--seeds", "20"])
+    commands, summaries = [], {}
+    for config in configs:
+        out = runs / f"carhill-{config}"
+        commands.append(_run(["carhill", "--config", config, "--out", str(out), "--quiet",
+                              "--workers", "2", *sizes]))
+        summaries[config] = json.loads((out / "summary.json").read_text())
+    keys = ("success_rate", "success_rate_ci95", "reached_goal_rate",
+            "first_horizon_optimal_rate", "dp_first_horizon_log_reward",
+            "median_first_horizon_log_reward", "median_time_to_goal_s", "dp_min_time_s",
+            "first_horizon_s", "median_step_ms", "realtime_factor_later")
+    rows = [{"quantity": k, **{c: summaries[c].get(k) for c in configs}} for k in keys]
+    body = ["Car up the hill (paper Section 5.1): PPC's closed loop over seeds under each reading "
+            "of the paper, against the dynamic-programming optimum of the first horizon and the "
+            "DP minimum time to the goal.  `paper-open` (the default) is the paper's car under "
+            "the reading that reaches and holds the goal, `paper` the paper read literally, "
+            "`hard` a harder variant with a state box; the carhill guide says what each reading "
+            "means.  The figures are those of `paper-open`.", "",
+            *table(rows, [("quantity", "quantity", "s")] + [(c, f"`{c}`", ".4g")
+                                                            for c in configs]),
+            "", "Commands, one per configuration:", "",
+            *[f"- `{c}`" for c in commands[1:]]]
+    figures = runs / "carhill-paper-open"
+    return write_page(pages / "carhill.md", "Car up the hill: the paper's Figures 2-3",
+                      commands[0], body,
+                      [("Figure 2: log-reward trace", figures / "fig2_log_reward.png"),
+                       ("Figure 3: trajectories", figures / "fig3_trajectory.png")])
+
+
+#: the robustness flights: (label, seeds, extra ``fly`` options)
+ROBUSTNESS = (
+    ("calm", (0, 1, 2), []),
+    ("moderate turbulence (4, 30 kt)", (0, 1, 2), ["--turbulence", "moderate"]),
+    ("severe turbulence (6, 45 kt)", (0, 1), ["--turbulence", "severe"]),
+    ("30 kt crosswind from the left, wind assumed calm", (0,),
+     ["--wind-kts", "30", "--wind-from-deg", "62"]),
+    ("30 kt crosswind from the left, wind estimated", (0,),
+     ["--wind-kts", "30", "--wind-from-deg", "62", "--estimate-wind"]),
+)
+
+
+def robustness(runs: Path, pages: Path, quick: bool) -> Path:
+    duration = "1" if quick else "30"
+    rows, commands = [], []
+    for label, seeds, extra in ROBUSTNESS:
+        for seed in seeds[:1] if quick else seeds:
+            out = runs / "robustness" / f"{len(commands):02d}"
+            commands.append(_run(["fly", "--out", str(out), "--restart", "--quiet",
+                                  "--duration-s", duration, "--seed", str(seed), *extra]))
+            s = json.loads((out / "summary.json").read_text())
+            rows.append({"case": label, "seed": seed, **s,
+                         "regime": s["disturbance"].get("turbulence_regime") or "-"})
+    body = [f"The default F-16 flight ({duration} s over the Jacksboro DEM, stock `f16`, PPC as "
+            "shipped) in weather: JSBSim's MIL-F-8785C turbulence (severity and wind at 20 ft) "
+            "and a steady wind from the left of the route, flown with the wind assumed calm and "
+            "with the filter's online estimate.  AGL is against the source DEM.  The 60 s "
+            "flights over more seeds and routes are the sweep "
+            "`experiments/sweeps/f16_robustness.toml`.", "",
+            *table(rows, [("case", "case", "s"), ("seed", "seed", "d"), ("status", "status", "s"),
+                          ("regime", "MIL-F-8785C regime", "s"),
+                          ("max_horizontal_dev_m", "max horizontal m", ".1f"),
+                          ("max_vertical_dev_m", "max vertical m", ".1f"),
+                          ("rms_vertical_dev_m", "rms vertical m", ".1f"),
+                          ("min_agl_m", "min AGL m", ".1f"),
+                          ("max_load_factor", "max nz g", ".2f")]),
+            "", "Commands, one per row:", "", *[f"- `{c}`" for c in commands[1:]]]
+    last = runs / "robustness" / f"{len(commands) - 1:02d}"
+    return write_page(pages / "f16-robustness.md", "F-16 terrain following in turbulence and wind",
+                      commands[0], body, [("Wind estimate against the true wind (last row)",
+                                           last / "fig_wind.png")]
+                      if (last / "fig_wind.png").is_file() else [])
+
+
+def compare(runs: Path, pages: Path, quick: bool) -> Path:
+    out = runs / "compare"
+    sizes = (["--seeds", "1", "--steps", "4", "--budget-ms", "5"] if quick
+             else ["--seeds", "20", "--budget-ms", "2", "5", "10", "30"])
+    command = _run(["compare", "--problem", "pendulum", "--controllers", "ppc,mppi,cem,nmpc",
+                    "--out", str(out), "--quiet", *sizes])
+    body = ["Every controller on the pendulum swing-up, on the same seeds, plant disturbances and "
+            "filter, each calibrated to the compute budget per control step and run with its "
+            "shipped tuned settings.  Success is a rate with its 95 % Wilson interval; the cost "
+            "is the closed-loop cost per step (lower is better).", "",
+            *(out / "compare.md").read_text().strip().splitlines()]
+    return write_page(pages / "compare-pendulum.md", "Benchmark: the pendulum swing-up",
+                      command, body, [("quality against compute", out / "compare.png")])
+
+
+def bench(runs: Path, pages: Path, quick: bool) -> Path:
+    out = runs / "bench.json"
+    runs.mkdir(parents=True, exist_ok=True)
+    command = _run(["bench", "--out", str(out), "--quiet"] + (["--quick"] if quick else []))
+    result = json.loads(out.read_text())
+
+    def flat(prefix, value):
+        if isinstance(value, dict):
+            for k, v in value.items():
+                yield from flat(f"{prefix}.{k}" if prefix else k, v)
+        elif isinstance(value, (int, float)) and not isinstance(value, bool):
+            yield {"quantity": prefix, "value": value}
+
+    body = ["The PPC core on car up the hill (`paper`): iteration costs in-process and in the "
+            "pool, the log-reward kernel, whole horizons, and the batched path against one call "
+            "per set of replicates.  Ratios measured within this one run are the meaningful "
+            "numbers on a shared machine.", "",
+            *table(list(flat("", result)), [("quantity", "quantity", "s"), ("value", "value", ".4g")])]
+    return write_page(pages / "performance.md", "Performance: the core's benchmark", command, body)
+
+
+GENERATORS = {"fly": fly, "robustness": robustness, "carhill": carhill, "compare": compare,
+              "bench": bench}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("page", choices=[*GENERATORS, "all"])
+    parser.add_argument("--quick", action="store_true", help="toy sizes (a check that it runs)")
+    parser.add_argument("--pages", type=Path, default=PAGES, help="folder of the pages")
+    parser.add_argument("--runs", type=Path, default=Path("out/results"),
+                        help="folder of the runs' outputs")
+    args = parser.parse_args(argv)
+    for name in (GENERATORS if args.page == "all" else [args.page]):
+        path = GENERATORS[name](args.runs, args.pages, args.quick)
+        print(f"results_pages: wrote {path}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

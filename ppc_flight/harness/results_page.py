@@ -1,0 +1,106 @@
+"""Results pages of the documentation: what a run measured, with where and how it was measured.
+
+A page is generated from a run's own output files, never written by hand: a header with the
+command that produced the outputs, the commit of the code, the date and the machine, then the
+run's tables and its figures (copied beside the page).  ``experiments/results_pages.py`` runs the
+commands and writes the pages into ``docs/pages/results/``.
+
+>>> text = page_markdown("Demo", "ppc-flight demo", {"commit": "abc", "date": "2026-01-01",
+...                      "machine": "x86_64, 2 cores"}, ["| a |", "|---|", "| 1 |"], [])
+>>> print(text.splitlines()[0]); print(text.splitlines()[4])
+# Demo
+| command | `ppc-flight demo` |
+"""
+
+from __future__ import annotations
+
+import datetime
+import os
+import platform
+import shutil
+import subprocess
+from pathlib import Path
+
+from ppc_flight.util.io import atomic_file
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown CPU"
+
+
+def _commit(folder: Path) -> str:
+    try:
+        out = subprocess.run(["git", "-C", str(folder), "rev-parse", "--short", "HEAD"],
+                             capture_output=True, text=True, check=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(folder), "status", "--porcelain", "--",
+                                "ppc_flight"], capture_output=True, text=True, timeout=10).stdout
+        return out + (" (with uncommitted changes)" if dirty.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        from importlib.metadata import PackageNotFoundError, version
+        try:
+            return f"ppc-flight {version('ppc-flight')} (not a git checkout)"
+        except PackageNotFoundError:
+            return "unknown"
+
+
+def provenance() -> dict:
+    """The commit of the installed code, today's date (UTC) and this machine."""
+    package = Path(__file__).resolve().parents[1]
+    return {"commit": _commit(package),
+            "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+            "machine": f"{platform.machine()}, {os.cpu_count()} cores, {_cpu_model()}, "
+                       f"Python {platform.python_version()}"}
+
+
+def page_markdown(title: str, command: str, where: dict, body: list[str],
+                  figures: list[tuple[str, str]]) -> str:
+    """The page: ``title``, the header table (``command`` and ``where``: commit, date, machine),
+    the ``body`` lines and the ``figures`` (caption, file name beside the page)."""
+    lines = [f"# {title}", "", "| generated | |", "|---|---|", f"| command | `{command}` |",
+             f"| commit | {where['commit']} |", f"| date | {where['date']} |",
+             f"| machine | {where['machine']} |", "", *body, ""]
+    for caption, name in figures:
+        lines += [f"![{caption}]({name})", ""]
+    return "\n".join(lines)
+
+
+def write_page(path: str | Path, title: str, command: str, body: list[str],
+               figures: list[tuple[str, str | Path]] = ()) -> Path:
+    """Write the page ``path`` (Markdown) with the figures copied beside it as
+    ``<page stem>-<figure name>``; returns the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    placed = []
+    for caption, source in figures:
+        name = f"{path.stem}-{Path(source).name}"
+        shutil.copyfile(source, path.parent / name)
+        placed.append((caption, name))
+    with atomic_file(path) as fh:
+        fh.write(page_markdown(title, command, provenance(), body, placed))
+    return path
+
+
+def table(rows: list[dict], columns: list[tuple[str, str, str]]) -> list[str]:
+    """A Markdown table of ``rows``: ``columns`` are ``(key, heading, format)``.
+
+    >>> table([{"a": 1.234}], [("a", "value", ".2f")])
+    ['| value |', '|---|', '| 1.23 |']
+    """
+    def cell(value, fmt):
+        if value is None:
+            return "-"
+        try:
+            return format(value, fmt)
+        except (TypeError, ValueError):
+            return str(value)
+    out = ["| " + " | ".join(h for _, h, _ in columns) + " |",
+           "|" + "---|" * len(columns)]
+    for r in rows:
+        out.append("| " + " | ".join(cell(r.get(k), f) for k, _, f in columns) + " |")
+    return out
