@@ -54,6 +54,13 @@ def fly(runs: Path, pages: Path, quick: bool) -> Path:
                                       ("Figure 6: map", out / "fig6_map.png")])
 
 
+def _interval_text(value):
+    """A ``[low, high]`` interval as ``low-high`` (two decimals); any other value as it is."""
+    if isinstance(value, list) and len(value) == 2:
+        return f"{value[0]:.2f}-{value[1]:.2f}"
+    return value
+
+
 def carhill(runs: Path, pages: Path, quick: bool) -> Path:
     configs = ("paper-open", "paper", "hard")
     sizes = (["--seeds", "1", "--steps", "5", "--iterations-first", "2000",
@@ -68,7 +75,8 @@ def carhill(runs: Path, pages: Path, quick: bool) -> Path:
             "first_horizon_optimal_rate", "dp_first_horizon_log_reward",
             "median_first_horizon_log_reward", "median_time_to_goal_s", "dp_min_time_s",
             "first_horizon_s", "median_step_ms", "realtime_factor_later")
-    rows = [{"quantity": k, **{c: summaries[c].get(k) for c in configs}} for k in keys]
+    rows = [{"quantity": k, **{c: _interval_text(summaries[c].get(k)) for c in configs}}
+            for k in keys]
     body = ["Car up the hill (paper Section 5.1): PPC's closed loop over seeds under each reading "
             "of the paper, against the dynamic-programming optimum of the first horizon and the "
             "DP minimum time to the goal.  `paper-open` (the default) is the paper's car under "
@@ -90,12 +98,20 @@ def carhill(runs: Path, pages: Path, quick: bool) -> Path:
 ROBUSTNESS = (
     ("calm", (0, 1, 2), []),
     ("moderate turbulence (4, 30 kt)", (0, 1, 2), ["--turbulence", "moderate"]),
-    ("severe turbulence (6, 45 kt)", (0, 1), ["--turbulence", "severe"]),
+    ("severe turbulence (6, 44 kt)", (0, 1), ["--turbulence", "severe"]),
     ("30 kt crosswind from the left, wind assumed calm", (0,),
      ["--wind-kts", "30", "--wind-from-deg", "62"]),
     ("30 kt crosswind from the left, wind estimated", (0,),
      ["--wind-kts", "30", "--wind-from-deg", "62", "--estimate-wind"]),
 )
+
+
+def _regime_text(shares: dict | None) -> str:
+    """The shares of the flight in each MIL-F-8785C altitude regime, e.g. ``blend 78 %, high
+    22 %`` (``-`` in calm air)."""
+    if not shares:
+        return "-"
+    return ", ".join(f"{name} {100 * share:.0f} %" for name, share in shares.items() if share > 0)
 
 
 def robustness(runs: Path, pages: Path, quick: bool) -> Path:
@@ -108,13 +124,15 @@ def robustness(runs: Path, pages: Path, quick: bool) -> Path:
                                   "--duration-s", duration, "--seed", str(seed), *extra]))
             s = json.loads((out / "summary.json").read_text())
             rows.append({"case": label, "seed": seed, **s,
-                         "regime": s["disturbance"].get("turbulence_regime") or "-"})
+                         "regime": _regime_text(s["disturbance"].get("turbulence_regime"))})
     body = [f"The default F-16 flight ({duration} s over the Jacksboro DEM, stock `f16`, PPC as "
             "shipped) in weather: JSBSim's MIL-F-8785C turbulence (severity and wind at 20 ft) "
             "and a steady wind from the left of the route, flown with the wind assumed calm and "
             "with the filter's online estimate.  AGL is against the source DEM.  The 60 s "
             "flights over more seeds and routes are the sweep "
-            "`experiments/sweeps/f16_robustness.toml`.", "",
+            "`experiments/sweeps/f16_robustness.toml`.  The regime column is the share of the "
+            "flight in each of JSBSim's MIL-F-8785C models, which JSBSim picks by the altitude "
+            "above sea level: `low` below 1000 ft, `high` above 2000 ft, `blend` between.", "",
             *table(rows, [("case", "case", "s"), ("seed", "seed", "d"), ("status", "status", "s"),
                           ("regime", "MIL-F-8785C regime", "s"),
                           ("max_horizontal_dev_m", "max horizontal m", ".1f"),

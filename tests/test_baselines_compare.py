@@ -61,6 +61,7 @@ def test_ppc_knob_scales_iterations_and_schedules(tiny_cfg):
     assert scaled.rho_later()[-1] == cfg.planner.rho_later()[-1]
 
 
+@pytest.mark.slow
 def test_compare_writes_its_files_and_resumes(tiny_cfg, tmp_path, capsys):
     _, toml = tiny_cfg
     out = tmp_path / "cmp"

@@ -35,6 +35,7 @@ def tiny_toml(tmp_path):
     return path
 
 
+@pytest.mark.slow
 def test_carhill_command_writes_every_output_and_resumes(tiny_toml, tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["carhill", "--config", str(tiny_toml), "--seeds", "2", "--workers", "1",
@@ -62,6 +63,7 @@ def test_carhill_command_writes_every_output_and_resumes(tiny_toml, tmp_path, ca
     assert json.loads((out / "summary.json").read_text())["seeds"] == [0, 1, 2]
 
 
+@pytest.mark.slow
 def test_seeds_give_the_same_records_with_one_or_two_workers(tiny_toml, tmp_path):
     for w in ("1", "2"):
         assert main(["carhill", "--config", str(tiny_toml), "--seeds", "2", "--workers", w,
@@ -108,6 +110,7 @@ def test_out_folder_of_another_configuration_is_refused(tiny_toml, tmp_path, cap
     assert "different configuration" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_without_config_carhill_run_and_compare_run_the_reading_that_holds_the_goal():
     from ppc_flight.cli import build_parser
     from ppc_flight.commands.problem_options import experiment_of

@@ -2,7 +2,7 @@
 ``paper-open`` (STYLE 8): a planner regression fails here.
 
 Seeds 0-5 with the full shipped settings (60 steps = 6 s).  Thresholds from the measured baseline
-(`experiments/carhill_reproduce.py`, README): over 50 seeds every episode of either configuration
+(`experiments/carhill_reproduce.py`): over 50 seeds every episode of either configuration
 reaches the goal set and holds it for the tested 2 s, so here all six must reach it and at least 5
 of the 6 must hold it; and either plans (nearly) every first horizon within 5 % of the DP optimum
 of its first-horizon problem, so here all six must.  Checked to fail: ``hard`` with its earlier
@@ -21,6 +21,9 @@ import pytest
 from ppc_flight.carhill import dp
 from ppc_flight.carhill.config import load_config
 from ppc_flight.carhill.episode import run_seed
+
+#: long end-to-end runs: the slow tier (python -m pytest -m slow)
+pytestmark = pytest.mark.slow
 
 SEEDS = range(6)
 

@@ -108,6 +108,7 @@ def test_anticipated_rollouts_are_the_numbers_of_fresh_ones_and_are_used():
     np.testing.assert_allclose(log_reward(ps, x, v, guesses[2], memo), fresh[2] - 1.0, rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_early_rejection_decides_every_move_as_the_whole_evaluation_does():
     """The bound handed over with the next evaluation: where the kernel stops the rollout early
     (-inf), the move is rejected by the full log-rewards too; elsewhere they are the full ones.
@@ -171,6 +172,7 @@ def _plan(problem, x0, u_trim, evaluator, seed, iterations=400):
 
 @pytest.mark.parametrize("model", [{"reuse_prefix": True}, {"reuse_prefix": False},
                                    {"reuse_prefix": True, "far_dt_s": 0.04, "far_from": 10}])
+@pytest.mark.slow
 def test_plans_are_bit_identical_with_0_1_and_2_helper_threads(model):
     problem, x0, u_trim = straight_problem(small_config(estimate_mismatch=False, **model),
                                            hill_terrain(), alt_m=150.0)

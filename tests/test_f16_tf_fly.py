@@ -27,6 +27,7 @@ def _short(duration_s, first=300, later=150):
     return replace(cfg, flight=replace(cfg.flight, duration_s=duration_s))
 
 
+@pytest.mark.slow
 def test_short_closed_loop_over_a_hill_stays_close(hill):
     terrain, ref = hill
     flight = fly(_short(4.0), terrain, ref, PlantConfig(aircraft="f16sl"), seed=3, progress=False)
@@ -41,6 +42,7 @@ def test_short_closed_loop_over_a_hill_stays_close(hill):
     assert flight.plant_log.shape[1] == len(LOG_COLUMNS)
 
 
+@pytest.mark.slow
 def test_same_seed_same_flight(hill):
     terrain, ref = hill
     a = fly(_short(0.96, 100, 50), terrain, ref, PlantConfig(aircraft="f16sl"), seed=7, progress=False)

@@ -99,6 +99,7 @@ def _plan(problem, x0, u_trim, evaluator, seed):
     return planner.run(u_init, Replicates(post, PriorMixture(model)), x0, rng)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("rep", ["structure", "general"])
 def test_inprocess_and_pool_plans_agree(rep):
     problem, x0, u_trim = _problems()[rep]

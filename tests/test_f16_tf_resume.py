@@ -94,6 +94,7 @@ def _interrupt_subprocess(out: Path, sig: int, after: int) -> subprocess.Complet
     return subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT], ids=["SIGKILL", "Ctrl-C"])
 def test_interrupted_at_a_random_step_and_resumed_is_the_uninterrupted_flight(
         uninterrupted, tmp_path, sig):
@@ -216,6 +217,7 @@ WEATHER = ["--turbulence", "moderate", "--wind-kts", "20", "--wind-from-deg", "3
            "--estimate-wind"]
 
 
+@pytest.mark.slow
 def test_a_flight_in_turbulence_and_wind_resumes_bit_identically_and_records_its_weather(
         tmp_path, capsys):
     """The turbulence is seeded from the flight's seed: a cut log resumes to the same flight;

@@ -120,6 +120,7 @@ def installed(site, monkeypatch):
     registry.refresh()
 
 
+@pytest.mark.slow
 def test_an_installed_problem_runs_through_run_and_compare(installed, tmp_path, capsys):
     assert "tiny" in registry.problem_names()
     out = tmp_path / "run"

@@ -93,8 +93,9 @@ def test_success_test_on_hand_made_trajectories(angles, rates, want):
     assert (got["time_to_upright_s"], got["success"]) == pytest.approx(want)
 
 
+@pytest.mark.slow
 def test_ppc_swings_up_and_holds_on_two_seeds():
-    """PPC as shipped (measured: seeds 100-113 all held; the compare targets are the README's)."""
+    """PPC as shipped (measured: seeds 100-113 all held; the compare guide has the targets)."""
     experiment = Experiment("pendulum", CFG)
     for seed in (0, 1):
         record = experiment.episode("ppc", None, seed)

@@ -49,6 +49,7 @@ def test_routes_and_durations_expand_and_are_validated(tmp_path):
         parse_spec({"problem": "f16", "grid": {"flight.duration_s": [-1.0]}}, tmp_path).tasks()
 
 
+@pytest.mark.slow
 def test_a_tiny_f16_sweep_records_the_flights(tmp_path, capsys):
     (tmp_path / "spec.toml").write_text(SPEC)
     spec = load_spec(tmp_path / "spec.toml")

@@ -13,6 +13,9 @@ from ppc_flight.sweep.runner import TIMING_KEYS, run_sweep
 from ppc_flight.sweep.spec import load_spec
 from sweep_cases import tiny_spec
 
+#: long end-to-end runs: the slow tier (python -m pytest -m slow)
+pytestmark = pytest.mark.slow
+
 SPEC = tiny_spec("""
 problem = "carhill"
 config = "hard"

@@ -104,6 +104,7 @@ def test_jacksboro_default_route_follows_valleys():
     ("pysheds_dem.tif", (32.56, -97.33), (32.78, -97.33), 2000.0),
     ("geocompy_dem.tif", (-9.648, -78.2993), (-9.626, -78.2993), 500.0),
 ])
+@pytest.mark.slow
 def test_real_dems_give_valid_references(name, start, end, corridor_m):
     config = ReferenceConfig(corridor_m=corridor_m)
     terrain = terrain_for_route(DEMS / name, None, start, end, corridor_m)
