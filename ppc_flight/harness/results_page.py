@@ -15,6 +15,7 @@ commands and writes the pages into ``docs/pages/results/``.
 from __future__ import annotations
 
 import datetime
+from importlib import resources
 import os
 import platform
 import shutil
@@ -51,7 +52,7 @@ def _commit(folder: Path) -> str:
 
 def provenance() -> dict:
     """The commit of the installed code, today's date (UTC) and this machine."""
-    package = Path(__file__).resolve().parents[1]
+    package = Path(str(resources.files("ppc_flight")))
     return {"commit": _commit(package),
             "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
             "machine": f"{platform.machine()}, {os.cpu_count()} cores, {_cpu_model()}, "
