@@ -25,10 +25,10 @@ the lowest-cost feasible solution.  With no feasible solution (car-hill's 'paper
 unclamped true car is already past z = 1, so every plan is rejected; or IPOPT's iteration limit)
 the plan is the start's solution of least violation and ``diagnostics["feasible"]`` is False.
 
-F-16 (assessed for 10 minutes, not built).  What stops it, measured on this 2-core machine with a
-probe (``casadi.interpolant`` nodes for all 21 Stevens-Lewis tables of
-:mod:`ppc_flight.aircraft.tables` inside a 13-state surrogate, 16 intervals x 16 RK4 steps, so
-21 x 16 x 16 x 4 = 21 504 look-ups per NLP evaluation; the rigid-body trigonometry not included):
+F-16: not provided.  What stops it, measured on a 2-core machine with a probe
+(``casadi.interpolant`` nodes for all 21 Stevens-Lewis tables of :mod:`ppc_flight.aircraft.tables`
+inside a 13-state surrogate, 16 intervals x 16 RK4 steps, so 21 x 16 x 16 x 4 = 21 504 look-ups
+per NLP evaluation; the rigid-body trigonometry not included):
 
 * cost: building the graph 1.4-1.5 s; one objective + gradient 11 ms (``linear``) / 17 ms
   (``bspline``); one exact Hessian of the single-shooting chain 156 / 270 ms (multiple shooting

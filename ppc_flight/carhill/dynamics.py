@@ -153,9 +153,9 @@ def interval(z, zd, u, fric, p):
     return z, zd, cost
 
 
-#: from how many replicates :func:`log_rewards` vectorises its Euler step (measured per call, hard
-#: config, 2026-12-17: 1 replicate 2.8 us fused vs 3.0 split, 2: 3.1-3.7 vs 3.5-4.2, 3: 4.3-4.4
-#: vs 3.8-3.9, 10: 7.4-7.5 vs 6.4-6.7, 40: 21.2-21.6 vs 17.5-17.9 us)
+#: from how many replicates :func:`log_rewards` vectorises its Euler step (timed per call on the
+#: hard config: the fused loop is faster for one or two replicates, the split loops from three on,
+#: by about a fifth at 40)
 SPLIT_LOOPS_FROM = 3
 
 

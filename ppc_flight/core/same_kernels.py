@@ -481,10 +481,10 @@ def _copy_control(u, out):
 #: cost far less than a second call; at large rho they vectorise and cost in proportion), and
 #: while the share of recent iterations that changed nothing (:data:`LOOK_AHEAD_MIN_SHARE`, an
 #: exponential average with weight :data:`LOOK_AHEAD_WEIGHT`) says the rows will be used.
-#: Measured on the car (2026-12-17, one process, old and new alternating): hard's later horizons
-#: (rho 1-5, two thirds of the iterations change nothing) 26.45 -> 22.22 ms; looking ahead at every
-#: rho made its first horizon's cold chain (rho to 41) 7 % slower, and looking ahead whatever the
-#: share made paper's later horizons (a third change nothing) 12 % slower
+#: On the car, looking ahead makes hard's later horizons (rho 1-5, two thirds of the iterations
+#: change nothing) about a sixth faster; looking ahead at every rho would slow its first horizon's
+#: cold chain (rho to 41), and looking ahead whatever the share would slow paper's later horizons
+#: (a third change nothing)
 LOOK_AHEAD_MAX_RHO = 5
 LOOK_AHEAD_MIN_SHARE = 0.5
 LOOK_AHEAD_WEIGHT = 0.05
