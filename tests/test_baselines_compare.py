@@ -165,6 +165,38 @@ def test_the_figure_is_drawn_when_every_episode_succeeded(tiny_cfg, tmp_path):
     assert fig.stat().st_size > 0
 
 
+def test_probability_of_improvement_is_reported_per_budget_and_over_budgets(tiny_cfg):
+    """Against the Mann-Whitney statistic of the records themselves: PPC's cost lower than
+    MPPI's at 5 ms in every pair, tied at 10 ms; success equal everywhere (a tie, 0.5)."""
+    from scipy.stats import mannwhitneyu
+
+    from ppc_flight.harness.comparison import table
+
+    cfg, _ = tiny_cfg
+    experiment = Experiment("carhill", cfg)
+    cost = {("ppc", 5.0): 1.0, ("mppi", 5.0): 2.0, ("ppc", 10.0): 1.5, ("mppi", 10.0): 1.5}
+    records = [{"controller": name, "budget_ms": budget, "seed": seed, "status": "ok",
+                "step_ms": [3.0, budget, budget], "success": True, "time_to_goal_s": 1.0,
+                "cost": cost[name, budget] + seed / 100 * (name == "ppc"), "violations": 0,
+                "box_depth_z_m": 0.0, "box_depth_zdot_m_s": 0.0, "trapped_in_valley": False}
+               for name in ("ppc", "mppi") for budget in (5.0, 10.0) for seed in range(5)]
+    spec = ComparisonSpec(("ppc", "mppi"), (5.0, 10.0), tuple(range(5)))
+    found = {(i["metric"], i["budget_ms"]): i for i in summarise(experiment, spec, {}, records)
+             ["improvement"]}
+    expected = {}
+    for budget in (5.0, 10.0):
+        ppc = [r["cost"] for r in records if r["controller"] == "ppc" and r["budget_ms"] == budget]
+        mppi = [r["cost"] for r in records if r["controller"] == "mppi" and r["budget_ms"] == budget]
+        expected[budget] = mannwhitneyu(mppi, ppc).statistic / 25      # lower cost is better
+    assert found["cost", 5.0]["probability"] == pytest.approx(expected[5.0]) == 1.0
+    assert found["cost", 10.0]["probability"] == pytest.approx(expected[10.0])
+    assert found["cost", None]["probability"] == pytest.approx((expected[5.0] + expected[10.0]) / 2)
+    assert found["success", None]["probability"] == 0.5
+    assert found["cost", 5.0]["lo"] == 1.0 and found["cost", None]["lo"] < 1.0
+    assert "Probability that ppc improves" in table(experiment, summarise(experiment, spec, {},
+                                                                          records))
+
+
 def test_box_depth_is_the_worst_excursion_of_either_state():
     cfg = load_config("hard")
     fine = np.array([[0.0, 0.0], [0.5, 1.0], [1.2, 0.5], [0.9, -2.7], [1.05, 0.0]])

@@ -1,8 +1,12 @@
-"""Confidence intervals of what an experiment reports over seeds: rates and means.
+"""Confidence intervals of what an experiment reports over seeds: rates, means and comparisons.
 
 * :func:`wilson_interval` -- the 95 % Wilson score interval of a success rate ``s / n`` (it stays
   inside [0, 1] and is not degenerate at 0 or n successes, unlike the normal approximation);
-* :func:`t_interval` -- the mean of a sample with the 95 % Student-t interval of the mean.
+* :func:`t_interval` -- the mean of a sample with the 95 % Student-t interval of the mean;
+* :func:`probability_of_improvement` -- the probability that an episode of one controller is
+  better than an episode of another, averaged over tasks (budgets), with its 95 % stratified
+  bootstrap interval (Agarwal et al., "Deep reinforcement learning at the edge of the statistical
+  precipice", NeurIPS 2021, the ``rliable`` library's definition).
 
 >>> [round(v, 3) for v in wilson_interval(19, 20)]
 [0.764, 0.991]
@@ -10,6 +14,8 @@
 (0.0, 1.0)
 >>> [round(v, 3) for v in t_interval([1.0, 2.0, 3.0])]
 [2.0, -0.484, 4.484]
+>>> probability_of_improvement([[1.0, 2.0]], [[3.0, 4.0]], lower_is_better=True)
+(1.0, 1.0, 1.0)
 """
 
 from __future__ import annotations
@@ -45,3 +51,39 @@ def t_interval(values: list[float]) -> tuple[float | None, float | None, float |
         return mean, None, None
     half = stats.t.ppf(0.975, len(values) - 1) * np.std(values, ddof=1) / math.sqrt(len(values))
     return mean, mean - float(half), mean + float(half)
+
+
+def _improvement(x: np.ndarray, y: np.ndarray, sign: float) -> float:
+    """``P(X better than Y)`` of one task, ties counted one half: the Mann-Whitney statistic
+    ``U / (n m)`` of ``x`` ``(n,)`` against ``y`` ``(m,)``; ``sign`` -1 where lower is better."""
+    d = sign * (x[:, None] - y[None, :])
+    return float(np.mean((d > 0) + 0.5 * (d == 0)))
+
+
+def probability_of_improvement(x_by_task, y_by_task, *, lower_is_better: bool,
+                               resamples: int = 2000, seed: int = 0
+                               ) -> tuple[float, float, float] | None:
+    """``(P, lower, upper)``: the probability that a run of X beats a run of Y, the mean over tasks
+    of each task's ``P(X_m > Y_m)`` (Mann-Whitney, ties one half), and its 95 % percentile
+    interval from ``resamples`` stratified bootstrap draws (the runs of each controller resampled
+    with replacement within each task, as ``rliable`` does; ``seed`` makes it reproducible).
+    ``x_by_task`` and ``y_by_task`` hold one sequence of per-episode values per task (numbers, or
+    booleans for a rate: True is better); a task where either has no value is left out, and
+    None is returned when none is left.  Values are compared as ``1.0 * value``, better meaning
+    lower where ``lower_is_better``."""
+    sign = -1.0 if lower_is_better else 1.0
+    tasks = [(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+             for x, y in zip(x_by_task, y_by_task) if len(x) and len(y)]
+    if not tasks:
+        return None
+    point = float(np.mean([_improvement(x, y, sign) for x, y in tasks]))
+    rng = np.random.default_rng(seed)
+    draws = np.zeros(resamples)
+    for x, y in tasks:
+        xi = rng.integers(0, len(x), (resamples, len(x)))
+        yi = rng.integers(0, len(y), (resamples, len(y)))
+        d = sign * (x[xi][:, :, None] - y[yi][:, None, :])
+        draws += np.mean((d > 0) + 0.5 * (d == 0), axis=(1, 2))
+    draws /= len(tasks)
+    lower, upper = np.percentile(draws, [2.5, 97.5])
+    return point, float(min(lower, point)), float(max(upper, point))

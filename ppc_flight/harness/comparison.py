@@ -12,8 +12,10 @@
   progress step by step where the problem's episodes resume mid-way;
 * ``compare.json`` -- per controller and budget: the knob, the measured compute per control step
   (median and p95 over the later steps of all episodes, the median first step) and the problem's
-  metrics with their 95 % intervals (:mod:`ppc_flight.harness.summary`); rewritten atomically
-  after every episode, with ``compare.md`` (the table);
+  metrics with their 95 % intervals (:mod:`ppc_flight.harness.summary`), and under
+  ``improvement`` the probability that PPC improves on each baseline in each plotted metric, at
+  each budget and over all budgets (:func:`improvement`); rewritten atomically after every
+  episode, with ``compare.md`` (the tables);
 * ``compare.png`` -- each of the problem's ``plotted`` metrics against the median compute per
   step, one panel each, one line per controller, log x axis, the Pareto front marked.
 
@@ -37,6 +39,7 @@ from ppc_flight.harness import registry
 from ppc_flight.harness.controllers import FIRST_FACTOR
 from ppc_flight.harness.experiment import (Experiment, check_out_dir, episode_log,
                                            finished_episode)
+from ppc_flight.core.stats import probability_of_improvement
 from ppc_flight.harness.summary import summarise as summarise_metrics, summary_keys
 from ppc_flight.util.io import JsonLines, atomic_file, read_json, write_json_atomic
 from ppc_flight.util.procpool import run_all
@@ -101,8 +104,9 @@ def _quantile(values: list[float], q: float) -> float | None:
 
 
 def summarise(experiment: Experiment, spec: ComparisonSpec, calibrations: dict,
-              records: list[dict]) -> dict:
-    """``compare.json`` (module docstring)."""
+              records: list[dict], *, with_improvement: bool = True) -> dict:
+    """``compare.json`` (module docstring); ``with_improvement`` False leaves the bootstrap out
+    (its list empty), as while episodes still run beside it."""
     entry = experiment.entry
     rows = []
     for name in spec.controllers:
@@ -125,7 +129,43 @@ def summarise(experiment: Experiment, spec: ComparisonSpec, calibrations: dict,
                 **summarise_metrics(mine, entry.metrics)})
     return {"problem": entry.name, "controllers": list(spec.controllers),
             "budgets_ms": list(spec.budgets_ms), "seeds": list(spec.seeds),
-            "quality": entry.plotted[0], "rows": rows}
+            "quality": entry.plotted[0], "rows": rows,
+            "improvement": improvement(experiment, spec, records) if with_improvement else []}
+
+
+#: the controller whose improvement on the others :func:`improvement` reports
+REFERENCE = "ppc"
+
+
+def _values(records: list[dict], metric, name: str, budget: float, seeds) -> list:
+    """The per-episode values of ``metric`` (finite numbers, or booleans for a rate)."""
+    values = [metric.value(r) for r in records if r["controller"] == name
+              and r["budget_ms"] == budget and r["seed"] in seeds]
+    if metric.kind == "rate":
+        return [bool(v) for v in values]
+    return [float(v) for v in values if v is not None and np.isfinite(v)]
+
+
+def improvement(experiment: Experiment, spec: ComparisonSpec, records: list[dict]) -> list[dict]:
+    """The probability that an episode of PPC is better than an episode of each baseline, for
+    each plotted metric, at each budget (``budget_ms``) and over all budgets (``budget_ms`` None:
+    the mean over budgets, stratified by budget), with its 95 % bootstrap interval
+    (:func:`~ppc_flight.core.stats.probability_of_improvement`; 0.5 is a tie, above 0.5 favours
+    PPC).  Episodes of different controllers share their seeds (the same plant noise); the
+    statistic treats them as independent draws, as ``rliable`` does.  Empty without PPC."""
+    if REFERENCE not in spec.controllers:
+        return []
+    out = []
+    for metric in (experiment.entry.metric(k) for k in experiment.entry.plotted):
+        for baseline in (c for c in spec.controllers if c != REFERENCE):
+            pairs = [(_values(records, metric, REFERENCE, b, spec.seeds),
+                      _values(records, metric, baseline, b, spec.seeds)) for b in spec.budgets_ms]
+            for budget, tasks in [*zip(spec.budgets_ms, ([p] for p in pairs)), (None, pairs)]:
+                p = probability_of_improvement([t[0] for t in tasks], [t[1] for t in tasks],
+                                               lower_is_better=metric.lower_is_better)
+                out.append({"metric": metric.key, "baseline": baseline, "budget_ms": budget,
+                            **dict(zip(("probability", "lo", "hi"), p or (None, None, None)))})
+    return out
 
 
 def _cell(row: dict, metric) -> str:
@@ -153,7 +193,31 @@ def table(experiment: Experiment, summary: dict) -> str:
                   for k in ("median_step_ms", "p95_step_ms")]
         cells += [_cell(row, m) for m in metrics]
         lines.append("| " + " | ".join(cells) + " |")
+    if summary.get("improvement"):
+        lines += ["", improvement_table(experiment, summary)]
     return "\n".join(lines) + "\n"
+
+
+def improvement_table(experiment: Experiment, summary: dict) -> str:
+    """The probability that PPC improves on each baseline (:func:`improvement`): one row per
+    metric and baseline, one column per budget and one over all budgets."""
+    budgets = summary["budgets_ms"]
+    head = ["metric", "baseline", *[f"{b:g} ms" for b in budgets], "all budgets"]
+    lines = [f"Probability that {REFERENCE} improves on each baseline (0.5: a tie; 95 % "
+             "stratified bootstrap interval):", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    cells: dict = {}
+    for item in summary["improvement"]:
+        text = "-" if item["probability"] is None else (
+            f"{item['probability']:.2f} ({item['lo']:.2f}-{item['hi']:.2f})")
+        cells[(item["metric"], item["baseline"], item["budget_ms"])] = text
+    for metric in dict.fromkeys(i["metric"] for i in summary["improvement"]):
+        title = experiment.entry.metric(metric).title
+        for baseline in dict.fromkeys(i["baseline"] for i in summary["improvement"]):
+            row = [title, baseline] + [cells.get((metric, baseline, b), "-")
+                                      for b in [*budgets, None]]
+            lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines)
 
 
 def pareto_front(points: list[tuple[float, float]], lower_is_better: bool) -> list[int]:
@@ -229,8 +293,8 @@ def figure(experiment: Experiment, summary: dict, path: Path) -> None:
     plt.close(fig)
 
 
-def _write(experiment, spec, calibrations, records, out: Path) -> dict:
-    summary = summarise(experiment, spec, calibrations, records)
+def _write(experiment, spec, calibrations, records, out: Path, final: bool) -> dict:
+    summary = summarise(experiment, spec, calibrations, records, with_improvement=final)
     write_json_atomic(out / "compare.json", summary)
     with atomic_file(out / "compare.md") as fh:
         fh.write(table(experiment, summary))
@@ -272,9 +336,9 @@ def run_comparison(experiment: Experiment, spec: ComparisonSpec, out: str | Path
             records.append(record)
             finished_episode(out, episode_name(record["controller"], record["budget_ms"],
                                                record["seed"]))
-            _write(experiment, spec, calibrations, records, out)
+            _write(experiment, spec, calibrations, records, out, final=False)
             bar.update(1, f"{record['controller']}@{record['budget_ms']:g} seed "
                           f"{record['seed']}")
-    summary = _write(experiment, spec, calibrations, records, out)
+    summary = _write(experiment, spec, calibrations, records, out, final=True)
     figure(experiment, summary, out / "compare.png")
     return summary
