@@ -126,4 +126,5 @@ def test_every_shipped_tuned_file_applies_to_its_controller():
         entry, spec = registry.problem(p["problem"]), registry.controller(p["controller"])
         base = entry.load_config(p["config"]).planner if spec.configured else spec.settings
         tuned = with_overrides(base, doc["overrides"])
-        assert tuned != base, path.name
+        # a tuning whose best trial is the controller's own settings ships them unchanged
+        assert (tuned == base) == bool(p.get("best_is_defaults")), path.name
