@@ -54,4 +54,5 @@ nav:
       - F-16 in turbulence and wind: results/f16-robustness.md
       - Car up the hill: results/carhill.md
       - "Benchmark: pendulum": results/compare-pendulum.md
+      - "Benchmark: car up the hill": results/compare-carhill.md
       - Performance: results/performance.md

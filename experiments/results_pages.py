@@ -6,6 +6,7 @@ the header, the tables and figures below).
     python experiments/results_pages.py robustness   # the same flight in turbulence and wind
     python experiments/results_pages.py carhill      # car up the hill, 3 readings x 20 seeds
     python experiments/results_pages.py compare      # pendulum: every controller, 4 budgets
+    python experiments/results_pages.py compare-carhill   # the same on car up the hill
     python experiments/results_pages.py bench        # the core's benchmark on car up the hill
     python experiments/results_pages.py all
 
@@ -148,19 +149,34 @@ def robustness(runs: Path, pages: Path, quick: bool) -> Path:
                       if (last / "fig_wind.png").is_file() else [])
 
 
+_COMPARE_INTRO = ("Every controller on the same seeds, plant disturbances and filter, each "
+                  "calibrated to the compute budget per control step and run with its shipped "
+                  "tuned settings.  Success is a rate with its 95 % Wilson interval; the cost is "
+                  "the closed-loop cost per step (lower is better).")
+
+
+def _compare_page(out: Path, page: Path, title: str, problem: list[str], budgets: list[str],
+                  quick: bool) -> Path:
+    sizes = (["--seeds", "1", "--steps", "4", "--budget-ms", budgets[1]] if quick
+             else ["--seeds", "20", "--budget-ms", *budgets])
+    command = _run(["compare", *problem, "--controllers", "ppc,mppi,cem,nmpc", "--out", str(out),
+                    "--quiet", *sizes])
+    body = [_COMPARE_INTRO, "", *(out / "compare.md").read_text().strip().splitlines()]
+    return write_page(page, title, command, body, [("quality against compute",
+                                                    out / "compare.png")])
+
+
 def compare(runs: Path, pages: Path, quick: bool) -> Path:
-    out = runs / "compare"
-    sizes = (["--seeds", "1", "--steps", "4", "--budget-ms", "5"] if quick
-             else ["--seeds", "20", "--budget-ms", "2", "5", "10", "30"])
-    command = _run(["compare", "--problem", "pendulum", "--controllers", "ppc,mppi,cem,nmpc",
-                    "--out", str(out), "--quiet", *sizes])
-    body = ["Every controller on the pendulum swing-up, on the same seeds, plant disturbances and "
-            "filter, each calibrated to the compute budget per control step and run with its "
-            "shipped tuned settings.  Success is a rate with its 95 % Wilson interval; the cost "
-            "is the closed-loop cost per step (lower is better).", "",
-            *(out / "compare.md").read_text().strip().splitlines()]
-    return write_page(pages / "compare-pendulum.md", "Benchmark: the pendulum swing-up",
-                      command, body, [("quality against compute", out / "compare.png")])
+    return _compare_page(runs / "compare", pages / "compare-pendulum.md",
+                         "Benchmark: the pendulum swing-up", ["--problem", "pendulum"],
+                         ["2", "5", "10", "30"], quick)
+
+
+def compare_carhill(runs: Path, pages: Path, quick: bool) -> Path:
+    return _compare_page(runs / "compare-carhill", pages / "compare-carhill.md",
+                         "Benchmark: car up the hill (paper-open)",
+                         ["--problem", "carhill", "--config", "paper-open"],
+                         ["5", "10", "20", "50"], quick)
 
 
 def bench(runs: Path, pages: Path, quick: bool) -> Path:
@@ -185,7 +201,7 @@ def bench(runs: Path, pages: Path, quick: bool) -> Path:
 
 
 GENERATORS = {"fly": fly, "robustness": robustness, "carhill": carhill, "compare": compare,
-              "bench": bench}
+              "compare-carhill": compare_carhill, "bench": bench}
 
 
 def main(argv: list[str] | None = None) -> int:
