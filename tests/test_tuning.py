@@ -74,8 +74,12 @@ def test_tune_writes_resumes_and_compare_uses_its_file(tmp_path, any_compute):
     assert doc["provenance"]["trials"] == 2 and doc["provenance"]["tuning_seeds"] == "1000-1001"
     best = min(study.trials, key=lambda t: t.value)
     assert doc["provenance"]["best_trial"] == best.number
-    assert doc["provenance"]["best_is_defaults"] == (best.number == 0)
-    assert doc.get("overrides", {}) == best.user_attrs["overrides"]
+    chosen = tuning.adopted([t for t in study.trials if math.isfinite(t.value)])
+    kept = best.number != 0 and best.value > defaults.value * (1 - tuning.ADOPT_MARGIN)
+    assert chosen.number == (0 if kept or best.number == 0 else best.number)
+    assert doc["provenance"]["chosen_trial"] == chosen.number
+    assert doc["provenance"]["defaults_kept"] == (chosen.number == 0)
+    assert doc.get("overrides", {}) == chosen.user_attrs["overrides"]
     tuned = tmp_path / "tuned"
     tuned.mkdir()
     shutil.copy(out / "tuned.toml", tuned / tuned_file_name("pendulum", "swingup", "mppi"))
@@ -84,7 +88,7 @@ def test_tune_writes_resumes_and_compare_uses_its_file(tmp_path, any_compute):
                  "--seeds", "1", "--steps", "4", "--tuned", str(tuned), "--out", str(cmp),
                  "--quiet"]) == 0
     table = (cmp / "compare.md").read_text()
-    assert ("defaults best of" if best.number == 0 else "tuned:") + \
+    assert ("defaults kept after" if chosen.number == 0 else "tuned:") + \
         " 2 trials (tpe), seeds 1000-1001, 4 ms" in table
     assert '"tuned"' in (cmp / "compare_config.json").read_text()
 
@@ -127,4 +131,4 @@ def test_every_shipped_tuned_file_applies_to_its_controller():
         base = entry.load_config(p["config"]).planner if spec.configured else spec.settings
         tuned = with_overrides(base, doc["overrides"])
         # a tuning whose best trial is the controller's own settings ships them unchanged
-        assert (tuned == base) == bool(p.get("best_is_defaults")), path.name
+        assert (tuned == base) == bool(p.get("defaults_kept")), path.name

@@ -68,8 +68,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"no trial finished with a finite objective; trials in {out}/trials.csv")
         return 1
     p = result["provenance"]
+    adopted = ("the defaults kept: no trial beat them by "
+               f"{100 * p['adopt_margin']:g} %" if p["defaults_kept"]
+               else f"trial {p['chosen_trial']} adopted")
     print(f"best of {p['trials']} trials: {p['objective']} = {p['best_objective']:.4g} "
-          f"(trial {p['best_trial']}, {p['units_at_budget']} units, "
-          f"{p['median_step_ms']:.3g} ms/step)")
+          f"(trial {p['best_trial']}); {adopted}, {p['units_at_budget']} units, "
+          f"{p['median_step_ms']:.3g} ms/step")
     print(f"results in {out}/ (tuned.toml, trials.csv, study.db)")
     return 0

@@ -3,7 +3,8 @@
 The protocol is the same for every controller, so a comparison of tuned controllers is fair:
 
 * **trials**: ``trials`` trials, the first of them the controller's own settings untouched (so
-  that a tuned setting is one that beat the defaults on the tuning seeds), the others draws from
+  that a tuned setting is one that beat the defaults on the tuning seeds by a margin), the
+  others draws from
   the controller's search space
   (:attr:`~ppc_flight.harness.controllers.ControllerSpec.search`) by an optuna sampler (TPE by
   default; random; CMA-ES where the ``cmaes`` package is installed), seeded per trial from
@@ -24,7 +25,9 @@ The protocol is the same for every controller, so a comparison of tuned controll
   finished trials; a trial a kill interrupted is marked failed and its parameters run again),
   ``tune_config.json`` (what the trials belong to; a re-run into the same folder must match it),
   ``trials.csv`` (one row per trial: parameters, knob, measured ms/step, objective) and
-  ``tuned.toml``, the best trial's overrides with their provenance, rewritten after every trial.
+  ``tuned.toml``, the adopted trial's overrides with their provenance, rewritten after every
+  trial: the best trial where it beats the defaults by more than ``ADOPT_MARGIN`` (1 %) of their
+  objective, else the defaults (:func:`adopted`).
 
 ``ppc-flight compare`` reads tuned files from ``ppc_flight/configs/tuned/`` by default
 (:func:`shipped`): a file made by this module, copied there under
@@ -189,6 +192,7 @@ def _write_results(study, experiment: Experiment, spec: TuningSpec, label: str, 
     if not finite:
         return None
     best = min(finite, key=lambda t: t.value)
+    chosen = adopted(finite)
     seeds = spec.seeds
     result = {
         "provenance": {
@@ -197,15 +201,40 @@ def _write_results(study, experiment: Experiment, spec: TuningSpec, label: str, 
             "sampler_seed": spec.sampler_seed, "tuning_seeds": f"{seeds[0]}-{seeds[-1]}",
             "objective": f"mean {metric.key} over the tuning seeds",
             "best_trial": best.number, "best_objective": best.value,
-            "best_is_defaults": bool(best.user_attrs.get("defaults")),
-            "units_at_budget": best.user_attrs["units"],
-            "median_step_ms": best.user_attrs["median_step_ms"],
+            "adopt_margin": ADOPT_MARGIN, "chosen_trial": chosen.number,
+            "defaults_kept": bool(chosen.user_attrs.get("defaults")),
+            "units_at_budget": chosen.user_attrs["units"],
+            "median_step_ms": chosen.user_attrs["median_step_ms"],
             "date": datetime.date.today().isoformat(),
             "ppc_flight": _version()},
-        "overrides": best.user_attrs["overrides"]}
+        "overrides": chosen.user_attrs["overrides"]}
     with atomic_file(out / "tuned.toml") as fh:
         fh.write(to_toml(result))
     return result
+
+
+#: how much better than the controller's own settings (trial 0) the best trial's objective must
+#: be, relative to the defaults', for it to be shipped instead of them: a gain within the noise of
+#: a few tuning seeds is not one
+ADOPT_MARGIN = 0.01
+
+
+def adopted(trials: list) -> "optuna.trial.FrozenTrial":
+    """The trial a tuning ships, of its finished ``trials`` with a finite objective: the best one
+    where it beats the defaults' objective by more than :data:`ADOPT_MARGIN` of it, else the
+    defaults (the best one when the defaults did not finish).
+
+    >>> from types import SimpleNamespace as T
+    >>> trials = [T(number=0, value=2.0, user_attrs={"defaults": True}),
+    ...           T(number=1, value=1.99, user_attrs={}), T(number=2, value=2.5, user_attrs={})]
+    >>> adopted(trials).number, adopted(trials[:1] + [T(number=3, value=1.9, user_attrs={})]).number
+    (0, 3)
+    """
+    best = min(trials, key=lambda t: t.value)
+    defaults = [t for t in trials if t.user_attrs.get("defaults")]
+    if defaults and best.value > defaults[0].value - ADOPT_MARGIN * abs(defaults[0].value):
+        return defaults[0]
+    return best
 
 
 def _version() -> str:
@@ -352,11 +381,11 @@ def shipped(problem: str, config: str, controllers) -> dict[str, dict]:
 
 def describe(document: dict | None) -> str:
     """How a controller's settings were found, for tables: ``defaults``, e.g. ``tuned: 20
-    trials (tpe), seeds 1000-1004, 20 ms``, or ``defaults best of 20 trials ...`` where the
-    tuning's best trial was the controller's own settings."""
+    trials (tpe), seeds 1000-1004, 20 ms``, or ``defaults kept after 20 trials ...`` where no
+    trial beat the controller's own settings by the margin (:func:`adopted`)."""
     if document is None:
         return "defaults"
     p = document["provenance"]
-    found = "defaults best of" if p.get("best_is_defaults") else "tuned:"
+    found = "defaults kept after" if p.get("defaults_kept") else "tuned:"
     return (f"{found} {p['trials']} trials ({p['sampler']}), seeds {p['tuning_seeds']}, "
             f"{p['budget_ms']:g} ms")
