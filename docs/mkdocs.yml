@@ -55,4 +55,5 @@ nav:
       - Car up the hill: results/carhill.md
       - "Benchmark: pendulum": results/compare-pendulum.md
       - "Benchmark: car up the hill": results/compare-carhill.md
+      - "Benchmark: car up the hill, hard": results/compare-carhill-hard.md
       - Performance: results/performance.md

@@ -6,7 +6,7 @@ the header, the tables and figures below).
     python experiments/results_pages.py robustness   # the same flight in turbulence and wind
     python experiments/results_pages.py carhill      # car up the hill, 3 readings x 20 seeds
     python experiments/results_pages.py compare      # pendulum: every controller, 4 budgets
-    python experiments/results_pages.py compare-carhill   # the same on car up the hill
+    python experiments/results_pages.py compare-carhill   # the same on car up the hill (2 configs)
     python experiments/results_pages.py bench        # the core's benchmark on car up the hill
     python experiments/results_pages.py all
 
@@ -173,10 +173,15 @@ def compare(runs: Path, pages: Path, quick: bool) -> Path:
 
 
 def compare_carhill(runs: Path, pages: Path, quick: bool) -> Path:
-    return _compare_page(runs / "compare-carhill", pages / "compare-carhill.md",
-                         "Benchmark: car up the hill (paper-open)",
-                         ["--problem", "carhill", "--config", "paper-open"],
-                         ["5", "10", "20", "50"], quick)
+    """Both readings that hold the goal: ``paper-open`` (``compare-carhill.md``) and ``hard``
+    (``compare-carhill-hard.md``); returns the last page."""
+    for config, suffix in (("paper-open", ""), ("hard", "-hard")):
+        name = f"compare-carhill{suffix}"
+        page = _compare_page(runs / name, pages / f"{name}.md",
+                             f"Benchmark: car up the hill ({config})",
+                             ["--problem", "carhill", "--config", config],
+                             ["5", "10", "20", "50"], quick)
+    return page
 
 
 def bench(runs: Path, pages: Path, quick: bool) -> Path:
