@@ -53,11 +53,12 @@ def t_interval(values: list[float]) -> tuple[float | None, float | None, float |
     return mean, mean - float(half), mean + float(half)
 
 
-def _improvement(x: np.ndarray, y: np.ndarray, sign: float) -> float:
+def _improvement(x: np.ndarray, y: np.ndarray, sign: float) -> np.ndarray:
     """``P(X better than Y)`` of one task, ties counted one half: the Mann-Whitney statistic
-    ``U / (n m)`` of ``x`` ``(n,)`` against ``y`` ``(m,)``; ``sign`` -1 where lower is better."""
-    d = sign * (x[:, None] - y[None, :])
-    return float(np.mean((d > 0) + 0.5 * (d == 0)))
+    ``U / (n m)`` of ``x`` ``(..., n)`` against ``y`` ``(..., m)`` over their last axis (leading
+    axes: bootstrap draws); ``sign`` -1 where lower is better."""
+    d = sign * (x[..., :, None] - y[..., None, :])
+    return np.mean((d > 0) + 0.5 * (d == 0), axis=(-2, -1))
 
 
 def probability_of_improvement(x_by_task, y_by_task, *, lower_is_better: bool,
@@ -82,8 +83,7 @@ def probability_of_improvement(x_by_task, y_by_task, *, lower_is_better: bool,
     for x, y in tasks:
         xi = rng.integers(0, len(x), (resamples, len(x)))
         yi = rng.integers(0, len(y), (resamples, len(y)))
-        d = sign * (x[xi][:, :, None] - y[yi][:, None, :])
-        draws += np.mean((d > 0) + 0.5 * (d == 0), axis=(1, 2))
+        draws += _improvement(x[xi], y[yi], sign)
     draws /= len(tasks)
     lower, upper = np.percentile(draws, [2.5, 97.5])
     return point, float(min(lower, point)), float(max(upper, point))
