@@ -7,6 +7,7 @@ the header, the tables and figures below).
     python experiments/results_pages.py carhill      # car up the hill, 3 readings x 20 seeds
     python experiments/results_pages.py compare      # pendulum: every controller, 4 budgets
     python experiments/results_pages.py compare-carhill   # the same on car up the hill (2 configs)
+    python experiments/results_pages.py compare-f16  # the F-16: PPC, MPPI, CEM, iLQR, 4 budgets
     python experiments/results_pages.py bench        # the core's benchmark on car up the hill
     python experiments/results_pages.py all
 
@@ -156,11 +157,13 @@ _COMPARE_INTRO = ("Every controller on the same seeds, plant disturbances and fi
 
 
 def _compare_page(out: Path, page: Path, title: str, problem: list[str], budgets: list[str],
-                  quick: bool) -> Path:
+                  quick: bool, controllers: str = "ppc,mppi,cem,nmpc", seeds: int = 20,
+                  workers: int = 1) -> Path:
     sizes = (["--seeds", "1", "--steps", "4", "--budget-ms", budgets[1]] if quick
-             else ["--seeds", "20", "--budget-ms", *budgets])
-    command = _run(["compare", *problem, "--controllers", "ppc,mppi,cem,nmpc", "--out", str(out),
-                    "--quiet", *sizes])
+             else ["--seeds", str(seeds), "--budget-ms", *budgets])
+    parallel = ["--workers", str(workers)] if workers > 1 else []
+    command = _run(["compare", *problem, "--controllers", controllers, "--out", str(out),
+                    "--quiet", *sizes, *parallel])
     body = [_COMPARE_INTRO, "", *(out / "compare.md").read_text().strip().splitlines()]
     return write_page(page, title, command, body, [("quality against compute",
                                                     out / "compare.png")])
@@ -182,6 +185,15 @@ def compare_carhill(runs: Path, pages: Path, quick: bool) -> Path:
                              ["--problem", "carhill", "--config", config],
                              ["5", "10", "20", "50"], quick)
     return page
+
+
+def compare_f16(runs: Path, pages: Path, quick: bool) -> Path:
+    """The F-16 (10 s flights over the default route, 5 seeds): PPC, MPPI, CEM and iLQR, the
+    gradient peer, from 100 ms per step to 1000 (the control interval is 320 ms)."""
+    return _compare_page(runs / "compare-f16", pages / "compare-f16.md",
+                         "Benchmark: F-16 terrain following", ["--problem", "f16"],
+                         ["100", "200", "320", "1000"], quick, controllers="ppc,mppi,cem,ilqr",
+                         seeds=5, workers=2)
 
 
 def bench(runs: Path, pages: Path, quick: bool) -> Path:
@@ -206,7 +218,7 @@ def bench(runs: Path, pages: Path, quick: bool) -> Path:
 
 
 GENERATORS = {"fly": fly, "robustness": robustness, "carhill": carhill, "compare": compare,
-              "compare-carhill": compare_carhill, "bench": bench}
+              "compare-carhill": compare_carhill, "compare-f16": compare_f16, "bench": bench}
 
 
 def main(argv: list[str] | None = None) -> int:

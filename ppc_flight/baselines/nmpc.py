@@ -293,5 +293,5 @@ def search(trial, base: NMPCConfig, nu: int) -> dict:
 
 
 CONTROLLER = ControllerSpec("nmpc", "IPOPT iterations", 1, MAX_ITERATIONS, _build,
-                            settings=NMPCConfig(), needs_symbolic=True, check=casadi,
+                            settings=NMPCConfig(), requires=("symbolic",), check=casadi,
                             search=search)

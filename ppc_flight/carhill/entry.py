@@ -125,7 +125,7 @@ PROBLEM = Problem(
     plotted=("success", "cost", "success_in_box", "box_depth_z_m"),
     config_names=tuple(NAMED),
     default_config=DEFAULT_CONFIG,
-    symbolic=True,
+    offers=("symbolic",),
     compare=CompareDefaults(budgets_ms=(5.0, 20.0), seeds=10),
     figure=trajectories,
 )

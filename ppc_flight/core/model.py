@@ -42,6 +42,11 @@ A problem whose dynamics and reward can be written in CasADi symbols may offer
 ``symbolic() -> SymbolicModel`` (:class:`SymbolicModel`): the same horizon problem for gradient
 NMPC (:mod:`ppc_flight.baselines.nmpc`), equal to the kernel to rounding.
 
+A problem whose reward is a sum of squares over its control instants may offer
+``stagewise() -> StagewiseModel`` (:class:`StagewiseModel`): the horizon one interval at a time,
+with the residuals of each instant, for Gauss-Newton methods (iLQR,
+:mod:`ppc_flight.baselines.ilqr`).
+
 :func:`check_problem` checks a horizon problem against this contract before any core code is
 compiled (the evaluators and every controller's :class:`~ppc_flight.core.setting.Setting` call it):
 a kernel that is not a numba function, parameters numba cannot pass, wrong shapes, or a kernel
@@ -115,7 +120,7 @@ class HorizonProblem(Protocol):
 
     # optional (module docstring): ``kernel_each``, the kernel with a control trajectory per
     # replicate; ``def anticipation(self) -> Anticipation | None``;
-    # ``def symbolic(self) -> SymbolicModel``
+    # ``def symbolic(self) -> SymbolicModel``; ``def stagewise(self) -> StagewiseModel``
 
 
 class Anticipation(NamedTuple):
@@ -163,6 +168,27 @@ class SymbolicModel(NamedTuple):
     state_low: np.ndarray
     state_high: np.ndarray
     nominal_v: np.ndarray
+
+
+class StagewiseModel(NamedTuple):
+    """A horizon problem one control interval at a time, with its reward as residuals (optional
+    ``problem.stagewise()``), for Gauss-Newton methods.
+
+    The **stage state** ``z`` ``(nz,)`` is what changes along the horizon; what stays (model
+    parameters, time origin) is read from the replicate's state ``x`` ``(nx,)``.
+    ``start(x) -> z (nz,)``: the stage state of ``x`` at the horizon's start.
+    ``step(x, z (B, nz), u (B, nu), i) -> (z_next (B, nz), r (B, nr))``: interval ``i`` (0-based)
+    from each row's stage state under its held control, and the residuals ``r`` of the control
+    instant it ends at.  Over a trajectory, ``sum_i sum_j r_ij^2`` is minus the kernel's
+    log-reward of the replicate ``(x, v = 0)`` (to rounding).  The first interval starts from
+    ``x`` itself, whatever ``z`` says.  ``names`` ``(nr,)`` label the residuals.
+    """
+
+    nz: int
+    nr: int
+    start: Callable[[np.ndarray], np.ndarray]
+    step: Callable[..., tuple[np.ndarray, np.ndarray]]
+    names: tuple[str, ...]
 
 
 @kernel(cache=False)

@@ -50,7 +50,8 @@ class ControllerSpec:
     ``configured`` by the setting itself (PPC: ``setting.planner``); resources it opens go on the
     :class:`contextlib.ExitStack` ``stack``.  ``settings`` are its settings (a config dataclass,
     part of a comparison's fingerprint; ``build`` gets them with any tuned overrides applied),
-    ``needs_symbolic`` says it needs the problem's CasADi model, and ``check()`` raises a one-line
+    ``requires`` names the optional models of the horizon problem it needs
+    (:data:`~ppc_flight.harness.problem.OPTIONAL_MODELS`: ``"symbolic"``, ``"stagewise"``), and ``check()`` raises a one-line
     :class:`~ppc_flight.errors.PPCInputError` when something it needs is not installed.
     ``search(trial, base, nu) -> overrides`` draws the controller's hyperparameters from an
     optuna ``trial`` around ``base`` (its ``settings``; PPC: the setting's planner configuration)
@@ -63,7 +64,7 @@ class ControllerSpec:
     build: Callable[[Setting, int | None, contextlib.ExitStack, Any], Controller]
     settings: Any = None
     configured: bool = False
-    needs_symbolic: bool = False
+    requires: tuple[str, ...] = ()
     check: Callable[[], None] | None = None
     search: Callable[[Any, Any, int], dict] | None = None
 

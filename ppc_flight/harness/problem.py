@@ -19,8 +19,9 @@ name no problem.  What it gives:
 * ``metrics``: the outcomes of a record reported over seeds (:class:`Metric`: a rate with its
   Wilson interval, a mean with its Student-t interval), and ``plotted``, those drawn in figures
   (the first is the comparison's quality axis);
-* ``controllers``: which registered controllers apply (None: all); ``symbolic``: its horizon
-  problem offers a CasADi model (``symbolic()``), so gradient NMPC applies;
+* ``controllers``: which registered controllers apply (None: all); ``offers``: the optional
+  models its horizon problem provides (:data:`OPTIONAL_MODELS`), so the controllers that require
+  them apply (a CasADi model: gradient NMPC; stages with residuals: iLQR);
 * ``scenarios``: an optional family of variants besides the config (the F-16's routes), with a
   sweep spec key of its own;
 * ``figure(config, records, path)``: an optional picture of an experiment's episodes
@@ -40,6 +41,11 @@ from ppc_flight.core.setting import Setting
 #: ``build(setting, stack) -> Controller``: a controller on a problem's setting (resources it opens
 #: go on the :class:`contextlib.ExitStack` ``stack``)
 ControllerFactory = Callable[[Setting, contextlib.ExitStack], Controller]
+
+#: the optional models a horizon problem may offer (methods of that name,
+#: :mod:`ppc_flight.core.model`), which some controllers require
+OPTIONAL_MODELS = {"symbolic": "a CasADi model, SymbolicModel",
+                   "stagewise": "stages with residuals, StagewiseModel"}
 
 #: the seed of the budget calibration's episodes (no experiment uses it)
 CALIBRATION_SEED = 1_000_003
@@ -108,7 +114,7 @@ class Problem:
     config_names: tuple[str, ...] = ()
     default_config: str | None = None
     controllers: tuple[str, ...] | None = None
-    symbolic: bool = False
+    offers: tuple[str, ...] = ()
     resumable: bool = False
     calibration_steps: int | None = None
     compare: CompareDefaults = CompareDefaults()

@@ -94,16 +94,21 @@ def controller(name: str, option: str = "--controllers"):
 
 def check_controllers(names, entry, option: str = "--controllers") -> None:
     """A one-line PPCInputError, before any long work, for a controller that cannot run
-    ``entry``: not registered, not one of the problem's, needing a CasADi model it lacks, or
-    needing a package that is not installed."""
+    ``entry``: not registered, not one of the problem's, requiring an optional model that the
+    problem does not offer (a CasADi model, stages with residuals), or needing a package that is
+    not installed."""
+    from ppc_flight.harness.problem import OPTIONAL_MODELS
+
     for name in names:
         spec = controller(name, option)
         if entry.controllers is not None and name not in entry.controllers:
             raise PPCInputError(f"{option} {name}: does not apply to problem {entry.name} "
                                 f"(its controllers: {', '.join(entry.controllers)})")
-        if spec.needs_symbolic and not entry.symbolic:
-            raise PPCInputError(f"{option} {name}: needs a CasADi model of the horizon problem "
-                                f"(symbolic()), which problem {entry.name} does not offer")
+        missing = [m for m in spec.requires if m not in entry.offers]
+        if missing:
+            raise PPCInputError(f"{option} {name}: needs the horizon problem's {missing[0]}() "
+                                f"({OPTIONAL_MODELS[missing[0]]}), which problem {entry.name} "
+                                f"does not offer")
         if spec.check is not None:
             try:
                 spec.check()

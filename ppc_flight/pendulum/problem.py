@@ -183,5 +183,5 @@ PROBLEM = Problem(
              Metric("time_to_upright_s", "time to upright s", "mean", ".2f"),
              Metric("cost", "closed-loop cost", "mean")),
     plotted=("success", "cost"), config_names=("swingup",), default_config="swingup",
-    symbolic=True, resumable=True,
+    offers=("symbolic",), resumable=True,
     compare=CompareDefaults(budgets_ms=(10.0, 30.0), seeds=10), figure=angles)

@@ -11,7 +11,8 @@ max / rms horizontal and vertical deviation from the reference (m), min AGL over
 (m), max load factor (g), and the share of the flight above 2000 ft above sea level, where
 JSBSim's MIL-F-8785C turbulence is its medium/high-altitude model whatever the height above the
 ground (the record also holds the summary's ``disturbance``).  The quality plotted first is the rms vertical deviation.  The planner's
-CasADi model is not offered (:mod:`ppc_flight.baselines.nmpc` says why), so NMPC does not apply.
+CasADi model is not offered (:mod:`ppc_flight.baselines.nmpc` says why), so NMPC does not apply;
+its stages with residuals are (:mod:`~ppc_flight.terrain_following.stages`), so iLQR does.
 """
 
 from __future__ import annotations
@@ -110,6 +111,7 @@ PROBLEM = Problem(
     plotted=("rms_vertical_dev_m", "ok", "max_horizontal_dev_m"),
     config_names=(PAPER,),
     default_config=PAPER,
+    offers=("stagewise",),
     resumable=True,
     calibration_steps=4,
     compare=CompareDefaults(budgets_ms=(1000.0,), seeds=1, steps=31),

@@ -52,7 +52,7 @@ import math
 import numpy as np
 
 from ppc_flight.aircraft import stevens_lewis as sl
-from ppc_flight.core.model import Anticipation
+from ppc_flight.core.model import Anticipation, StagewiseModel
 from ppc_flight.core.same_kernels import AcceptanceBound, rejected_by
 from ppc_flight.core.taskboard import TASKS
 from ppc_flight.terrain_following.anticipation import (board_of, take_anticipated, tf_anticipate,
@@ -65,6 +65,7 @@ from ppc_flight.terrain_following.reward import (position_costs, position_penalt
                                                  shared_penalty, state_penalty)
 from ppc_flight.terrain_following.rollout import (predict_batch, rollout, rollout_intervals,
                                                   shared_states)
+from ppc_flight.terrain_following.stages import stagewise_model
 from ppc_flight.terrain_following.state import N_SURFACES, NX_SL, NX_TF, T_S
 from ppc_flight.util.jit import kernel
 
@@ -206,6 +207,11 @@ class TerrainFollowingProblem:
             return None
         return Anticipation(kernel=tf_anticipate, helper=tf_helper, board=board_of,
                             depth=TASKS)
+
+    def stagewise(self) -> StagewiseModel:
+        """The horizon one interval at a time with the reward as residuals, for iLQR
+        (:mod:`~ppc_flight.terrain_following.stages`)."""
+        return stagewise_model(self.params)
 
     def sample_disturbances(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """``(n, N, 3)`` position perturbations (north, east, up, ft)."""

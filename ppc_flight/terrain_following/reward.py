@@ -56,15 +56,9 @@ def _lerp(a, k, w):
 
 
 @kernel(inline="always")
-def position_penalty(pn, pe, h, t, params):
-    """Reference deviation, below-reference and ground-clearance terms of one point
-    (``pn, pe, h`` ft in the frame, ``t`` s since the reference start; ``params`` a
-    :class:`TFParams`).  Inlined into the kernels (numba IR): a call per point that passes the
-    whole ``params`` by value cost ~8 % of a SAME iteration."""
-    rw, ref, dem = params.reward, params.reference, params.terrain
-    e = pe * M_PER_FT + params.origin_east_m
-    n = pn * M_PER_FT + params.origin_north_m
-    alt = h * M_PER_FT
+def reference_point(ref, t):
+    """The reference ``ref`` (a :class:`Reference`) at ``t`` s since its start: ``(east, north,
+    alt)`` m, linear between its samples and held at its ends."""
     nref = ref.east_m.shape[0]
     f = t / ref.dt_s
     k = int(math.floor(f))
@@ -74,9 +68,20 @@ def position_penalty(pn, pe, h, t, params):
         k, w = 0, 0.0
     else:
         w = f - k
-    re = _lerp(ref.east_m, k, w)
-    rn = _lerp(ref.north_m, k, w)
-    ra = _lerp(ref.alt_m, k, w)
+    return _lerp(ref.east_m, k, w), _lerp(ref.north_m, k, w), _lerp(ref.alt_m, k, w)
+
+
+@kernel(inline="always")
+def position_penalty(pn, pe, h, t, params):
+    """Reference deviation, below-reference and ground-clearance terms of one point
+    (``pn, pe, h`` ft in the frame, ``t`` s since the reference start; ``params`` a
+    :class:`TFParams`).  Inlined into the kernels (numba IR): a call per point that passes the
+    whole ``params`` by value cost ~8 % of a SAME iteration."""
+    rw, dem = params.reward, params.terrain
+    e = pe * M_PER_FT + params.origin_east_m
+    n = pn * M_PER_FT + params.origin_north_m
+    alt = h * M_PER_FT
+    re, rn, ra = reference_point(params.reference, t)
     dv = alt - ra
     c = ((e - re) ** 2 + (n - rn) ** 2) / rw.horizontal_scale_m ** 2 + (dv / rw.vertical_scale_m) ** 2
     c += _hinge(-dv - rw.below_ref_limit_m, rw.below_ref_scale_m)
@@ -123,3 +128,47 @@ def replicate_log_rewards(shared, costs, count, out):
         for i in range(count):
             c += costs[b, i]
         out[b] = -c
+
+
+#: the residuals of one instant (:func:`instant_residuals`), in this order
+RESIDUAL_NAMES = ("nz_over", "nz_under", "bank", "pitch", "alpha_over", "alpha_under",
+                  "sideslip", "east", "north", "vertical", "below_reference", "clearance")
+N_RESIDUALS = len(RESIDUAL_NAMES)
+
+
+@kernel
+def _excess(excess, scale):
+    return excess / scale if excess > 0.0 else 0.0
+
+
+@kernel
+def instant_residuals(s, nz, t, params, r):
+    """The per-instant reward as residuals ``r`` (N_RESIDUALS,) (RESIDUAL_NAMES), for
+    Gauss-Newton methods: ``sum(r**2)`` is :func:`state_penalty` + :func:`position_penalty` of the
+    state ``s`` (NX_SL,) with load factor ``nz`` at ``t`` s (equal to rounding).  Every hinge
+    ``((excess) / scale)^2`` is the residual ``max(excess, 0) / scale``; off the DEM the
+    clearance residual is ``sqrt(off_dem_penalty)``."""
+    rw = params.reward
+    sc = rw.attitude_scale_rad
+    r[0] = _excess(nz - rw.nz_max, rw.nz_scale)
+    r[1] = _excess(rw.nz_min - nz, rw.nz_scale)
+    r[2] = _excess(abs(s[sl.PHI]) - rw.max_bank_rad, sc)
+    r[3] = _excess(abs(s[sl.THETA]) - rw.max_pitch_rad, sc)
+    r[4] = _excess(s[sl.ALPHA] - rw.alpha_max_rad, sc)
+    r[5] = _excess(rw.alpha_min_rad - s[sl.ALPHA], sc)
+    r[6] = _excess(abs(s[sl.BETA]) - rw.max_sideslip_rad, sc)
+    dem = params.terrain
+    e = s[sl.PE] * M_PER_FT + params.origin_east_m
+    n = s[sl.PN] * M_PER_FT + params.origin_north_m
+    alt = s[sl.H] * M_PER_FT
+    re, rn, ra = reference_point(params.reference, t)
+    dv = alt - ra
+    r[7] = (e - re) / rw.horizontal_scale_m
+    r[8] = (n - rn) / rw.horizontal_scale_m
+    r[9] = dv / rw.vertical_scale_m
+    r[10] = _excess(-dv - rw.below_ref_limit_m, rw.below_ref_scale_m)
+    ground = surface_elevation(dem.z_m, dem.offset_m, dem.x0_m, dem.y0_m, dem.dx_m, dem.dy_m, e, n)
+    if ground != ground:
+        r[11] = math.sqrt(rw.off_dem_penalty)
+    else:
+        r[11] = _excess(rw.min_clearance_m - (alt - ground), rw.clearance_scale_m)

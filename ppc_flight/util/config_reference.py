@@ -32,6 +32,8 @@ DOCUMENTED = (
     ("CEM baseline (`[cem]` overrides of a tuned file)", "ppc_flight.baselines.cem", "CEMConfig"),
     ("NMPC baseline (`[nmpc]` overrides of a tuned file)", "ppc_flight.baselines.nmpc",
      "NMPCConfig"),
+    ("iLQR baseline (`[ilqr]` overrides of a tuned file)", "ppc_flight.baselines.ilqr",
+     "ILQRConfig"),
 )
 
 

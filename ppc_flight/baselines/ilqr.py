@@ -1,0 +1,257 @@
+"""Iterative LQR (Gauss-Newton DDP) baseline on a problem's stages with residuals.
+
+Any horizon problem that offers ``problem.stagewise()`` (a
+:class:`~ppc_flight.core.model.StagewiseModel`; the F-16's in
+:mod:`ppc_flight.terrain_following.stages`) gets it.  It minimises the kernel's cost of the
+posterior mean ``x`` with no disturbance (certainty equivalence, as NMPC with one scenario)::
+
+    min_u  J(u) = sum_i |r_i(z_i, u_i)|^2,   z_{i+1} = f_i(z_i, u_i),   u_low <= u_i <= u_high
+
+(``r_i`` the residuals of the instant that interval ``i`` ends at; ``J = -log r(x, u)`` with
+``v = 0``).  One iteration (Li & Todorov 2004; Tassa, Erez & Todorov 2012):
+
+1. **Jacobians by finite differences of the model itself**: for every interval, one batched
+   ``step`` of ``1 + nz + nu`` rows (the nominal and each stage-state and control component
+   moved by ``fd_step * (1 + |value|)``) gives ``A_i = df/dz``, ``B_i = df/du`` and the
+   residual Jacobians ``Rz_i``, ``Ru_i`` (forward differences; interval 0 needs no ``A``).
+2. **Backward pass, Gauss-Newton**: the stage cost's gradient ``2 R' r`` and Hessian ``2 R' R``
+   (no second derivatives of the residuals), ``Q_uu + mu D`` with ``D = diag(range(u)^-2)`` (a
+   Levenberg-Marquardt step measured in units of the control box).  Controls at a bound whose
+   gradient pushes outwards are held (their rows of the gains are zero: the active set of a
+   box-constrained Newton step); the others get ``k = -Q_uu^-1 Q_u``, ``K = -Q_uu^-1 Q_uz``.
+3. **Forward pass, Levenberg-Marquardt**: ``u_i <- clip(u_i + k_i + K_i (z~_i - z_i))`` rolled
+   out through the model; if it lowers ``J`` the step is taken and ``mu`` shrinks by
+   ``mu_factor`` (down to ``mu_min``); if not, ``mu`` grows by it and the backward pass is
+   solved again on the same Jacobians (``tries`` times at most; a forward pass costs
+   ``1 / (1 + nz + nu)`` of the Jacobians).  The Gauss-Newton model of a long horizon of an
+   unstable aircraft is good only close to the trajectory (the F-16's control Jacobian has
+   singular values from 50 down to 1e-19), so ``mu`` acts as a trust region.
+
+The knob of the registry is the number of iterations per plan (the first horizon
+``FIRST_FACTOR`` times as many); a plan stops early once an accepted step lowers ``J`` by less than
+``tolerance`` relative, or when no try of an iteration lowers it.  ``evaluations`` counts the one-interval
+model steps divided by the horizon (whole rollouts of one replicate).  Warm start by shifting is
+the controller's.
+
+>>> ILQRConfig(tries=0)
+Traceback (most recent call last):
+...
+ppc_flight.errors.ConfigError: tries = 0 is out of range: allowed [1, 30] (steps tried per iteration, mu growing by mu_factor after each that does not lower J)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ppc_flight.baselines.planner import PlanOnce, control_box
+from ppc_flight.core.model import StagewiseModel
+from ppc_flight.core.planner import Plan, Replicates
+from ppc_flight.errors import PPCInputError
+from ppc_flight.harness.controllers import FIRST_FACTOR, ControllerSpec, baseline
+from ppc_flight.util.validation import param, validate
+
+
+@dataclass(frozen=True)
+class ILQRConfig:
+    """iLQR's settings (module docstring)."""
+
+    iterations: int = param(8, lo=1, hi=10_000, doc="iterations per plan (the knob)")
+    tries: int = param(8, lo=1, hi=30,
+                       doc="steps tried per iteration, mu growing by mu_factor after each that "
+                           "does not lower J")
+    mu_initial: float = param(1e3, lo=0.0, lo_open=True,
+                              doc="initial Levenberg-Marquardt weight on the control step (in "
+                                  "units of the control box) at every plan")
+    mu_min: float = param(1e-3, lo=0.0, lo_open=True, doc="the smallest mu")
+    mu_factor: float = param(3.0, lo=1.0, lo_open=True,
+                             doc="mu shrinks by this after an accepted step and grows after a "
+                                 "failed one")
+    fd_step: float = param(1e-6, lo=1e-12, hi=1e-1,
+                           doc="finite-difference step, relative to 1 + |value|")
+    tolerance: float = param(1e-6, lo=0.0, doc="stop once an accepted step lowers J by less "
+                                              "than this, relative")
+
+    def __post_init__(self):
+        validate(self)
+
+
+def stagewise(problem) -> StagewiseModel:
+    """``problem.stagewise()``, or a one-line PPCInputError naming the problem."""
+    offer = getattr(problem, "stagewise", None)
+    if offer is None:
+        raise PPCInputError(f"the iLQR baseline needs the horizon problem's stages with "
+                            f"residuals: {type(problem).__name__} has no stagewise() "
+                            f"(a StagewiseModel)")
+    return offer()
+
+
+class CountedSteps:
+    """A :class:`StagewiseModel` that counts its one-interval steps (``steps``, rows of every
+    ``step`` call): one per plan, so the planner keeps nothing between calls."""
+
+    def __init__(self, model: StagewiseModel):
+        self.model, self.steps = model, 0
+
+    def step(self, x, z, u, i):
+        self.steps += z.shape[0]
+        return self.model.step(x, z, u, i)
+
+
+class Trajectory:
+    """A rollout of the stage model: stage states ``z`` ``(N + 1, nz)``, controls ``u``
+    ``(N, nu)``, residuals ``r`` ``(N, nr)`` and the cost ``J = sum r^2``."""
+
+    def __init__(self, z: np.ndarray, u: np.ndarray, r: np.ndarray):
+        self.z, self.u, self.r = z, u, r
+        self.cost = float(np.sum(r * r))
+
+
+class ILQRPlanner(PlanOnce):
+    """iLQR on a horizon problem with stages (a :class:`~ppc_flight.core.planner.Planner`)."""
+
+    def __init__(self, problem, config: ILQRConfig = ILQRConfig()):
+        self.problem, self.config = problem, config
+        self.model = stagewise(problem)
+        self.low, self.high = control_box(problem)
+        self.n = problem.horizon
+        self.metric = np.diag(1.0 / (self.high - self.low) ** 2)
+
+    # ---- the model: rollouts and Jacobians ------------------------------------------------
+
+    def rollout(self, model: CountedSteps, x: np.ndarray, u: np.ndarray,
+                ref: Trajectory | None = None, k: np.ndarray | None = None,
+                gains: np.ndarray | None = None) -> Trajectory:
+        """The stage ``model``'s trajectory from ``x`` under ``u`` ``(N, nu)``, or, with a reference
+        trajectory ``ref`` and the gains ``k`` ``(N, nu)``, ``gains`` ``(N, nu, nz)``, under the
+        policy ``clip(ref.u + k + gains (z - ref.z))``."""
+        m = self.model
+        z = np.empty((self.n + 1, m.nz))
+        r = np.empty((self.n, m.nr))
+        applied = np.empty_like(u)
+        z[0] = m.start(x)
+        for i in range(self.n):
+            ui = u[i] if ref is None else ref.u[i] + k[i] + gains[i] @ (z[i] - ref.z[i])
+            applied[i] = np.clip(ui, self.low, self.high)
+            z_next, r_i = model.step(x, z[i][None], applied[i][None], i)
+            z[i + 1], r[i] = z_next[0], r_i[0]
+        return Trajectory(z, applied, r)
+
+    def jacobians(self, model: CountedSteps, x: np.ndarray, tr: Trajectory):
+        """Forward-difference Jacobians along ``tr``: ``A`` ``(N, nz, nz)``, ``B`` ``(N, nz, nu)``,
+        ``Rz`` ``(N, nr, nz)``, ``Ru`` ``(N, nr, nu)`` (``A[0]``, ``Rz[0]`` zero: interval 0
+        starts from ``x``)."""
+        m, nu, h = self.model, self.low.size, self.config.fd_step
+        A = np.zeros((self.n, m.nz, m.nz))
+        B = np.empty((self.n, m.nz, nu))
+        Rz = np.zeros((self.n, m.nr, m.nz))
+        Ru = np.empty((self.n, m.nr, nu))
+        for i in range(self.n):
+            nz = m.nz if i > 0 else 0
+            rows = 1 + nz + nu
+            z = np.repeat(tr.z[i][None], rows, axis=0)
+            u = np.repeat(tr.u[i][None], rows, axis=0)
+            dz = h * (1.0 + np.abs(tr.z[i][:nz]))
+            du = h * (1.0 + np.abs(tr.u[i]))
+            du = np.where(tr.u[i] + du > self.high, -du, du)    # stay inside the box
+            z[1 + np.arange(nz), np.arange(nz)] += dz
+            u[1 + nz + np.arange(nu), np.arange(nu)] += du
+            z_next, r = model.step(x, z, u, i)
+            if nz:
+                A[i] = ((z_next[1:1 + nz] - z_next[0]) / dz[:, None]).T
+                Rz[i] = ((r[1:1 + nz] - r[0]) / dz[:, None]).T
+            B[i] = ((z_next[1 + nz:] - z_next[0]) / du[:, None]).T
+            Ru[i] = ((r[1 + nz:] - r[0]) / du[:, None]).T
+        return A, B, Rz, Ru
+
+    # ---- one iteration ----------------------------------------------------------------------
+
+    def backward(self, tr: Trajectory, A, B, Rz, Ru, mu: float):
+        """Gauss-Newton backward pass (module docstring): the gains ``k`` ``(N, nu)`` and ``K``
+        ``(N, nu, nz)``, or None if a ``Q_uu`` is not positive definite."""
+        nz, nu = self.model.nz, self.low.size
+        k = np.zeros((self.n, nu))
+        K = np.zeros((self.n, nu, nz))
+        vz, vzz = np.zeros(nz), np.zeros((nz, nz))
+        for i in range(self.n - 1, -1, -1):
+            r = tr.r[i]
+            qz = 2.0 * Rz[i].T @ r + A[i].T @ vz
+            qu = 2.0 * Ru[i].T @ r + B[i].T @ vz
+            qzz = 2.0 * Rz[i].T @ Rz[i] + A[i].T @ vzz @ A[i]
+            quu = 2.0 * Ru[i].T @ Ru[i] + B[i].T @ vzz @ B[i] + mu * self.metric
+            quz = 2.0 * Ru[i].T @ Rz[i] + B[i].T @ vzz @ A[i]
+            held = (((tr.u[i] <= self.low) & (qu > 0.0))
+                    | ((tr.u[i] >= self.high) & (qu < 0.0)))
+            free = ~held
+            if free.any():
+                f = np.ix_(free, free)
+                try:
+                    chol = np.linalg.cholesky(quu[f])
+                except np.linalg.LinAlgError:
+                    return None
+                solve = lambda rhs: np.linalg.solve(chol.T, np.linalg.solve(chol, rhs))  # noqa: E731
+                k[i, free] = -solve(qu[free])
+                K[i, free] = -solve(quz[free])
+            vz = qz + K[i].T @ quu @ k[i] + K[i].T @ qu + quz.T @ k[i]
+            vzz = qzz + K[i].T @ quu @ K[i] + K[i].T @ quz + quz.T @ K[i]
+            vzz = 0.5 * (vzz + vzz.T)
+        return k, K
+
+    def plan(self, u_init: np.ndarray, replicates: Replicates, y: np.ndarray,
+             rng: np.random.Generator) -> Plan:
+        """iLQR from ``u_init`` ``(N, nu)`` on the posterior mean of ``replicates.start``.
+        ``info``: ``cost`` (J of the plan), ``start_cost`` (J of ``u_init``), ``iterations`` run,
+        ``accepted`` steps, ``mu`` at the end and ``converged``."""
+        c = self.config
+        model = CountedSteps(self.model)
+        x = replicates.start.mean()
+        tr = self.rollout(model, x, np.clip(np.asarray(u_init, dtype=np.float64), self.low, self.high))
+        start_cost, mu = tr.cost, c.mu_initial
+        accepted, converged, iterations = 0, False, 0
+        for iterations in range(1, c.iterations + 1):
+            A, B, Rz, Ru = self.jacobians(model, x, tr)
+            better = None
+            for _ in range(c.tries):
+                step = self.backward(tr, A, B, Rz, Ru, mu)
+                if step is not None:
+                    trial = self.rollout(model, x, tr.u, tr, *step)
+                    if trial.cost < tr.cost:
+                        better = trial
+                        break
+                mu *= c.mu_factor
+            if better is None:
+                break
+            decrease = (tr.cost - better.cost) / max(tr.cost, 1e-300)
+            tr, accepted = better, accepted + 1
+            mu = max(mu / c.mu_factor, c.mu_min)
+            if decrease < c.tolerance:
+                converged = True
+                break
+        info = {"cost": tr.cost, "start_cost": start_cost, "iterations": iterations,
+                "accepted": accepted, "mu": mu, "converged": converged}
+        return Plan(tr.u.copy(), info, -(-model.steps // self.n))
+
+
+def _build(setting, units: int, stack, settings: ILQRConfig):
+    """The registry's builder: ``units`` iterations per later plan, ``FIRST_FACTOR`` times as
+    many on the first horizon."""
+    later = replace(settings, iterations=units)
+    first = replace(later, iterations=min(FIRST_FACTOR * units, 10_000))
+    first_problem, later_problem = setting.problems
+    return baseline(setting, ILQRPlanner(first_problem, first), ILQRPlanner(later_problem, later))
+
+
+def search(trial, base: ILQRConfig, nu: int) -> dict:
+    """iLQR's hyperparameters for ``ppc-flight tune``: the initial regularisation and its
+    factor, the steps tried per iteration, the finite-difference step and the stopping tolerance."""
+    return {"mu_initial": trial.suggest_float("mu_initial", 1e-1, 1e6, log=True),
+            "mu_factor": trial.suggest_float("mu_factor", 1.5, 10.0, log=True),
+            "tries": trial.suggest_int("tries", 2, 12),
+            "fd_step": trial.suggest_float("fd_step", 1e-8, 1e-4, log=True),
+            "tolerance": trial.suggest_float("tolerance", 1e-8, 1e-3, log=True)}
+
+
+#: the registry entry (entry point ``ppc_flight.controllers``)
+CONTROLLER = ControllerSpec("ilqr", "iLQR iterations", 1, 1000, _build, settings=ILQRConfig(),
+                            requires=("stagewise",), search=search)
