@@ -56,4 +56,5 @@ nav:
       - "Benchmark: pendulum": results/compare-pendulum.md
       - "Benchmark: car up the hill": results/compare-carhill.md
       - "Benchmark: car up the hill, hard": results/compare-carhill-hard.md
+      - "Benchmark: F-16": results/compare-f16.md
       - Performance: results/performance.md

@@ -152,8 +152,9 @@ def robustness(runs: Path, pages: Path, quick: bool) -> Path:
 
 _COMPARE_INTRO = ("Every controller on the same seeds, plant disturbances and filter, each "
                   "calibrated to the compute budget per control step and run with its shipped "
-                  "tuned settings.  Success is a rate with its 95 % Wilson interval; the cost is "
-                  "the closed-loop cost per step (lower is better).")
+                  "tuned settings (\"defaults\" where none ships).  A rate comes with its 95 % "
+                  "Wilson interval; the other metrics are means over the seeds (car-hill and the "
+                  "pendulum: the closed-loop cost per step; lower is better).")
 
 
 def _compare_page(out: Path, page: Path, title: str, problem: list[str], budgets: list[str],

@@ -12,6 +12,7 @@ import pytest
 from test_carhill_cli import TINY
 from test_cli_bad_input import assert_one_line_error, run_cli
 
+from ppc_flight.baselines.mppi import MPPIConfig
 from ppc_flight.carhill.config import load_config
 from ppc_flight.carhill.entry import box_depth
 from ppc_flight.carhill.problem import setting
@@ -46,6 +47,16 @@ def test_baseline_controller_obeys_the_protocol_and_repeats_for_a_seed(tiny_cfg,
     assert episode(name, 16, 4)["controls"] != a["controls"]
 
 
+def test_rollouts_per_step_are_the_planners_evaluations(tiny_cfg):
+    """MPPI scores K samples on R replicates per update: K R per later step, FIRST_FACTOR times
+    as many updates on the first horizon."""
+    cfg, _ = tiny_cfg
+    record = Experiment("carhill", cfg).episode("mppi", 16, 3)
+    per_update = 16 * MPPIConfig().replicates
+    assert record["rollouts"] == ([FIRST_FACTOR * per_update]
+                                  + [per_update] * (cfg.experiment.steps - 1))
+
+
 def test_every_controller_meets_the_same_plant(tiny_cfg):
     """Same seed, any controller: the first observation (the plant's first draw) is the same."""
     cfg, _ = tiny_cfg
@@ -73,7 +84,8 @@ def test_compare_writes_its_files_and_resumes(tiny_cfg, tmp_path, capsys):
     for row in summary["rows"]:
         assert row["episodes"] == 2 and row["seeds"] == [0, 1]
         for key in ("success_rate", "success_rate_lo", "success_rate_hi", "time_to_goal_s_mean",
-                    "cost_mean", "median_step_ms", "p95_step_ms", "violations_mean", "units"):
+                    "cost_mean", "median_step_ms", "p95_step_ms", "violations_mean", "units",
+                    "median_rollouts"):
             assert key in row
     assert "| ppc | defaults | 3 |" in (out / "compare.md").read_text()
     assert (out / "compare.png").stat().st_size > 5000

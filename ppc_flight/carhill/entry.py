@@ -83,6 +83,7 @@ def episode(cfg: CarHillConfig, build, seed: int, *, steps: int | None = None,
     states, fine = np.array(plant.states), np.array(plant.fine_states)
     record = {"seed": seed, "status": loop.status,
               "step_ms": [d.wall_s * 1e3 for d in loop.decisions],
+              "rollouts": [d.plan.evaluations for d in loop.decisions],
               "compile_s": loop.compile_s, "states": states.tolist(),
               "controls": [u[0] for u in plant.controls],
               "cost": closed_loop_cost(cfg, states),

@@ -14,7 +14,8 @@ from ppc_flight.core.evaluators import InProcessEvaluator, PoolEvaluator
 from ppc_flight.core.filter import (BootstrapProposal, FilterState, ParticleFilter, PredictiveMixture,
                                     PriorMixture)
 from ppc_flight.core.loop import ClosedLoop, Plant, ReplayMismatch, run_closed_loop, step_streams
-from ppc_flight.core.model import HorizonProblem, StateSpaceModel, SymbolicModel, log_reward
+from ppc_flight.core.model import (HorizonProblem, StagewiseModel, StateSpaceModel, SymbolicModel,
+                                   log_reward)
 from ppc_flight.core.planner import Plan, Planner, Replicates
 from ppc_flight.core.same import ChainState, SameConfig, SameDiagnostics, SamePlanner
 from ppc_flight.core.schedules import ArraySchedule, StepSchedule
@@ -29,7 +30,8 @@ __all__ = [
     "KernelHorizon", "ParticleFilter", "Plan", "Plant", "Planner", "PlannerConfig",
     "PoolEvaluator", "PredictiveMixture", "PriorMixture", "RecedingHorizonController",
     "ReplayMismatch", "Replicates", "ResumableController", "SameConfig", "SameDiagnostics",
-    "SamePlanner", "Setting", "SimulatedModel", "SimulatedPlant", "StateSpaceModel", "StepLog",
-    "StepSchedule", "SymbolicModel", "TakenStep", "WARM_STARTS", "episode_streams", "log_reward",
+    "SamePlanner", "Setting", "SimulatedModel", "SimulatedPlant", "StagewiseModel",
+    "StateSpaceModel", "StepLog", "StepSchedule", "SymbolicModel", "TakenStep", "WARM_STARTS",
+    "episode_streams", "log_reward",
     "run_closed_loop", "run_episode", "shift_append_zero", "shift_repeat_last", "step_streams",
 ]

@@ -64,13 +64,14 @@ class Controller(Protocol):
 @dataclass(frozen=True)
 class TakenStep:
     """A control step an earlier run took: its observation ``y`` ``(ny,)``, the applied control
-    ``u`` ``(nu,)``, the full plan ``plan`` ``(N, nu)`` (the next warm start) and the wall time
-    ``wall_s`` it took then."""
+    ``u`` ``(nu,)``, the full plan ``plan`` ``(N, nu)`` (the next warm start), the wall time
+    ``wall_s`` it took then and the planner's ``evaluations`` (rollouts of one replicate)."""
 
     y: np.ndarray
     u: np.ndarray
     plan: np.ndarray
     wall_s: float
+    evaluations: int = 0
 
 
 @runtime_checkable
@@ -183,12 +184,13 @@ class RecedingHorizonController:
                rng: np.random.Generator) -> ControlStep:
         """A step already taken: the filter initialised (k = 0) or updated with ``previous.u`` and
         ``y`` -- the first draws of ``rng``, as in :meth:`start` / :meth:`step` -- and the logged
-        control and plan; no planning.  Its ``wall_s`` is the original step's."""
+        control and plan; no planning.  Its ``wall_s`` and ``plan.evaluations`` are the original
+        step's."""
         if previous is None:
             k, posterior = 0, self.filter.initialise(y, rng)
         else:
             k, posterior = previous.k + 1, self.filter.update(previous.posterior, previous.u, y, rng)
-        plan = Plan(np.array(taken.plan, dtype=np.float64))
+        plan = Plan(np.array(taken.plan, dtype=np.float64), evaluations=int(taken.evaluations))
         return ControlStep(k, np.array(taken.u, dtype=np.float64), plan, posterior,
                            float(taken.wall_s))
 

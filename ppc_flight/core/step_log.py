@@ -120,17 +120,20 @@ class StepLog:
             self.taken.append(TakenStep(np.array(rec["y"], dtype=np.float64),
                                         np.array(rec["u"], dtype=np.float64),
                                         np.array(rec["plan"], dtype=np.float64),
-                                        float(rec["wall_s"])))
+                                        float(rec["wall_s"]), int(rec.get("evaluations", 0))))
             self.rows.append(np.array(rec["row"], dtype=np.float64))
         return list(self.taken)
 
     def step(self, k: int, y: np.ndarray, u: np.ndarray, plan: np.ndarray, wall_s: float,
-             row: np.ndarray, so_far: Callable[[], object] | None = None) -> None:
-        """Append control step ``k`` with the problem's ``row`` (flushed to disk); every
-        ``checkpoint_every`` steps call ``on_checkpoint(so_far())``."""
+             row: np.ndarray, so_far: Callable[[], object] | None = None,
+             evaluations: int = 0) -> None:
+        """Append control step ``k`` with the problem's ``row`` and the planner's
+        ``evaluations`` (flushed to disk); every ``checkpoint_every`` steps call
+        ``on_checkpoint(so_far())``."""
         self.lines.append({"kind": "step", "k": int(k), "y": np.asarray(y, float).tolist(),
                            "u": np.asarray(u, float).tolist(),
                            "plan": np.asarray(plan, float).tolist(), "wall_s": float(wall_s),
+                           "evaluations": int(evaluations),
                            "row": np.asarray(row, float).tolist()})
         if self.on_checkpoint is not None and so_far is not None \
                 and (k + 1) % self.checkpoint_every == 0:

@@ -11,7 +11,10 @@
   skips finished ones); ``episodes/<controller>@<budget>-seed<s>/steps.jsonl`` holds an episode in
   progress step by step where the problem's episodes resume mid-way;
 * ``compare.json`` -- per controller and budget: the knob, the measured compute per control step
-  (median and p95 over the later steps of all episodes, the median first step) and the problem's
+  (median and p95 over the later steps of all episodes, the median first step), the median
+  planner evaluations per later step (``median_rollouts``: rollouts of one replicate for PPC,
+  MPPI, CEM and iLQR, IPOPT iterations for NMPC; a budget that carries to another machine) and
+  the problem's
   metrics with their 95 % intervals (:mod:`ppc_flight.harness.summary`), and under
   ``improvement`` the probability that PPC improves on each baseline in each plotted metric, at
   each budget and over all budgets (:func:`improvement`); rewritten atomically after every
@@ -116,6 +119,7 @@ def summarise(experiment: Experiment, spec: ComparisonSpec, calibrations: dict,
                            and r["budget_ms"] == budget and r["seed"] in spec.seeds),
                           key=lambda r: r["seed"])
             later = [t for r in mine for t in r["step_ms"][1:]]
+            rollouts = [n for r in mine for n in r.get("rollouts", [])[1:]]
             cal = calibrations.get(key)
             rows.append({
                 "controller": name, "budget_ms": budget, "knob": registry.controller(name).knob,
@@ -125,6 +129,7 @@ def summarise(experiment: Experiment, spec: ComparisonSpec, calibrations: dict,
                 "budget_met": (not cal["below_floor"]) if cal else None,
                 "seeds": [r["seed"] for r in mine],
                 "median_step_ms": _quantile(later, 0.5), "p95_step_ms": _quantile(later, 0.95),
+                "median_rollouts": _quantile(rollouts, 0.5),
                 "median_first_step_ms": _quantile([r["step_ms"][0] for r in mine], 0.5),
                 **summarise_metrics(mine, entry.metrics)})
     return {"problem": entry.name, "controllers": list(spec.controllers),
@@ -182,7 +187,7 @@ def table(experiment: Experiment, summary: dict) -> str:
     """``compare.md``: one row per controller and budget; rates with their 95 % interval."""
     metrics = experiment.entry.metrics
     head = ["controller", "settings", "budget ms", "knob", "episodes", "median ms/step",
-            "p95 ms/step"]
+            "p95 ms/step", "rollouts/step"]
     head += [m.title + (" (95 % CI)" if m.kind == "rate" else "") for m in metrics]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for row in summary["rows"]:
@@ -191,6 +196,8 @@ def table(experiment: Experiment, summary: dict) -> str:
                  str(row["episodes"])]
         cells += ["-" if row[k] is None else format(row[k], ".3g")
                   for k in ("median_step_ms", "p95_step_ms")]
+        cells.append("-" if row.get("median_rollouts") is None
+                     else format(row["median_rollouts"], ".3g"))
         cells += [_cell(row, m) for m in metrics]
         lines.append("| " + " | ".join(cells) + " |")
     if summary.get("improvement"):

@@ -15,7 +15,8 @@ name no problem.  What it gives:
   every step is written to before its control is applied and that a re-run replays
   bit-identically.  The record is JSON-ready and holds at least ``seed``, ``status`` (``"ok"`` or
   the plant's terminal status), ``step_ms`` (compute per control step, ms), ``compile_s`` and the
-  keys of ``metrics``;
+  keys of ``metrics``, and may hold ``rollouts`` (the planner's evaluations per control step:
+  :attr:`~ppc_flight.core.planner.Plan.evaluations`);
 * ``metrics``: the outcomes of a record reported over seeds (:class:`Metric`: a rate with its
   Wilson interval, a mean with its Student-t interval), and ``plotted``, those drawn in figures
   (the first is the comparison's quality axis);

@@ -157,7 +157,8 @@ def episode(cfg: PendulumConfig, build, seed: int, *, steps: int | None = None, 
     r = cfg.reward
     cost = float(np.mean(a * a + r.rate_weight * states[1:, 1] ** 2 + r.torque_weight * u * u))
     return {"seed": seed, "status": episode_status(loop),
-            "step_ms": [d.wall_s * 1e3 for d in loop.decisions], "compile_s": loop.compile_s,
+            "step_ms": [d.wall_s * 1e3 for d in loop.decisions],
+            "rollouts": [d.plan.evaluations for d in loop.decisions], "compile_s": loop.compile_s,
             "states": states.tolist(), "controls": u.tolist(), "cost": cost,
             **swing_up(cfg, states)}
 

@@ -61,6 +61,7 @@ def episode(cfg: TFConfig, build, seed: int, *, steps: int | None = None,
     summary = flight.summary()
     return {"seed": seed, "status": summary["status"],
             "step_ms": (flight.step_column("compute_s") * 1e3).tolist(),
+            "rollouts": flight.step_column("evaluations").astype(int).tolist(),
             "compile_s": flight.compile_s, "duration_s": summary["duration_s"],
             **{k: summary[k] for k in _METRICS},
             "high_altitude_share": turbulence_regime(flight.column("h_ft"))["high"],

@@ -66,7 +66,7 @@ STEP_COLUMNS = (("t_s",) + tuple("y_" + n for n in sl.STATE_NAMES)
                 + tuple("u_" + n for n in sl.INPUT_NAMES)
                 + ("ref_east_m", "ref_north_m", "ref_alt_m", "horizontal_dev_m", "vertical_dev_m",
                    "filter_ess", "rho", "acceptance_control", "acceptance_state",
-                   "log_reward_chain", "compute_s"))
+                   "log_reward_chain", "compute_s", "evaluations"))
 
 
 def build_problem(config: TFConfig, terrain, reference, frame: LocalFrame, plant_config: PlantConfig
@@ -285,10 +285,10 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
         rows.append(np.concatenate([
             [y[T_S]], y[:NX_SL], post.mean()[NAV], *mismatch_moments(post),
             *wind_moments(post.wind_mean, post.wind_cov), step.u, ref,
-            [dh, dv, post.ess], _planner_columns(step), [step.wall_s]]))
+            [dh, dv, post.ess], _planner_columns(step), [step.wall_s, step.plan.evaluations]]))
         if log is not None:
             log.step(step.k, y, step.u, step.plan.u, step.wall_s, rows[-1],
-                     lambda: flight_so_far("in_progress"))
+                     lambda: flight_so_far("in_progress"), evaluations=step.plan.evaluations)
         computed_s += step.wall_s
         return (f"t={y[T_S]:6.2f}s dev h {dh:5.1f} m v {dv:+5.1f} m "
                 f"rtf {computed_s / max(y[T_S] + m.control_interval_s, 1e-9):5.2f}")
