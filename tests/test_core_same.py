@@ -191,6 +191,41 @@ def test_the_faces_estimate_is_the_plain_mean_where_no_control_is_near_a_face():
     np.testing.assert_array_equal(plans[0], plans[1])
 
 
+def _acceptance_run(step, target, every=100, seed=7):
+    problem = LinearHorizon()
+    cfg = SameConfig(sampler="paper", proposal="all", step_scaling="constant", step_size=(step,),
+                     target_acceptance=target, adapt_every=every)
+    rho = np.full(4000, 5)
+    rng = np.random.default_rng(seed)
+    planner = SamePlanner(problem, LinearModel(), cfg, InProcessEvaluator(problem), rho)
+    replicates = Replicates(_posterior_particles(rng), Gaussian1D(M_PRED, S_PRED))
+    return planner.run(np.zeros((3, 1)), replicates, Y, rng)
+
+
+@pytest.mark.parametrize("step", [0.002, 20.0])
+def test_adaptive_steps_reach_the_target_acceptance_from_too_small_and_too_large(step):
+    """A step 100x too small accepts nearly everything, one 100x too large nearly nothing; the
+    Robbins-Monro scale moves either to the target acceptance (0.3) in the second half."""
+    _, fixed = _acceptance_run(step, 0.0)
+    _, adapted = _acceptance_run(step, 0.3)
+    assert fixed.step_scale == 1.0
+    fixed_rate = np.mean(fixed.accepted_control[2000:])
+    assert (fixed_rate > 0.9) if step < 1 else (fixed_rate < 0.02)
+    assert abs(np.mean(adapted.accepted_control[2000:]) - 0.3) < 0.08
+    assert (adapted.step_scale > 10.0) if step < 1 else (adapted.step_scale < 0.1)
+
+
+def test_adaptive_steps_repeat_for_a_seed_and_fixed_steps_are_untouched():
+    a, da = _acceptance_run(0.2, 0.3, every=50)
+    b, db = _acceptance_run(0.2, 0.3, every=50)
+    np.testing.assert_array_equal(a.u, b.u)
+    assert da.step_scale == db.step_scale != 1.0
+    # fixed steps: blocks are not split at adapt_every, so the draws are those of before
+    c, _ = _acceptance_run(0.2, 0.0, every=50)
+    d, _ = _acceptance_run(0.2, 0.0, every=4000)
+    np.testing.assert_array_equal(c.u, d.u)
+
+
 def test_log_domain_rewards_far_below_exp_minus_700_still_move_the_chain(tiny_car):
     """rho = 40, N = 20, log-rewards around -1e7 per replicate: ratios stay finite, the chain moves."""
     from ppc_flight.carhill.problem import CarHorizon, CarModel

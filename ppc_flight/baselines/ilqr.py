@@ -131,12 +131,15 @@ class ILQRPlanner(PlanOnce):
         r = np.empty((self.n, m.nr))
         applied = np.empty_like(u)
         z[0] = m.start(x)
-        for i in range(self.n):
-            ui = u[i] if ref is None else ref.u[i] + k[i] + gains[i] @ (z[i] - ref.z[i])
-            applied[i] = np.clip(ui, self.low, self.high)
-            z_next, r_i = model.step(x, z[i][None], applied[i][None], i)
-            z[i + 1], r[i] = z_next[0], r_i[0]
-        return Trajectory(z, applied, r)
+        # a policy far from its trajectory can make the aircraft's states overflow: that
+        # trajectory's cost is then NaN or inf, and the step is refused like any costlier one
+        with np.errstate(invalid="ignore", over="ignore"):
+            for i in range(self.n):
+                ui = u[i] if ref is None else ref.u[i] + k[i] + gains[i] @ (z[i] - ref.z[i])
+                applied[i] = np.clip(ui, self.low, self.high)
+                z_next, r_i = model.step(x, z[i][None], applied[i][None], i)
+                z[i + 1], r[i] = z_next[0], r_i[0]
+            return Trajectory(z, applied, r)
 
     def jacobians(self, model: CountedSteps, x: np.ndarray, tr: Trajectory):
         """Forward-difference Jacobians along ``tr``: ``A`` ``(N, nz, nz)``, ``B`` ``(N, nz, nu)``,
@@ -216,7 +219,7 @@ class ILQRPlanner(PlanOnce):
                 step = self.backward(tr, A, B, Rz, Ru, mu)
                 if step is not None:
                     trial = self.rollout(model, x, tr.u, tr, *step)
-                    if trial.cost < tr.cost:
+                    if trial.cost < tr.cost:      # False for a NaN cost
                         better = trial
                         break
                 mu *= c.mu_factor

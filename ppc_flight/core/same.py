@@ -48,6 +48,7 @@ The log-reward's scale acts as an inverse temperature (the target of ``u`` is ``
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -102,6 +103,15 @@ class SameConfig:
                                        "free) or under u^[l] as the paper ('paper': one more "
                                        "evaluation of the proposals per accepted control move)")
     block_rows: int = param(40000, lo=100, doc="replicate proposals pre-drawn per block (memory)")
+    target_acceptance: float = param(0.0, lo=0.0, hi=1.0, hi_open=True,
+                                     doc="0: fixed random-walk steps (the paper); > 0: adaptive "
+                                         "steps, one scale factor on step_size moved toward this "
+                                         "control acceptance rate of the cold chain every "
+                                         "adapt_every iterations (Robbins-Monro on its log, gain "
+                                         "3/sqrt(j) at the j-th update; 1 at the start of every "
+                                         "plan)")
+    adapt_every: int = param(100, lo=1, doc="iterations between two updates of the adaptive "
+                                            "step scale (target_acceptance > 0)")
 
     def __post_init__(self):
         validate(self)
@@ -145,6 +155,8 @@ class SameDiagnostics:
     ``log_reward_chain``: ``rho(l)^-1 sum_j log r(c^[l](j), u^[l])`` of the chain itself;
     ``rho``; ``accepted_control`` (Algorithm 3); ``accepted_state`` (fraction of replicates,
     Algorithm 2); ``accepted_swap`` (tempering exchanges; False where not used).
+    ``step_scale``: the adaptive step scale at the end (1 with fixed steps,
+    ``SameConfig.target_acceptance``).
     """
 
     rho: np.ndarray
@@ -154,6 +166,7 @@ class SameDiagnostics:
     accepted_state: np.ndarray
     accepted_swap: np.ndarray
     tempered_iterations: int
+    step_scale: float = 1.0
 
     @property
     def acceptance_control(self) -> float:
@@ -207,6 +220,12 @@ def mean_at_faces(mean: np.ndarray, mean_square: np.ndarray, u_low: np.ndarray,
     at_low = (mean - u_low) <= bound
     return np.where(at_high & ~at_low, u_high, np.where(at_low & ~at_high, u_low, mean))
 
+
+#: the adaptive step scale's Robbins-Monro gain: ``log scale += ADAPT_GAIN (acceptance - target) /
+#: sqrt(j)`` at the j-th update (``SameConfig.target_acceptance``); measured on the linear problem,
+#: 1 leaves a step 100x too small at 0.45 acceptance against a 0.3 target after 40 updates, 2-5
+#: reach 0.29-0.31 from 100x too small and too large
+ADAPT_GAIN = 3.0
 
 #: iterations of the compile-only run of :meth:`SamePlanner.warm_up`
 WARM_UP_ITERATIONS = 2
@@ -301,8 +320,11 @@ class SamePlanner:
                                    batch_chains=n_chains if batched else 0)
         average = (rho == rho[-1]) if cfg.estimate != "last" else np.zeros(n_iter, np.bool_)
 
+        adaptive = cfg.target_acceptance > 0.0
+        scale, updates = 1.0, 0
         start = 0
-        for stop in self._block_ends(rho, hold if tempered else n_iter, n_chains):
+        for stop in self._block_ends(rho, hold if tempered else n_iter, n_chains,
+                                     cfg.adapt_every if adaptive else n_iter):
             if tempered and start == hold:  # leave the tempering phase: the cold chain goes on
                 chain = chain.cold()
                 init_x, init_v, init_ll = init_x[:1].copy(), init_v[:1].copy(), init_ll[:1].copy()
@@ -321,7 +343,13 @@ class SamePlanner:
             sl = slice(start, stop)
             draws = Draws(r, offsets, average[sl], init_x, init_v, init_ll, prop_x, prop_v,
                           prop_ll, log_u_state, eps, log_u_control, swap_pair, log_u_swap)
-            self.evaluator.run_block(walk, chain, draws, Trace(*(a[sl] for a in trace)), scratch)
+            block_walk = walk._replace(step=walk.step * scale) if adaptive else walk
+            self.evaluator.run_block(block_walk, chain, draws, Trace(*(a[sl] for a in trace)),
+                                     scratch)
+            if adaptive:     # Robbins-Monro on log(scale), diminishing gain
+                updates += 1
+                rate = float(np.mean(trace.accepted_control[sl]))
+                scale *= math.exp(ADAPT_GAIN * (rate - cfg.target_acceptance) / math.sqrt(updates))
             start = stop
 
         n = int(chain.rho_cur[0])
@@ -335,7 +363,8 @@ class SamePlanner:
             self.evaluator.evaluate(x0_star, v_star, u_star, lr_star)
         state = ChainState(u_star, x0_star, v_star, lr_star, chain.ll[0, :n].copy())
         diag = SameDiagnostics(rho, trace.proposed, trace.chain, trace.accepted_control,
-                               trace.accepted_state, trace.accepted_swap, hold if tempered else 0)
+                               trace.accepted_state, trace.accepted_swap, hold if tempered else 0,
+                               scale)
         return state, diag
 
     def _control_steps(self, rng: np.random.Generator, betas: np.ndarray, rho: np.ndarray) -> np.ndarray:
@@ -358,9 +387,9 @@ class SamePlanner:
             eps *= factor[:, :, None, None]
         return eps
 
-    def _block_ends(self, rho: np.ndarray, phase_end: int, n_chains: int):
-        """Block boundaries: at most ``block_rows`` proposals per block, and a boundary at the end
-        of the tempering phase."""
+    def _block_ends(self, rho: np.ndarray, phase_end: int, n_chains: int, every: int):
+        """Block boundaries: at most ``block_rows`` proposals per block, a boundary at the end
+        of the tempering phase and at every multiple of ``every`` iterations."""
         limit = max(self.config.block_rows // n_chains, int(rho.max()))
         cum = np.cumsum(rho)
         start, base = 0, 0
@@ -369,7 +398,7 @@ class SamePlanner:
             stop = max(stop, start + 1)
             if start < phase_end < stop:
                 stop = phase_end
-            stop = min(stop, rho.size)
+            stop = min(stop, rho.size, (start // every + 1) * every)
             yield stop
             base = cum[stop - 1]
             start = stop
