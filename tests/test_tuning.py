@@ -110,6 +110,24 @@ def test_a_trial_interrupted_by_a_kill_runs_again(tmp_path, any_compute):
     assert result["provenance"]["trials"] == 2
 
 
+@pytest.mark.slow
+def test_trials_on_a_dask_cluster_score_as_in_process(tmp_path, monkeypatch):
+    """The same knob (calibration fixed here; it is measured compute otherwise), the same trials:
+    a LocalCluster of two workers gives every trial the objective the process gives it."""
+    monkeypatch.setattr(tuning, "calibrate_controller", lambda *a, **k: {"units": 24})
+    experiment = Experiment("pendulum", load_config(), steps=6)
+    spec = TuningSpec("mppi", 4.0, 3, (1000, 1001))
+    values = []
+    for folder, scheduler in (("here", None), ("dask", "local")):
+        run_tuning(experiment, spec, tmp_path / folder, label="swingup", workers=2,
+                   scheduler=scheduler, progress=False)
+        study = optuna.load_study(study_name="tune",
+                                  storage=f"sqlite:///{tmp_path / folder / 'study.db'}")
+        values.append([t.value for t in study.trials])
+    assert len(values[0]) == 3 and all(math.isfinite(v) for v in values[0])
+    assert values[0] == values[1]
+
+
 @pytest.mark.parametrize("argv, needles", [
     (["--trials", "0"], ["--trials", "0"]),
     (["--trials", "2", "--seed0", "3"], ["tuning seeds 3-4", "evaluation seeds"]),

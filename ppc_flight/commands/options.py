@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
+import re
 
 from ppc_flight.util.procpool import MAX_WORKERS
 
@@ -61,3 +63,15 @@ def workers(name: str):
 
 def add_quiet(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress output")
+
+
+def scheduler(text: str) -> str:
+    """``type=`` of ``--scheduler``: 'local', tcp://HOST:PORT or an existing scheduler JSON file."""
+    if text == "local" or re.fullmatch(r"tcp://[^\s:/]+:\d{1,5}", text):
+        return text
+    if text.endswith(".json"):
+        if not os.path.isfile(text):
+            raise argparse.ArgumentTypeError(f"--scheduler = {text!r}: no such scheduler file")
+        return text
+    raise argparse.ArgumentTypeError(f"--scheduler = {text!r}: give 'local', tcp://HOST:PORT or "
+                                     "a scheduler file FILE.json")

@@ -8,27 +8,13 @@ Writes ``DIR/tasks/<id>.json`` (one record per task, as each finishes), then ``D
 from __future__ import annotations
 
 import argparse
-import os
-import re
 
-from ppc_flight.commands.options import add_quiet, integer, workers
+from ppc_flight.commands.options import add_quiet, integer, scheduler, workers
 
 HELP = "a grid of configs x seeds x controllers on a Dask cluster (local or tcp://...), resumable"
 INTERRUPTED = ("finished tasks are kept in --out/tasks/ and a re-run with the same spec and --out "
                "computes only the missing ones")
 MAX_THREADS = 64
-
-
-def scheduler(text: str) -> str:
-    """``type=`` of ``--scheduler``: 'local', tcp://HOST:PORT or an existing scheduler JSON file."""
-    if text == "local" or re.fullmatch(r"tcp://[^\s:/]+:\d{1,5}", text):
-        return text
-    if text.endswith(".json"):
-        if not os.path.isfile(text):
-            raise argparse.ArgumentTypeError(f"--scheduler = {text!r}: no such scheduler file")
-        return text
-    raise argparse.ArgumentTypeError(f"--scheduler = {text!r}: give 'local', tcp://HOST:PORT or "
-                                     "a scheduler file FILE.json")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from ppc_flight.commands.options import add_quiet, integer, number
+from ppc_flight.commands.options import add_quiet, integer, number, scheduler
 
 HELP = ("tune a controller's hyperparameters on a problem at a compute budget (optuna; the same "
         "trials for every controller), resumable")
@@ -42,6 +42,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="optuna sampler (default tpe)")
     p.add_argument("--sampler-seed", type=integer("--sampler-seed", 0), default=0,
                    help="seed of the sampler (default 0)")
+    p.add_argument("--scheduler", type=scheduler, default=None,
+                   help="run each trial's episodes on a Dask cluster: 'local' (a LocalCluster of "
+                        "--workers processes), tcp://HOST:PORT of a running 'dask scheduler' or "
+                        "its --scheduler-file FILE.json (default: --workers processes here)")
     p.add_argument("--out", default=None,
                    help="output folder (default runs/tune-<problem>-<config>-<controller>@<B>)")
     add_quiet(p)
@@ -63,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
     name = os.path.join("runs", f"tune-{entry.name}-{label}-{args.controller}@{args.budget_ms:g}")
     out = output_folder(args.out or name, "--out")
     result = run_tuning(experiment, spec, out, label=label, workers=args.workers,
-                        progress=not args.quiet)
+                        scheduler=args.scheduler, progress=not args.quiet)
     if result is None:
         print(f"no trial finished with a finite objective; trials in {out}/trials.csv")
         return 1

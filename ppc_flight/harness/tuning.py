@@ -4,8 +4,7 @@ The protocol is the same for every controller, so a comparison of tuned controll
 
 * **trials**: ``trials`` trials, the first of them the controller's own settings untouched (so
   that a tuned setting is one that beat the defaults on the tuning seeds by a margin), the
-  others draws from
-  the controller's search space
+  others draws from the controller's search space
   (:attr:`~ppc_flight.harness.controllers.ControllerSpec.search`) by an optuna sampler (TPE by
   default; random; CMA-ES where the ``cmaes`` package is installed), seeded per trial from
   ``sampler_seed`` and the trial's number, so a resumed tuning draws what an uninterrupted one
@@ -13,7 +12,8 @@ The protocol is the same for every controller, so a comparison of tuned controll
 * **one trial**: the controller with the trial's overrides is calibrated to ``budget_ms`` per
   control step (its knob, :mod:`ppc_flight.baselines.budget`: a setting that costs more per unit
   gets fewer units), then runs one episode on each **tuning seed** (by default
-  ``TUNING_SEED0 ..``, apart from the evaluation seeds ``0 ..`` of ``run`` and ``compare``);
+  ``TUNING_SEED0 ..``, apart from the evaluation seeds ``0 ..`` of ``run`` and ``compare``), on
+  worker processes or on the Dask cluster of ``sweep`` (``--scheduler``);
 * **the objective**: the mean over the tuning seeds of the problem's first plotted mean metric
   (:func:`objective_metric`; car-hill and the pendulum: the closed-loop cost, the F-16: the rms
   vertical deviation), lower is better; a trial with an episode that ended in a terminal status
@@ -37,6 +37,7 @@ calibrated knob), so two tunings on different machines may pick different settin
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import datetime
 import math
@@ -53,7 +54,7 @@ from ppc_flight.harness import registry
 from ppc_flight.harness.comparison import calibrate_controller
 from ppc_flight.harness.experiment import Experiment, check_out_dir
 from ppc_flight.harness.problem import CALIBRATION_SEED, Metric
-from ppc_flight.util.io import atomic_file, write_json_atomic
+from ppc_flight.util.io import atomic_file
 from ppc_flight.util.procpool import run_all
 from ppc_flight.util.progress import Progress
 
@@ -286,9 +287,31 @@ def to_toml(result: dict) -> str:
 
 
 def run_tuning(experiment: Experiment, spec: TuningSpec, out: str | Path, *, label: str,
-               workers: int = 1, progress: bool = True) -> dict | None:
+               workers: int = 1, scheduler: str | None = None,
+               progress: bool = True) -> dict | None:
     """Run (or resume) the tuning ``spec`` into ``out`` (module docstring); returns the tuned
-    document (None while no trial has a finite objective).  ``label`` names the configuration."""
+    document (None while no trial has a finite objective).  ``label`` names the configuration.
+    A trial's episodes run on ``workers`` processes, or with ``scheduler`` on a Dask cluster
+    (``sweep``'s: ``"local"``, a LocalCluster of ``workers`` processes, or a running scheduler,
+    :func:`~ppc_flight.sweep.runner.dask_client`); the records are the same either way."""
+    with contextlib.ExitStack() as stack:
+        if scheduler is None:
+            def episodes(tasks):
+                return list(run_all([(_episode, task) for task in tasks], workers))
+        else:
+            from ppc_flight.sweep.runner import dask_client
+
+            client = stack.enter_context(dask_client(scheduler, workers, 1))
+
+            def episodes(tasks):
+                return client.gather(client.map(_episode, *zip(*tasks), pure=False))
+        return _tune(experiment, spec, Path(out), label, episodes, progress)
+
+
+def _tune(experiment: Experiment, spec: TuningSpec, out: Path, label: str, episodes,
+          progress: bool) -> dict | None:
+    """:func:`run_tuning` with ``episodes(tasks) -> records``, ``tasks`` a list of
+    :func:`_episode` argument tuples."""
     import optuna
 
     entry = experiment.entry
@@ -300,7 +323,6 @@ def run_tuning(experiment: Experiment, spec: TuningSpec, out: str | Path, *, lab
         raise PPCInputError(f"--seed0 {spec.seeds[0]}: the tuning seeds {spec.seeds[0]}-"
                             f"{spec.seeds[-1]} overlap the evaluation seeds 0-"
                             f"{entry.compare.seeds - 1}")
-    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     check_out_dir(out / "tune_config.json",
                   {**experiment.fingerprint(), "controller": spec.controller,
@@ -332,8 +354,7 @@ def run_tuning(experiment: Experiment, spec: TuningSpec, out: str | Path, *, lab
             tuned = Experiment(experiment.problem, experiment.config, experiment.scenario,
                                experiment.steps, {**experiment.tuned, spec.controller: overrides})
             cal = calibrate_controller(tuned, spec.controller, spec.budget_ms)
-            records = list(run_all([(_episode, (tuned, spec.controller, cal["units"], s))
-                                    for s in spec.seeds], workers))
+            records = episodes([(tuned, spec.controller, cal["units"], s) for s in spec.seeds])
             value = trial_value(records, metric, spec.budget_ms)
             attrs = {"overrides": overrides, "units": cal["units"],
                      "median_step_ms": median_later_ms(records), "defaults": trial is None}
