@@ -28,10 +28,10 @@ posterior mean ``x`` with no disturbance (certainty equivalence, as NMPC with on
    singular values from 50 down to 1e-19), so ``mu`` acts as a trust region.
 
 The knob of the registry is the number of iterations per plan (the first horizon
-``FIRST_FACTOR`` times as many); a plan stops early once an accepted step lowers ``J`` by less than
-``tolerance`` relative, or when no try of an iteration lowers it.  ``evaluations`` counts the one-interval
-model steps divided by the horizon (whole rollouts of one replicate).  Warm start by shifting is
-the controller's.
+``FIRST_FACTOR`` times as many); a plan stops early once an accepted step lowers ``J`` by less
+than ``tolerance`` relative, or when no try of an iteration lowers it.  ``evaluations`` counts the
+one-interval model steps divided by the horizon (whole rollouts of one replicate).  Warm start by
+shifting is the controller's.
 
 >>> ILQRConfig(tries=0)
 Traceback (most recent call last):
@@ -44,6 +44,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
+from scipy.linalg import cho_factor, cho_solve
 
 from ppc_flight.baselines.planner import PlanOnce, control_box
 from ppc_flight.core.model import StagewiseModel
@@ -190,12 +191,11 @@ class ILQRPlanner(PlanOnce):
             if free.any():
                 f = np.ix_(free, free)
                 try:
-                    chol = np.linalg.cholesky(quu[f])
-                except np.linalg.LinAlgError:
+                    factor = cho_factor(quu[f])
+                except np.linalg.LinAlgError:       # not positive definite
                     return None
-                solve = lambda rhs: np.linalg.solve(chol.T, np.linalg.solve(chol, rhs))  # noqa: E731
-                k[i, free] = -solve(qu[free])
-                K[i, free] = -solve(quz[free])
+                k[i, free] = -cho_solve(factor, qu[free])
+                K[i, free] = -cho_solve(factor, quz[free])
             vz = qz + K[i].T @ quu @ k[i] + K[i].T @ qu + quz.T @ k[i]
             vzz = qzz + K[i].T @ quu @ K[i] + K[i].T @ quz + quz.T @ K[i]
             vzz = 0.5 * (vzz + vzz.T)
@@ -209,7 +209,8 @@ class ILQRPlanner(PlanOnce):
         c = self.config
         model = CountedSteps(self.model)
         x = replicates.start.mean()
-        tr = self.rollout(model, x, np.clip(np.asarray(u_init, dtype=np.float64), self.low, self.high))
+        u = np.clip(np.asarray(u_init, dtype=np.float64), self.low, self.high)
+        tr = self.rollout(model, x, u)
         start_cost, mu = tr.cost, c.mu_initial
         accepted, converged, iterations = 0, False, 0
         for iterations in range(1, c.iterations + 1):

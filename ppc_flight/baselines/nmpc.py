@@ -43,7 +43,8 @@ per NLP evaluation; the rigid-body trigonometry not included):
 * the reward: terrain following scores clearance over a DEM raster, a further (large) 2-D
   interpolant with the same kink problem, and the off-DEM penalty is discontinuous.
 
-So the F-16 problem offers no CasADi model and its comparisons run PPC, MPPI and CEM only.
+So the F-16 problem offers no CasADi model.  Its gradient peer is iLQR on its stages with
+residuals (:mod:`ppc_flight.baselines.ilqr`).
 """
 
 from __future__ import annotations
