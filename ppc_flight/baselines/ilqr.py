@@ -46,10 +46,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve
 
-from ppc_flight.baselines.planner import PlanOnce, control_box
+from ppc_flight.baselines.planner import PlanOnce, control_box, optional_model
 from ppc_flight.core.model import StagewiseModel
 from ppc_flight.core.planner import Plan, Replicates
-from ppc_flight.errors import PPCInputError
 from ppc_flight.harness.controllers import FIRST_FACTOR, ControllerSpec, baseline
 from ppc_flight.util.validation import param, validate
 
@@ -78,16 +77,6 @@ class ILQRConfig:
         validate(self)
 
 
-def stagewise(problem) -> StagewiseModel:
-    """``problem.stagewise()``, or a one-line PPCInputError naming the problem."""
-    offer = getattr(problem, "stagewise", None)
-    if offer is None:
-        raise PPCInputError(f"the iLQR baseline needs the horizon problem's stages with "
-                            f"residuals: {type(problem).__name__} has no stagewise() "
-                            f"(a StagewiseModel)")
-    return offer()
-
-
 class CountedSteps:
     """A :class:`StagewiseModel` that counts its one-interval steps (``steps``, rows of every
     ``step`` call): one per plan, so the planner keeps nothing between calls."""
@@ -114,7 +103,8 @@ class ILQRPlanner(PlanOnce):
 
     def __init__(self, problem, config: ILQRConfig = ILQRConfig()):
         self.problem, self.config = problem, config
-        self.model = stagewise(problem)
+        self.model = optional_model(problem, "stagewise", "iLQR", "stages with residuals",
+                                    "StagewiseModel")
         self.low, self.high = control_box(problem)
         self.n = problem.horizon
         self.metric = np.diag(1.0 / (self.high - self.low) ** 2)

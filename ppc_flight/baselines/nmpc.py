@@ -54,7 +54,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ppc_flight.baselines.planner import PlanOnce
+from ppc_flight.baselines.planner import PlanOnce, optional_model
 from ppc_flight.core.filter import FilterState
 from ppc_flight.core.planner import Plan, Replicates
 from ppc_flight.errors import PPCInputError
@@ -99,15 +99,6 @@ def casadi():
     return ca
 
 
-def symbolic_model(problem):
-    """``problem.symbolic()``, or a one-line PPCInputError naming the problem."""
-    offer = getattr(problem, "symbolic", None)
-    if offer is None:
-        raise PPCInputError(f"the NMPC baseline needs the horizon problem's CasADi model: "
-                            f"{type(problem).__name__} has no symbolic() (a SymbolicModel)")
-    return offer()
-
-
 class NMPCPlanner(PlanOnce):
     """Gradient NMPC on a horizon problem with a CasADi model (a
     :class:`~ppc_flight.core.planner.Planner`).  The NLP and the solver are built once here;
@@ -115,7 +106,7 @@ class NMPCPlanner(PlanOnce):
 
     def __init__(self, problem, config: NMPCConfig = NMPCConfig()):
         ca = casadi()
-        model = symbolic_model(problem)
+        model = optional_model(problem, "symbolic", "NMPC", "CasADi model", "SymbolicModel")
         self.problem, self.config = problem, config
         n, s_count = problem.horizon, config.scenarios
         nx, nu, nv = problem.nx, problem.nu, problem.nv

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from ppc_flight.core.filter import FilterState
+from ppc_flight.errors import PPCInputError
 from ppc_flight.core.model import HorizonProblem
 from ppc_flight.core.planner import Replicates
 from ppc_flight.harness.controllers import FIRST_FACTOR, baseline
@@ -40,6 +41,16 @@ class PlanOnce:
                 rng: np.random.Generator) -> None:
         """One :meth:`plan` on the private stream ``rng`` (compiles the problem's kernel)."""
         self.plan(u_init, replicates, y, rng)
+
+
+def optional_model(problem: HorizonProblem, method: str, baseline: str, what: str, kind: str):
+    """``problem.<method>()``, the optional model a baseline plans on, or a one-line
+    PPCInputError: the ``baseline`` needs ``what`` (a ``kind``) and the problem has no ``method``."""
+    offer = getattr(problem, method, None)
+    if offer is None:
+        raise PPCInputError(f"the {baseline} baseline needs the horizon problem's {what}: "
+                            f"{type(problem).__name__} has no {method}() (a {kind})")
+    return offer()
 
 
 def control_box(problem: HorizonProblem) -> tuple[np.ndarray, np.ndarray]:

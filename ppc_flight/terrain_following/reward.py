@@ -72,15 +72,20 @@ def reference_point(ref, t):
 
 
 @kernel(inline="always")
+def grid_point(pn, pe, h, params):
+    """A point of the frame (``pn, pe, h`` ft) in the terrain grid: ``(east, north, alt)`` m."""
+    return (pe * M_PER_FT + params.origin_east_m, pn * M_PER_FT + params.origin_north_m,
+            h * M_PER_FT)
+
+
+@kernel(inline="always")
 def position_penalty(pn, pe, h, t, params):
     """Reference deviation, below-reference and ground-clearance terms of one point
     (``pn, pe, h`` ft in the frame, ``t`` s since the reference start; ``params`` a
     :class:`TFParams`).  Inlined into the kernels (numba IR): a call per point that passes the
     whole ``params`` by value cost ~8 % of a SAME iteration."""
     rw, dem = params.reward, params.terrain
-    e = pe * M_PER_FT + params.origin_east_m
-    n = pn * M_PER_FT + params.origin_north_m
-    alt = h * M_PER_FT
+    e, n, alt = grid_point(pn, pe, h, params)
     re, rn, ra = reference_point(params.reference, t)
     dv = alt - ra
     c = ((e - re) ** 2 + (n - rn) ** 2) / rw.horizontal_scale_m ** 2 + (dv / rw.vertical_scale_m) ** 2
@@ -158,9 +163,7 @@ def instant_residuals(s, nz, t, params, r):
     r[5] = _excess(rw.alpha_min_rad - s[sl.ALPHA], sc)
     r[6] = _excess(abs(s[sl.BETA]) - rw.max_sideslip_rad, sc)
     dem = params.terrain
-    e = s[sl.PE] * M_PER_FT + params.origin_east_m
-    n = s[sl.PN] * M_PER_FT + params.origin_north_m
-    alt = s[sl.H] * M_PER_FT
+    e, n, alt = grid_point(s[sl.PN], s[sl.PE], s[sl.H], params)
     re, rn, ra = reference_point(params.reference, t)
     dv = alt - ra
     r[7] = (e - re) / rw.horizontal_scale_m
