@@ -101,6 +101,18 @@ def test_calibration_meets_the_budget(fixed, per_unit):
     assert [n for n, _ in cal.points] == calls
 
 
+@pytest.mark.parametrize("budget_ms", [3.0, 8.0, 20.0, 50.0])
+def test_calibration_keeps_the_measurement_closest_to_the_budget(budget_ms):
+    """Noisy times (+-35 %, fixed per knob): the chosen knob is the measured one whose time is
+    closest to the budget by ratio, never merely the last one measured."""
+    noise = np.random.default_rng(7).uniform(0.65, 1.35, size=200_000)
+    budget = budget_ms / 1e3
+    cal = calibrate(lambda n: 2e-4 + 1e-6 * n * noise[n], budget, min_units=2, max_units=199_999)
+    ratios = [abs(np.log(t / budget)) for _, t in cal.points]
+    assert (cal.units, cal.measured_s) == cal.points[int(np.argmin(ratios))]
+    assert cal.below_floor == (cal.measured_s > 1.1 * budget)
+
+
 def test_calibration_flags_a_budget_below_the_fixed_cost():
     cal = calibrate(lambda n: 1e-2 + 1e-6 * n, 1e-3, min_units=4, max_units=100)
     assert cal.units == 4 and cal.below_floor

@@ -114,7 +114,6 @@ PROBLEM = Problem(
     default_config=PAPER,
     offers=("stagewise",),
     resumable=True,
-    calibration_steps=4,
     compare=CompareDefaults(budgets_ms=(1000.0,), seeds=1, steps=31),
     scenarios=Scenarios(key="routes", parse=parse_route, default=RouteSpec(), label=route_label,
                         to_dict=to_dict),
