@@ -49,6 +49,24 @@ def test_overrides_reach_the_controllers_settings():
         with_overrides(registry.controller("mppi").settings, {"sigmas": [1.0]})
 
 
+@pytest.mark.parametrize("problem, task", [("carhill", "success"), ("pendulum", "success"),
+                                           ("f16", "ok")])
+def test_a_trial_must_achieve_the_task_on_every_tuning_seed(problem, task):
+    """The task rate is the problem's own success; a trial with one failed episode scores inf
+    although its cost is the lowest."""
+    entry = registry.problem(problem)
+    metric, required = tuning.objective_metric(entry), tuning.task_metric(entry)
+    assert required.key == task
+    ok = {"status": "ok", "step_ms": [1.0, 1.0]}
+    cheap = {**ok, metric.key: 1.0, task: True}
+    short = {**ok, metric.key: 0.5, task: False}
+    if problem == "f16":            # ok is the status itself, which every trial must have
+        return
+    assert tuning.trial_value([cheap, cheap], metric, 10.0, required) == 1.0
+    assert tuning.trial_value([cheap, short], metric, 10.0, required) == math.inf
+    assert tuning.trial_value([cheap, short], metric, 10.0) == 0.75
+
+
 @pytest.fixture
 def any_compute(monkeypatch):
     """Trials within any compute (what these tests check does not depend on the load of the

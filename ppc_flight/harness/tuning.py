@@ -17,8 +17,9 @@ The protocol is the same for every controller, so a comparison of tuned controll
 * **the objective**: the mean over the tuning seeds of the problem's first plotted mean metric
   (:func:`objective_metric`; car-hill and the pendulum: the closed-loop cost, the F-16: the rms
   vertical deviation), lower is better; a trial with an episode that ended in a terminal status
-  (not ``ok``, or ``running`` for a record that keeps the loop's status) or whose metric is
-  missing scores ``inf``, and so does one whose median measured compute per
+  (not ``ok``, or ``running`` for a record that keeps the loop's status), that failed the task
+  (the problem's first plotted rate, :func:`task_metric`; car-hill and the pendulum: success)
+  or whose metric is missing scores ``inf``, and so does one whose median measured compute per
   later step exceeds the budget by more than ``BUDGET_TOLERANCE`` (a setting cannot win by
   overspending);
 * **storage** (``out``): ``study.db`` (optuna's SQLite storage: a re-run continues to ``trials``
@@ -92,16 +93,29 @@ def objective_metric(entry) -> Metric:
                         f"(plotted: {', '.join(entry.plotted)}), so it cannot be tuned")
 
 
+def task_metric(entry) -> Metric | None:
+    """The problem's first plotted rate with higher better (car-hill and the pendulum: success;
+    the F-16: ok): what every episode of a tuning trial must achieve, None where none is plotted.
+    A cost alone can prefer a setting that never completes the task (a car that stays short of
+    the goal pays about what one that reaches it pays on the way)."""
+    for key in entry.plotted:
+        metric = entry.metric(key)
+        if metric.kind == "rate" and not metric.lower_is_better:
+            return metric
+    return None
+
+
 def median_later_ms(records: list[dict]) -> float | None:
     """The median compute (ms) of the later control steps of ``records``."""
     later = [t for r in records for t in r["step_ms"][1:]]
     return float(np.median(later)) if later else None
 
 
-def trial_value(records: list[dict], metric: Metric, budget_ms: float) -> float:
-    """The mean of ``metric`` over ``records``; ``inf`` where an episode failed or lacks it, or
-    where the median compute per later step exceeds ``budget_ms`` by more than
-    ``BUDGET_TOLERANCE``.
+def trial_value(records: list[dict], metric: Metric, budget_ms: float,
+                task: Metric | None = None) -> float:
+    """The mean of ``metric`` over ``records``; ``inf`` where an episode failed, lacks it or (with
+    a ``task`` rate) did not achieve the task, or where the median compute per later step
+    exceeds ``budget_ms`` by more than ``BUDGET_TOLERANCE``.
 
     >>> m = Metric("cost", "cost", "mean")
     >>> ok = [{"status": "ok", "cost": 2.0, "step_ms": [9.0, 10.0]},
@@ -112,10 +126,15 @@ def trial_value(records: list[dict], metric: Metric, budget_ms: float) -> float:
     inf
     >>> trial_value([dict(ok[0], status="running")], m, 10.0)     # all steps run (car-hill)
     2.0
+    >>> task = Metric("success", "success", "rate", lower_is_better=False)
+    >>> trial_value([dict(ok[0], success=True), dict(ok[1], success=False)], m, 10.0, task)
+    inf
     """
     values = [metric.value(r) for r in records]
     if any(r["status"] not in (OK, RUNNING) for r in records) or any(
             v is None or not math.isfinite(v) for v in values):
+        return math.inf
+    if task is not None and not all(task.value(r) for r in records):
         return math.inf
     median_ms = median_later_ms(records)
     if median_ms is not None and median_ms > (1 + BUDGET_TOLERANCE) * budget_ms:
@@ -200,7 +219,7 @@ def _write_results(study, experiment: Experiment, spec: TuningSpec, label: str, 
             "problem": experiment.problem, "config": label, "controller": spec.controller,
             "budget_ms": spec.budget_ms, "trials": len(done), "sampler": spec.sampler,
             "sampler_seed": spec.sampler_seed, "tuning_seeds": f"{seeds[0]}-{seeds[-1]}",
-            "objective": f"mean {metric.key} over the tuning seeds",
+            "objective": _objective_text(metric, task_metric(experiment.entry)),
             "best_trial": best.number, "best_objective": best.value,
             "adopt_margin": ADOPT_MARGIN, "chosen_trial": chosen.number,
             "defaults_kept": bool(chosen.user_attrs.get("defaults")),
@@ -308,6 +327,12 @@ def run_tuning(experiment: Experiment, spec: TuningSpec, out: str | Path, *, lab
         return _tune(experiment, spec, Path(out), label, episodes, progress)
 
 
+def _objective_text(metric: Metric, task: Metric | None) -> str:
+    """What a tuning minimises, in words: ``mean cost over the tuning seeds, each with success``."""
+    text = f"mean {metric.key} over the tuning seeds"
+    return text if task is None else f"{text}, each with {task.key}"
+
+
 def _tune(experiment: Experiment, spec: TuningSpec, out: Path, label: str, episodes,
           progress: bool) -> dict | None:
     """:func:`run_tuning` with ``episodes(tasks) -> records``, ``tasks`` a list of
@@ -319,6 +344,7 @@ def _tune(experiment: Experiment, spec: TuningSpec, out: Path, label: str, episo
     if controller.search is None:
         raise PPCInputError(f"--controller {spec.controller}: it names no hyperparameters to tune")
     metric = objective_metric(entry)
+    task = task_metric(entry)
     if set(spec.seeds) & set(range(entry.compare.seeds)):
         raise PPCInputError(f"--seed0 {spec.seeds[0]}: the tuning seeds {spec.seeds[0]}-"
                             f"{spec.seeds[-1]} overlap the evaluation seeds 0-"
@@ -328,7 +354,7 @@ def _tune(experiment: Experiment, spec: TuningSpec, out: Path, label: str, episo
                   {**experiment.fingerprint(), "controller": spec.controller,
                    "budget_ms": spec.budget_ms, "seeds": list(spec.seeds),
                    "sampler": spec.sampler, "sampler_seed": spec.sampler_seed,
-                   "objective": metric.key}, "a tuning")
+                   "objective": _objective_text(metric, task)}, "a tuning")
     setting = experiment_setting(experiment)
     base = setting.planner if controller.configured else controller.settings
     nu = len(setting.exploration_std)
@@ -355,7 +381,7 @@ def _tune(experiment: Experiment, spec: TuningSpec, out: Path, label: str, episo
                                experiment.steps, {**experiment.tuned, spec.controller: overrides})
             cal = calibrate_controller(tuned, spec.controller, spec.budget_ms)
             records = episodes([(tuned, spec.controller, cal["units"], s) for s in spec.seeds])
-            value = trial_value(records, metric, spec.budget_ms)
+            value = trial_value(records, metric, spec.budget_ms, task)
             attrs = {"overrides": overrides, "units": cal["units"],
                      "median_step_ms": median_later_ms(records), "defaults": trial is None}
             if trial is None:
