@@ -69,9 +69,11 @@ def test_a_trial_must_achieve_the_task_on_every_tuning_seed(problem, task):
 
 @pytest.fixture
 def any_compute(monkeypatch):
-    """Trials within any compute (what these tests check does not depend on the load of the
-    machine; the budget rule is ``trial_value``'s doctest)."""
+    """Trials within any compute and whatever their episodes achieve (what these tests check
+    depends neither on the load of the machine nor on 8-step episodes swinging the pendulum up;
+    the budget rule is ``trial_value``'s doctest, the task rule the test above)."""
     monkeypatch.setattr(tuning, "BUDGET_TOLERANCE", math.inf)
+    monkeypatch.setattr(tuning, "task_metric", lambda entry: None)
 
 
 def test_tune_writes_resumes_and_compare_uses_its_file(tmp_path, any_compute):
@@ -133,6 +135,7 @@ def test_trials_on_a_dask_cluster_score_as_in_process(tmp_path, monkeypatch):
     """The same knob (calibration fixed here; it is measured compute otherwise), the same trials:
     a LocalCluster of two workers gives every trial the objective the process gives it."""
     monkeypatch.setattr(tuning, "calibrate_controller", lambda *a, **k: {"units": 24})
+    monkeypatch.setattr(tuning, "task_metric", lambda entry: None)   # 6 steps swing nothing up
     experiment = Experiment("pendulum", load_config(), steps=6)
     spec = TuningSpec("mppi", 4.0, 3, (1000, 1001))
     values = []
