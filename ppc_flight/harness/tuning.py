@@ -197,7 +197,7 @@ def _trial_rows(study) -> list[dict]:
     return rows
 
 
-def _write_results(study, experiment: Experiment, spec: TuningSpec, label: str, metric: Metric,
+def _write_results(study, experiment: Experiment, spec: TuningSpec, label: str, objective: str,
                    out: Path) -> dict | None:
     import optuna
 
@@ -219,7 +219,7 @@ def _write_results(study, experiment: Experiment, spec: TuningSpec, label: str, 
             "problem": experiment.problem, "config": label, "controller": spec.controller,
             "budget_ms": spec.budget_ms, "trials": len(done), "sampler": spec.sampler,
             "sampler_seed": spec.sampler_seed, "tuning_seeds": f"{seeds[0]}-{seeds[-1]}",
-            "objective": _objective_text(metric, task_metric(experiment.entry)),
+            "objective": objective,
             "best_trial": best.number, "best_objective": best.value,
             "adopt_margin": ADOPT_MARGIN, "chosen_trial": chosen.number,
             "defaults_kept": bool(chosen.user_attrs.get("defaults")),
@@ -345,6 +345,7 @@ def _tune(experiment: Experiment, spec: TuningSpec, out: Path, label: str, episo
         raise PPCInputError(f"--controller {spec.controller}: it names no hyperparameters to tune")
     metric = objective_metric(entry)
     task = task_metric(entry)
+    objective = _objective_text(metric, task)
     if set(spec.seeds) & set(range(entry.compare.seeds)):
         raise PPCInputError(f"--seed0 {spec.seeds[0]}: the tuning seeds {spec.seeds[0]}-"
                             f"{spec.seeds[-1]} overlap the evaluation seeds 0-"
@@ -354,7 +355,7 @@ def _tune(experiment: Experiment, spec: TuningSpec, out: Path, label: str, episo
                   {**experiment.fingerprint(), "controller": spec.controller,
                    "budget_ms": spec.budget_ms, "seeds": list(spec.seeds),
                    "sampler": spec.sampler, "sampler_seed": spec.sampler_seed,
-                   "objective": _objective_text(metric, task)}, "a tuning")
+                   "objective": objective}, "a tuning")
     setting = experiment_setting(experiment)
     base = setting.planner if controller.configured else controller.settings
     nu = len(setting.exploration_std)
@@ -393,9 +394,9 @@ def _tune(experiment: Experiment, spec: TuningSpec, out: Path, label: str, episo
                 study.tell(trial, value)
                 number = trial.number
             finished += 1
-            _write_results(study, experiment, spec, label, metric, out)
+            _write_results(study, experiment, spec, label, objective, out)
             bar.update(1, f"trial {number}: {metric.key} {value:.4g}")
-    return _write_results(study, experiment, spec, label, metric, out)
+    return _write_results(study, experiment, spec, label, objective, out)
 
 
 def tuned_file_name(problem: str, config: str, controller: str) -> str:
