@@ -13,7 +13,8 @@ from linear_problem import (LAM, M_PRED, S_PRED, SV, A, Gaussian1D, LinearHorizo
                             Q, linear_kernel, marginal_map, posterior_of_x)
 from ppc_flight.core import (FilterState, InProcessEvaluator, Replicates, SameConfig, SamePlanner,
                              StepSchedule)
-from ppc_flight.core.same import HALF_NORMAL_FACE_RATIO, mean_at_faces
+from ppc_flight.core.same import HALF_NORMAL_FACE_RATIO, mean_at_faces, smoothed_normals
+from ppc_flight.errors import ConfigError
 from ppc_flight.core.model import no_anticipation, no_memo
 from ppc_flight.core.same_kernels import (Chain, ControlWalk, Draws, Scratch, Trace, _guess_next,
                                           run_block)
@@ -27,18 +28,20 @@ def _posterior_particles(rng, n=4000):
     return FilterState(x, w / w.sum(), 0.0, 0.0)
 
 
-@pytest.mark.parametrize("sampler,proposal,scaling,step,estimate", [
-    ("paper", "all", "constant", 0.05, "last"),
-    ("tempered", "block", "inv_sqrt_rho", 1.0, "final_mean"),
-    ("paper", "mixed", "constant", 0.05, "final_mean")])
-def test_same_recovers_the_closed_form_marginal_map(sampler, proposal, scaling, step, estimate):
+@pytest.mark.parametrize("sampler,proposal,scaling,step,estimate,smoothing", [
+    ("paper", "all", "constant", 0.05, "last", 1),
+    ("tempered", "block", "inv_sqrt_rho", 1.0, "final_mean", 1),
+    ("paper", "mixed", "constant", 0.05, "final_mean", 1),
+    ("paper", "all", "constant", 0.05, "final_mean", 2)])
+def test_same_recovers_the_closed_form_marginal_map(sampler, proposal, scaling, step, estimate,
+                                                    smoothing):
     rng = np.random.default_rng(0)
     problem = LinearHorizon()
     u_star, u_det = marginal_map(Y[0]), marginal_map(Y[0], noise=False)
     gap = np.max(np.abs(u_star - u_det))
     assert gap > 0.1  # the disturbances change the optimum: a real test of the marginal
     cfg = SameConfig(sampler=sampler, proposal=proposal, step_scaling=scaling, step_size=(step,),
-                     estimate=estimate)
+                     estimate=estimate, proposal_smoothing=smoothing)
     rho = StepSchedule(hold=2000, every=20, rho_max=1000).rho_sequence(20000)
     planner = SamePlanner(problem, LinearModel(), cfg, InProcessEvaluator(problem), rho)
     replicates = Replicates(_posterior_particles(rng), Gaussian1D(M_PRED, S_PRED))
@@ -46,6 +49,21 @@ def test_same_recovers_the_closed_form_marginal_map(sampler, proposal, scaling, 
     assert np.max(np.abs(state.u[:, 0] - u_star)) < 0.25 * gap
     assert diag.acceptance_control > 0.02
     assert state.x0.shape == (901, 1) and np.all(np.isfinite(state.log_reward))
+
+
+def test_smoothed_increments_have_the_moving_average_covariance():
+    """Window 3 along a horizon of 5, two components: unit variances, correlation (3 - |d|) / 3
+    between intervals d apart, none between components."""
+    eps = smoothed_normals(np.random.default_rng(4), (40000, 5, 2), 3)
+    cov = np.cov(eps.reshape(40000, 10).T)
+    d = np.abs(np.subtract.outer(np.arange(5), np.arange(5)))
+    exact = np.kron(np.maximum(0, 3 - d) / 3, np.eye(2))
+    assert np.max(np.abs(cov - exact)) < 0.03
+
+
+def test_smoothing_with_reflection_at_the_box_is_refused():
+    with pytest.raises(ConfigError, match="proposal_smoothing = 4 needs control_box = 'reject'"):
+        SameConfig(proposal_smoothing=4, control_box="reflect")
 
 
 def _single_chain(horizon, rho, u0, x0, v0, p):

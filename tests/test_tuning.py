@@ -49,6 +49,25 @@ def test_overrides_reach_the_controllers_settings():
         with_overrides(registry.controller("mppi").settings, {"sigmas": [1.0]})
 
 
+@pytest.mark.parametrize("problem, config, smoothed", [("pendulum", None, True),
+                                                      ("carhill", "hard", False)])
+def test_ppc_searches_the_smoothing_only_where_the_walk_rejects_at_the_box(problem, config,
+                                                                          smoothed):
+    """car-hill ``hard`` reflects its later walk at the control box (smoothed increments would not
+    be symmetric there): no window is drawn and every drawn setting builds."""
+    setting = experiment_setting(Experiment(problem, registry.problem(problem).load_config(config)))
+    study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0))
+    for _ in range(8):
+        trial = study.ask()
+        overrides = registry.controller("ppc").search(trial, setting.planner,
+                                                      len(setting.exploration_std))
+        planner = with_overrides(setting.planner, overrides)
+        assert ("smoothing" in trial.params) == smoothed
+        window = planner.later_same.proposal_smoothing
+        assert window == (trial.params["smoothing"] if smoothed else 1)
+        study.tell(trial, 0.0)
+
+
 @pytest.mark.parametrize("problem, task", [("carhill", "success"), ("pendulum", "success"),
                                            ("f16", "ok")])
 def test_a_trial_must_achieve_the_task_on_every_tuning_seed(problem, task):

@@ -24,8 +24,12 @@ lies on the box, where about half of the rejecting proposals are wasted per comp
 block or the whole trajectory (a mixture of the two kernels: block moves re-plan a part of the
 trajectory quickly, whole-trajectory moves keep its first controls from drifting along the flat
 directions of the reward); ``step_scaling = "inv_sqrt_rho"`` shrinks the step as ``1/sqrt(rho)``
-(the target's curvature grows with rho).  All keep q symmetric (the choice of kernel does not
-depend on the state), so (18) is unchanged.  ``sampler = "tempered"`` adds parallel tempering (the
+(the target's curvature grows with rho).  ``proposal_smoothing = W > 1`` draws the increments
+along the horizon as a moving sum of ``W`` independent normals over ``sqrt(W)`` (each still
+``N(0, 1)``, neighbours ``d`` intervals apart correlated ``(W - |d|) / W``): moves that bend the
+control trajectory as a whole instead of roughening it, where the best trajectories are smooth.
+All keep q symmetric (the choice of kernel does not depend on the state), so (18) is unchanged;
+the reflected walk is symmetric only with independent components, so smoothing rejects at the box.  ``sampler = "tempered"`` adds parallel tempering (the
 population MCMC the paper suggests, Jasra et al. 2007) during the hold phase of the schedule (the
 first iterations at the starting rho): ``chains`` copies of the chain at inverse temperatures
 ``beta`` from 1 down to ``min_beta`` (geometric; ``p~^(beta rho)``, i.e. a fractional rho), with an
@@ -75,6 +79,12 @@ class SameConfig:
                           doc="'all': perturb every control of the trajectory; 'block': a random "
                               "contiguous run of them; 'mixed': each iteration one or the other "
                               "with probability 1/2 (all symmetric)")
+    proposal_smoothing: int = param(1, lo=1, hi=1000,
+                                    doc="window W (control intervals) of the moving average along "
+                                        "the horizon of the random-walk increments: 1 independent "
+                                        "(the paper); W > 1 correlated (W - |d|) / W between "
+                                        "intervals d apart, each still of sd step (needs "
+                                        "control_box = 'reject')")
     step_scaling: str = param("inv_sqrt_rho", choices=("constant", "inv_sqrt_rho"),
                               doc="'inv_sqrt_rho': step / sqrt(beta rho(l)), matching the target's "
                                   "curvature, which grows with rho")
@@ -115,6 +125,10 @@ class SameConfig:
 
     def __post_init__(self):
         validate(self)
+        if self.proposal_smoothing > 1 and self.control_box != "reject":
+            raise ConfigError(f"proposal_smoothing = {self.proposal_smoothing} needs control_box = "
+                              f"'reject' (got {self.control_box!r}: folding correlated increments "
+                              f"at the faces is not a symmetric proposal)")
 
     def step_for(self, nu: int) -> np.ndarray:
         """``step_size`` broadcast to ``(nu,)``."""
@@ -128,6 +142,25 @@ class SameConfig:
     def betas(self) -> np.ndarray:
         """Inverse temperatures of the tempered chains, ``(chains,)``, cold first."""
         return np.geomspace(1.0, self.min_beta, self.chains)
+
+
+def smoothed_normals(rng: np.random.Generator, shape: tuple, window: int) -> np.ndarray:
+    """Standard normals of ``shape`` ``(..., N, nu)`` whose entries along axis -2 (the horizon)
+    are moving sums of ``window`` independent standard normals divided by ``sqrt(window)``: each
+    ``N(0, 1)``, entries ``d`` apart correlated ``max(0, window - |d|) / window``.  ``window = 1``
+    draws exactly ``rng.standard_normal(shape)``.
+
+    >>> e = smoothed_normals(np.random.default_rng(0), (20000, 3, 1), 2)[..., 0]
+    >>> np.round(np.corrcoef(e.T), 1).tolist()
+    [[1.0, 0.5, 0.0], [0.5, 1.0, 0.5], [0.0, 0.5, 1.0]]
+    """
+    if window == 1:
+        return rng.standard_normal(shape)
+    *lead, n, nu = shape
+    white = rng.standard_normal((*lead, n + window - 1, nu))
+    total = np.cumsum(white, axis=-2)
+    total = np.concatenate([np.zeros_like(total[..., :1, :]), total], axis=-2)
+    return (total[..., window:, :] - total[..., :-window, :]) / math.sqrt(window)
 
 
 @dataclass(frozen=True)
@@ -368,12 +401,13 @@ class SamePlanner:
         return state, diag
 
     def _control_steps(self, rng: np.random.Generator, betas: np.ndarray, rho: np.ndarray) -> np.ndarray:
-        """Standard-normal increments ``(K, L, N, nu)`` of Algorithm 3, masked to a random block
-        (``proposal = "block"``; ``"mixed"``: unmasked in a random half of the iterations) and
-        scaled by ``1 / sqrt(beta rho)`` (``"inv_sqrt_rho"``); ``propose_control`` multiplies
-        them by ``step``."""
+        """Standard-normal increments ``(K, L, N, nu)`` of Algorithm 3 (moving sums along the
+        horizon with ``proposal_smoothing`` > 1), masked to a random block (``proposal =
+        "block"``; ``"mixed"``: unmasked in a random half of the iterations) and scaled by
+        ``1 / sqrt(beta rho)`` (``"inv_sqrt_rho"``); ``propose_control`` multiplies them by
+        ``step``."""
         cfg, n = self.config, self.problem.horizon
-        eps = rng.standard_normal((betas.size, rho.size, n, self.problem.nu))
+        eps = smoothed_normals(rng, (betas.size, rho.size, n, self.problem.nu), cfg.proposal_smoothing)
         if cfg.proposal in ("block", "mixed"):
             first = rng.integers(0, n, (betas.size, rho.size, 1))
             length = rng.integers(1, n + 1, (betas.size, rho.size, 1))

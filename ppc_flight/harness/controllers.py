@@ -109,17 +109,25 @@ def _build_ppc(s: Setting, units: int | None, stack: contextlib.ExitStack,
     return RecedingHorizonController.ppc(s, config.open_evaluators(s.problems, stack))
 
 
+#: the smoothing windows of the random-walk increments a PPC tuning tries (control intervals;
+#: 1: independent increments, the paper)
+SMOOTHING_WINDOWS = (1, 2, 4, 8, 16)
+
+
 def search_ppc(trial, planner: PlannerConfig, nu: int) -> dict:
     """PPC's hyperparameters on the later horizons (those a budget pays for), around the
     configuration's: the random-walk step per control (a factor of the configured step), the
-    proposal, and the annealing schedule as the share of iterations held at rho = 1 and the final
-    rho (the number of replicates)."""
+    proposal and its smoothing window along the horizon (where the walk rejects at the control
+    box), and the annealing schedule as the share of iterations held at rho = 1 and the final rho
+    (the number of replicates)."""
     import numpy as np
 
     same = planner.later_same
     step = np.broadcast_to(np.asarray(same.step_size, dtype=float), (nu,))
     factors = [trial.suggest_float(f"step_factor_{i}", 0.2, 5.0, log=True) for i in range(nu)]
     proposal = trial.suggest_categorical("proposal", ["all", "block", "mixed"])
+    smoothing = (trial.suggest_categorical("smoothing", list(SMOOTHING_WINDOWS))
+                 if same.control_box == "reject" else same.proposal_smoothing)
     hold_share = trial.suggest_float("hold_share", 0.0, 0.8)
     final_rho = trial.suggest_int("final_rho", 1, 32, log=True)
     iterations = planner.iterations_later
@@ -127,7 +135,8 @@ def search_ppc(trial, planner: PlannerConfig, nu: int) -> dict:
     every = (max(1, (iterations - hold) // (final_rho - 1)) if final_rho > 1
              else iterations + 1)
     later_same = to_dict(same)
-    later_same.update(step_size=[float(s * f) for s, f in zip(step, factors)], proposal=proposal)
+    later_same.update(step_size=[float(s * f) for s, f in zip(step, factors)], proposal=proposal,
+                      proposal_smoothing=smoothing)
     schedule = to_dict(planner.later_schedule)
     schedule.update(hold=hold, every=every)
     return {"same_later": later_same, "later_schedule": schedule}
