@@ -29,9 +29,10 @@ along the horizon as a moving sum of ``W`` independent normals over ``sqrt(W)`` 
 ``N(0, 1)``, neighbours ``d`` intervals apart correlated ``(W - |d|) / W``): moves that bend the
 control trajectory as a whole instead of roughening it, where the best trajectories are smooth.
 All keep q symmetric (the choice of kernel does not depend on the state), so (18) is unchanged;
-the reflected walk is symmetric only with independent components, so smoothing rejects at the box.  ``sampler = "tempered"`` adds parallel tempering (the
-population MCMC the paper suggests, Jasra et al. 2007) during the hold phase of the schedule (the
-first iterations at the starting rho): ``chains`` copies of the chain at inverse temperatures
+the reflected walk is symmetric only with independent components, so smoothing needs the
+rejecting box.  ``sampler = "tempered"`` adds parallel tempering (the population MCMC the paper
+suggests, Jasra et al. 2007) during the hold phase of the schedule (the first iterations at the
+starting rho): ``chains`` copies of the chain at inverse temperatures
 ``beta`` from 1 down to ``min_beta`` (geometric; ``p~^(beta rho)``, i.e. a fractional rho), with an
 exchange move between a random neighbouring pair every iteration.  After the hold phase the cold
 chain (beta = 1) continues alone; ``temper_fraction`` > 0 extends the tempering phase to the first
@@ -407,7 +408,8 @@ class SamePlanner:
         ``1 / sqrt(beta rho)`` (``"inv_sqrt_rho"``); ``propose_control`` multiplies them by
         ``step``."""
         cfg, n = self.config, self.problem.horizon
-        eps = smoothed_normals(rng, (betas.size, rho.size, n, self.problem.nu), cfg.proposal_smoothing)
+        eps = smoothed_normals(rng, (betas.size, rho.size, n, self.problem.nu),
+                               cfg.proposal_smoothing)
         if cfg.proposal in ("block", "mixed"):
             first = rng.integers(0, n, (betas.size, rho.size, 1))
             length = rng.integers(1, n + 1, (betas.size, rho.size, 1))
