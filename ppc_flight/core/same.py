@@ -126,10 +126,16 @@ class SameConfig:
 
     def __post_init__(self):
         validate(self)
-        if self.proposal_smoothing > 1 and self.control_box != "reject":
+        if self.proposal_smoothing > 1 and not self.allows_smoothing:
             raise ConfigError(f"proposal_smoothing = {self.proposal_smoothing} needs control_box = "
                               f"'reject' (got {self.control_box!r}: folding correlated increments "
                               f"at the faces is not a symmetric proposal)")
+
+    @property
+    def allows_smoothing(self) -> bool:
+        """Whether ``proposal_smoothing`` > 1 keeps the walk symmetric: only where it rejects at
+        the control box (folding correlated increments at the faces would not)."""
+        return self.control_box == "reject"
 
     def step_for(self, nu: int) -> np.ndarray:
         """``step_size`` broadcast to ``(nu,)``."""

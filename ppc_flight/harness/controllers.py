@@ -127,7 +127,7 @@ def search_ppc(trial, planner: PlannerConfig, nu: int) -> dict:
     factors = [trial.suggest_float(f"step_factor_{i}", 0.2, 5.0, log=True) for i in range(nu)]
     proposal = trial.suggest_categorical("proposal", ["all", "block", "mixed"])
     smoothing = (trial.suggest_categorical("smoothing", list(SMOOTHING_WINDOWS))
-                 if same.control_box == "reject" else same.proposal_smoothing)
+                 if same.allows_smoothing else same.proposal_smoothing)
     hold_share = trial.suggest_float("hold_share", 0.0, 0.8)
     final_rho = trial.suggest_int("final_rho", 1, 32, log=True)
     iterations = planner.iterations_later
