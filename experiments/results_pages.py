@@ -96,11 +96,18 @@ def carhill(runs: Path, pages: Path, quick: bool) -> Path:
                        ("Figure 3: trajectories", figures / "fig3_trajectory.png")])
 
 
+#: the online wind estimate with a random walk that follows the gusts of turbulence
+_GUSTS = ("--estimate-wind", "--set", "wind_estimate.walk_sd_fps=5")
 #: the robustness flights: (label, seeds, extra ``fly`` options)
 ROBUSTNESS = (
     ("calm", (0, 1, 2), []),
-    ("moderate turbulence (4, 30 kt)", (0, 1, 2), ["--turbulence", "moderate"]),
-    ("severe turbulence (6, 44 kt)", (0, 1), ["--turbulence", "severe"]),
+    ("calm, gusts estimated", (0, 1, 2), list(_GUSTS)),
+    ("moderate turbulence (4, 30 kt), wind assumed calm", (0, 1, 2),
+     ["--turbulence", "moderate"]),
+    ("moderate turbulence (4, 30 kt), gusts estimated", (0, 1, 2),
+     ["--turbulence", "moderate", *_GUSTS]),
+    ("severe turbulence (6, 44 kt), wind assumed calm", (0, 1), ["--turbulence", "severe"]),
+    ("severe turbulence (6, 44 kt), gusts estimated", (0, 1), ["--turbulence", "severe", *_GUSTS]),
     ("30 kt crosswind from the left, wind assumed calm", (0,),
      ["--wind-kts", "30", "--wind-from-deg", "62"]),
     ("30 kt crosswind from the left, wind estimated", (0,),
@@ -130,7 +137,10 @@ def robustness(runs: Path, pages: Path, quick: bool) -> Path:
     body = [f"The default F-16 flight ({duration} s over the Jacksboro DEM, stock `f16`, PPC as "
             "shipped) in weather: JSBSim's MIL-F-8785C turbulence (severity and wind at 20 ft) "
             "and a steady wind from the left of the route, flown with the wind assumed calm and "
-            "with the filter's online estimate.  AGL is against the source DEM.  The 60 s "
+            "with the filter's online estimate.  'Gusts estimated' is that estimate with a random "
+            "walk of 5 ft/s per control interval, which follows turbulence's gusts "
+            "(`--estimate-wind --set wind_estimate.walk_sd_fps=5`).  AGL is against the source "
+            "DEM.  The 60 s "
             "flights over more seeds and routes are the sweep "
             "`experiments/sweeps/f16_robustness.toml`.  The regime column is the share of the "
             "flight in each of JSBSim's MIL-F-8785C models, which JSBSim picks by the altitude "

@@ -68,6 +68,47 @@ def test_the_wind_filter_is_the_exact_posterior_of_its_linear_model():
         assert sd[axis] == pytest.approx(math.sqrt(post_cov[1, 1]), rel=1e-8)
 
 
+def test_the_wind_filter_with_a_random_walk_is_the_exact_posterior():
+    """With the wind's random walk (as wide as the one that follows turbulence's gusts) and the
+    position kick on, the filter's last wind must be the exact Gaussian conditional of the whole
+    linear model written out as one joint Gaussian of independent standard normals."""
+    t, gps, kick, walk, n = 0.32, 6.0, 1.0, 5.0, 20
+    config = TFWindEstimateConfig(estimate=True, prior_sd_fps=20.0, prior_sd_down_fps=4.0,
+                                  walk_sd_fps=walk)
+    kalman = WindKalman(config, t, kick, gps)
+    rng = np.random.default_rng(11)
+    steps = rng.normal(0.0, 50.0, (n, 3))
+    y0 = np.array([100.0, -50.0, 3000.0])
+    ys = y0 + np.cumsum(steps, axis=0) + rng.normal(0.0, 15.0, (n, 3))
+    mean, cov = kalman.initial(y0)
+    for k in range(n):
+        mean, cov = kalman.update(mean, cov, steps[k], ys[k])
+    est, sd = wind_moments(mean, cov)
+    sign, prior_sd = np.array([1.0, 1.0, -1.0]), np.array([20.0, 20.0, 4.0])
+    for axis in range(3):
+        # z = (p0, w0, kicks 1..n, walks 1..n, gps errors 1..n), all N(0, 1)
+        size = 2 + 3 * n
+        pos, wind = np.zeros(size), np.zeros(size)
+        pos[0], wind[1] = math.sqrt(gps), prior_sd[axis]
+        pos_mean, obs_rows, obs_mean = y0[axis], [], []
+        for k in range(n):
+            pos = pos + t * sign[axis] * wind
+            pos[2 + k] = math.sqrt(kick)
+            pos_mean += steps[k, axis]
+            wind = wind.copy()
+            wind[2 + n + k] = walk
+            row = pos.copy()
+            row[2 + 2 * n + k] = math.sqrt(gps)
+            obs_rows.append(row)
+            obs_mean.append(pos_mean)
+        a = np.array(obs_rows)
+        gain = np.linalg.solve(a @ a.T, a @ wind)
+        post_mean = gain @ (ys[:, axis] - np.array(obs_mean))
+        post_var = wind @ wind - (a @ wind) @ gain
+        assert est[axis] == pytest.approx(post_mean, abs=1e-8)
+        assert sd[axis] == pytest.approx(math.sqrt(post_var), rel=1e-8)
+
+
 def test_the_disturbance_levels_make_the_plant_config():
     assert plant_config(small_config()).turbulence_severity == 0
     for name, (severity, wind_20ft) in TURBULENCE_LEVELS.items():

@@ -94,9 +94,10 @@ def test_every_shipped_spec_expands(name):
     if name == "f16_robustness.toml":        # 5 weather points x 2 routes x 10 seeds
         assert len(tasks) == 100
         weather = {(t.cfg.disturbance.turbulence, t.cfg.disturbance.wind_kts,
-                    t.cfg.wind_estimate.estimate) for t in tasks}
-        assert weather == {("none", 0.0, False), ("moderate", 0.0, False),
-                           ("severe", 0.0, False), ("none", 30.0, False), ("none", 30.0, True)}
+                    t.cfg.wind_estimate.estimate, t.cfg.wind_estimate.walk_sd_fps) for t in tasks}
+        assert weather == {("none", 0.0, False, 0.3), ("moderate", 0.0, True, 5.0),
+                           ("severe", 0.0, True, 5.0), ("none", 30.0, False, 0.3),
+                           ("none", 30.0, True, 0.3)}
 
 
 def test_chosen_points_share_one_axis_and_a_product_gets_one_per_parameter():

@@ -290,7 +290,9 @@ class TFWindEstimateConfig:
     prior_sd_down_fps: float = param(5.0, lo=0.0, hi=100.0, lo_open=True,
                                      doc="prior standard deviation of the vertical component, ft/s")
     walk_sd_fps: float = param(0.3, lo=0.0, hi=50.0,
-                               doc="random walk of each component per control interval, ft/s")
+                               doc="random walk of each component per control interval, ft/s "
+                                   "(0.3: a steady wind; about 5 in moderate or severe "
+                                   "turbulence, the gusts' change over one interval)")
 
     def __post_init__(self):
         validate(self)
