@@ -19,11 +19,18 @@ tightened by ``box_margin`` so that IPOPT's tolerance never lands a plan outside
 Gradient methods find a local optimum: in the 'hard' car from the start, constant guesses
 u >= 2.5 (of u_max = 4; all +u_max included) and 1 of 20 uniform random guesses end at the greedy
 "push up" plan (log r -316.8 against -242.4), the others (all zeros, u <= 2, the DP plan) at the
-back-swing (``experiments/nmpc_carhill.py``).  ``restarts`` adds starts from the box faces (all
-``u_high``, all ``u_low``) and then from uniform random sequences (drawn from ``rng``); the plan is
-the lowest-cost feasible solution.  With no feasible solution (car-hill's 'paper' reading when the
-unclamped true car is already past z = 1, so every plan is rejected; or IPOPT's iteration limit)
-the plan is the start's solution of least violation and ``diagnostics["feasible"]`` is False.
+back-swing (``experiments/nmpc_carhill.py``).  So a plan spends its iterations on several starts:
+``u_init`` first, then the box faces (all ``u_high``, all ``u_low``) and then uniform random
+sequences (drawn from ``rng`` as they are needed), at most ``restarts`` after ``u_init``.
+``max_iterations`` is the plan's IPOPT iterations over all its starts (the knob of a compute
+budget), and a plan never takes more: the first start is capped at all of them; another start
+begins while the iterations left are at least the mean a start has taken so far, capped at the
+largest of the caps 1, 2, 3, 4, 6, 8, 11, 16, ... (powers of sqrt 2, rounded) that the iterations
+left allow (IPOPT's cap is fixed when a solver is built, so the planner builds one per cap).  The
+plan is the lowest-cost feasible solution of its starts.  With no feasible solution (car-hill's
+'paper' reading when the unclamped true car is already past z = 1, so every plan is rejected; or
+IPOPT's iteration limit) the plan is the start's solution of least violation and
+``diagnostics["feasible"]`` is False.
 
 F-16: not provided.  What stops it, measured on a 2-core machine with a probe
 (``casadi.interpolant`` nodes for all 21 Stevens-Lewis tables of :mod:`ppc_flight.aircraft.tables`
@@ -65,19 +72,29 @@ from ppc_flight.util.validation import param, validate
 SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
+#: the most IPOPT iterations per plan a budget may buy
+MAX_ITERATIONS = 2000
+
+#: the iteration caps of the starts after the first (module docstring)
+START_CAPS = tuple(sorted({round(2 ** (i / 2)) for i in range(23)}))
+
+
 @dataclass(frozen=True)
 class NMPCConfig:
     """IPOPT and scenario settings of :class:`NMPCPlanner`."""
 
-    max_iterations: int = param(200, lo=1, hi=100_000, doc="IPOPT max_iter per start")
+    max_iterations: int = param(200, lo=1, hi=100_000,
+                                doc="IPOPT iterations per plan over its starts, never exceeded "
+                                    "(the budget's knob; module docstring)")
     tolerance: float = param(1e-8, lo=0.0, lo_open=True, doc="IPOPT tol")
     scenarios: int = param(1, lo=1, hi=1000,
                            doc="replicates of the expected cost: 1 = the posterior mean with the "
                                "nominal disturbance; S > 1 = S particles drawn by weight, S "
                                "disturbance sequences (drawn from rng)")
-    restarts: int = param(0, lo=0, hi=1000,
-                          doc="extra starts after u_init: all u_high, all u_low, then uniform "
-                              "random sequences (from rng); the lowest-cost feasible plan wins")
+    restarts: int = param(1000, lo=0, hi=1000,
+                          doc="the most starts after u_init (all u_high, all u_low, then uniform "
+                              "random sequences from rng), begun while max_iterations lasts; "
+                              "the lowest-cost feasible plan wins")
     box_margin: float = param(1e-6, lo=0.0,
                               doc="hard state bounds tightened by this")
     feasibility_tol: float = param(1e-6, lo=0.0, lo_open=True,
@@ -149,9 +166,12 @@ class NMPCPlanner(PlanOnce):
         self._objective = ca.Function("cost", [w, par], [cost])
         self._constraints = ca.Function("g", [w, par], [g])
         self._rollout = ca.Function("rollout", [u, par], [ca.horzcat(*rollout)])
-        opts = {"ipopt.max_iter": config.max_iterations, "ipopt.tol": config.tolerance,
-                "ipopt.print_level": config.print_level, "ipopt.sb": "yes", "print_time": False}
-        self._solver = ca.nlpsol("nmpc", "ipopt", {"x": w, "p": par, "f": cost, "g": g}, opts)
+        opts = {"ipopt.tol": config.tolerance, "ipopt.print_level": config.print_level,
+                "ipopt.sb": "yes", "print_time": False}
+        nlp = {"x": w, "p": par, "f": cost, "g": g}
+        caps = {c for c in START_CAPS if c < config.max_iterations} | {config.max_iterations}
+        self._solvers = {c: ca.nlpsol("nmpc", "ipopt", nlp, {**opts, "ipopt.max_iter": c})
+                         for c in caps}
 
     # ---- the NLP's own functions (the tests read these) ------------------------------------
 
@@ -218,33 +238,39 @@ class NMPCPlanner(PlanOnce):
         v = self.problem.sample_disturbances(self._s, rng)
         return posterior.particles[idx], v.reshape(self._s, self._n * self._nv)
 
-    def _guesses(self, u_init: np.ndarray, rng: np.random.Generator) -> list[np.ndarray]:
+    def _guesses(self, u_init: np.ndarray, rng: np.random.Generator):
+        """The starts in order (module docstring), each drawn only when it is asked for."""
         low, high = np.tile(self._u_low, self._n), np.tile(self._u_high, self._n)
-        guesses = [np.clip(self._controls(u_init), low, high)]
+        yield np.clip(self._controls(u_init), low, high)
         for r in range(self.config.restarts):
-            guesses.append((high, low)[r] if r < 2 else rng.uniform(low, high))
-        return guesses
+            yield (high, low)[r] if r < 2 else rng.uniform(low, high)
 
     def plan(self, u_init: np.ndarray, replicates: Replicates, y: np.ndarray,
              rng: np.random.Generator) -> Plan:
-        """Solve from ``u_init`` ``(N, nu)`` (and the restarts) on the scenarios of
-        ``replicates.start``; ``evaluations`` counts IPOPT iterations over all starts.  ``info``:
+        """Solve from ``u_init`` ``(N, nu)`` and the further starts while the iterations last
+        (module docstring) on the scenarios of ``replicates.start``; ``evaluations`` counts IPOPT
+        iterations over all starts.  ``info``:
         ``cost`` of the plan, ``feasible``, ``solved`` (an IPOPT success status),
         ``statuses``/``costs``/``iterations`` per start, ``best_start`` and ``solve_s`` (wall time
         of all starts)."""
         x0, v = self.scenarios(replicates.start, rng)
         par = self._parameters(x0, v)
         t0 = time.perf_counter()
-        best, records = None, []
+        best, records, used = None, [], 0
         for k, guess in enumerate(self._guesses(u_init, rng)):
-            sol = self._solver(x0=self._start(guess, par), p=par, lbx=self._lbx, ubx=self._ubx,
-                               lbg=self._lbg, ubg=self._ubg)
-            stats = self._solver.stats()
+            left = self.config.max_iterations - used
+            if k and (left < 1 or left < used / k):
+                break
+            solver = self._solvers[max(c for c in self._solvers if c <= left)]
+            sol = solver(x0=self._start(guess, par), p=par, lbx=self._lbx, ubx=self._ubx,
+                         lbg=self._lbg, ubg=self._ubg)
+            stats = solver.stats()
             w = sol["x"].full().ravel()
             rec = {"status": stats["return_status"], "iterations": int(stats["iter_count"]),
                    "cost": float(sol["f"]), "violation": self._violation(w, par)}
             rec["feasible"] = rec["violation"] <= self.config.feasibility_tol
             records.append(rec)
+            used += rec["iterations"]
             key = (not rec["feasible"], rec["cost"] if rec["feasible"] else rec["violation"])
             if best is None or key < best[0]:
                 best = (key, k, w)
@@ -259,31 +285,25 @@ class NMPCPlanner(PlanOnce):
         return Plan(u, info, sum(r["iterations"] for r in records))
 
 
-#: the largest IPOPT iteration cap a budget may buy (IPOPT's own default is 3000)
-MAX_ITERATIONS = 500
-
-
 def _build(setting, units: int, stack, settings: NMPCConfig):
-    """The registry's builder: IPOPT capped at ``units`` iterations per start (the first horizon
-    alike; IPOPT stops when it converges)."""
+    """The registry's builder: ``units`` IPOPT iterations per plan over its starts (the first
+    horizon alike)."""
     config = replace(settings, max_iterations=units)
     first, later = setting.problems
     planner = NMPCPlanner(first, config)
     return baseline(setting, planner, planner if later is first else NMPCPlanner(later, config))
 
 
-#: the registry entry (entry point ``ppc_flight.controllers``).  IPOPT stops when it converges, so
-#: its step time hardly grows with the iteration cap until the cap binds (near car-hill's hill top,
-#: where the friction's sign(zdot) is not smooth); the cap is bounded so that a flat calibration
-#: cannot pick an unbounded one, and its measured compute per step is what the tables report
 def search(trial, base: NMPCConfig, nu: int) -> dict:
-    """NMPC's hyperparameters for ``ppc-flight tune``: IPOPT's tolerance, the restarts from the
-    box faces and random sequences, and the scenarios of the expected cost (1: the mean)."""
+    """NMPC's hyperparameters for ``ppc-flight tune``: IPOPT's tolerance and the scenarios of the
+    expected cost (1: the mean).  The number of starts is the budget's (``max_iterations``)."""
     return {"tolerance": trial.suggest_float("tolerance", 1e-8, 1e-2, log=True),
-            "restarts": trial.suggest_int("restarts", 0, 3),
             "scenarios": trial.suggest_int("scenarios", 1, 8, log=True)}
 
 
+#: the registry entry (entry point ``ppc_flight.controllers``).  The iterations a budget buys go
+#: to further starts once the first converges, so the step time grows with them; the knob is
+#: bounded so that a calibration cannot pick an unbounded one
 CONTROLLER = ControllerSpec("nmpc", "IPOPT iterations", 1, MAX_ITERATIONS, _build,
                             settings=NMPCConfig(), requires=("symbolic",), check=casadi,
                             search=search)
