@@ -136,36 +136,37 @@ def test_hard_car_from_the_saturated_push_is_stuck_and_restarts_escape(dp_optimu
     assert escaped.evaluations == sum(escaped.info["iterations"])
 
 
-@pytest.mark.parametrize("budget", [40, 150])
+@pytest.mark.parametrize("budget", [5, 40, 150])
 def test_a_plan_spends_its_iterations_on_starts_and_more_never_costs_more(budget):
-    """Starts are begun while the iterations left are at least the mean a start has taken (checked
-    from the per-start counts), a plan never takes more than its iterations, and a larger budget
-    solves the same starts (the last one perhaps with a higher cap) and more, so its plan costs no
-    more than any of them."""
+    """The first start runs to convergence whatever the budget; further starts are begun while the
+    iterations left are at least the mean a start has taken (checked from the per-start counts),
+    within the budget; and a larger budget solves the same starts (the last one perhaps with a
+    higher cap) and more, so its plan costs no more than any of them."""
     cfg = CONFIGS["hard"]
     prob = CarHorizon(cfg)
     x0 = np.asarray(cfg.model.start)
     push = np.full((prob.horizon, 1), cfg.model.u_max)
 
     def plan(iterations):
-        return NMPCPlanner(prob, NMPCConfig(max_iterations=iterations)).plan(
+        return NMPCPlanner(prob, NMPCConfig(plan_iterations=iterations)).plan(
             push, _point(x0), x0, np.random.default_rng(3))
 
     res, more = plan(budget), plan(2 * budget)
     its = res.info["iterations"]
-    assert len(its) >= 2 and res.evaluations == sum(its)
+    assert res.info["statuses"][0] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    assert res.evaluations == sum(its)
     for k in range(1, len(its)):
         done = sum(its[:k])
-        assert budget - done > 0 and budget - done >= done / k
+        assert budget - done >= 1 and budget - done >= done / k
+        assert its[k] <= budget - done
     done = sum(its)
-    assert done <= budget
     assert budget - done < 1 or budget - done < done / len(its)
     same = len(its) - 1
-    assert len(more.info["iterations"]) > len(its)
+    assert (len(its) >= 2) == (budget - its[0] >= its[0])
+    assert len(more.info["iterations"]) >= len(its)
     assert more.info["iterations"][:same] == its[:same]
     assert more.info["costs"][:same] == res.info["costs"][:same]
-    assert res.info["feasible"] and more.info["feasible"]
-    assert more.info["cost"] <= min(res.info["costs"][:same])
+    assert more.info["cost"] <= min(res.info["costs"][:max(same, 1)])
 
 
 def test_closed_loop_is_deterministic_for_a_seed_and_climbs():

@@ -22,15 +22,16 @@ u >= 2.5 (of u_max = 4; all +u_max included) and 1 of 20 uniform random guesses 
 back-swing (``experiments/nmpc_carhill.py``).  So a plan spends its iterations on several starts:
 ``u_init`` first, then the box faces (all ``u_high``, all ``u_low``) and then uniform random
 sequences (drawn from ``rng`` as they are needed), at most ``restarts`` after ``u_init``.
-``max_iterations`` is the plan's IPOPT iterations over all its starts (the knob of a compute
-budget), and a plan never takes more: the first start is capped at all of them; another start
-begins while the iterations left are at least the mean a start has taken so far, capped at the
-largest of the caps 1, 2, 3, 4, 6, 8, 11, 16, ... (powers of sqrt 2, rounded) that the iterations
-left allow (IPOPT's cap is fixed when a solver is built, so the planner builds one per cap).  The
-plan is the lowest-cost feasible solution of its starts.  With no feasible solution (car-hill's
-'paper' reading when the unclamped true car is already past z = 1, so every plan is rejected; or
-IPOPT's iteration limit) the plan is the start's solution of least violation and
-``diagnostics["feasible"]`` is False.
+The first start always runs (to convergence or ``max_iterations``).  ``plan_iterations`` is the
+plan's IPOPT iterations over all its starts (the knob of a compute budget): another start begins
+while the iterations left are at least the mean a start has taken so far, capped at the largest
+of the caps 1, 2, 3, 4, 6, 8, 11, 16, ... (powers of sqrt 2, rounded) that the iterations left
+and ``max_iterations`` allow (IPOPT's cap is fixed when a solver is built, so the planner builds
+one per cap).  So a budget smaller than one converged solve gets that solve, and a larger one
+spends the rest on further starts instead of idling.  The plan is the lowest-cost feasible
+solution of its starts.  With no feasible solution (car-hill's 'paper' reading when the unclamped
+true car is already past z = 1, so every plan is rejected; or IPOPT's iteration limit) the plan is
+the start's solution of least violation and ``diagnostics["feasible"]`` is False.
 
 F-16: not provided.  What stops it, measured on a 2-core machine with a probe
 (``casadi.interpolant`` nodes for all 21 Stevens-Lewis tables of :mod:`ppc_flight.aircraft.tables`
@@ -83,9 +84,10 @@ START_CAPS = tuple(sorted({round(2 ** (i / 2)) for i in range(23)}))
 class NMPCConfig:
     """IPOPT and scenario settings of :class:`NMPCPlanner`."""
 
-    max_iterations: int = param(200, lo=1, hi=100_000,
-                                doc="IPOPT iterations per plan over its starts, never exceeded "
-                                    "(the budget's knob; module docstring)")
+    max_iterations: int = param(200, lo=1, hi=100_000, doc="IPOPT max_iter per start")
+    plan_iterations: int = param(200, lo=1, hi=100_000,
+                                 doc="IPOPT iterations per plan over its starts, after the first "
+                                     "(the budget's knob; module docstring)")
     tolerance: float = param(1e-8, lo=0.0, lo_open=True, doc="IPOPT tol")
     scenarios: int = param(1, lo=1, hi=1000,
                            doc="replicates of the expected cost: 1 = the posterior mean with the "
@@ -93,7 +95,7 @@ class NMPCConfig:
                                "disturbance sequences (drawn from rng)")
     restarts: int = param(1000, lo=0, hi=1000,
                           doc="the most starts after u_init (all u_high, all u_low, then uniform "
-                              "random sequences from rng), begun while max_iterations lasts; "
+                              "random sequences from rng), begun while plan_iterations lasts; "
                               "the lowest-cost feasible plan wins")
     box_margin: float = param(1e-6, lo=0.0,
                               doc="hard state bounds tightened by this")
@@ -169,7 +171,8 @@ class NMPCPlanner(PlanOnce):
         opts = {"ipopt.tol": config.tolerance, "ipopt.print_level": config.print_level,
                 "ipopt.sb": "yes", "print_time": False}
         nlp = {"x": w, "p": par, "f": cost, "g": g}
-        caps = {c for c in START_CAPS if c < config.max_iterations} | {config.max_iterations}
+        top = min(config.max_iterations, config.plan_iterations)
+        caps = {c for c in START_CAPS if c < top} | {top, config.max_iterations}
         self._solvers = {c: ca.nlpsol("nmpc", "ipopt", nlp, {**opts, "ipopt.max_iter": c})
                          for c in caps}
 
@@ -257,11 +260,13 @@ class NMPCPlanner(PlanOnce):
         par = self._parameters(x0, v)
         t0 = time.perf_counter()
         best, records, used = None, [], 0
+        c = self.config
         for k, guess in enumerate(self._guesses(u_init, rng)):
-            left = self.config.max_iterations - used
+            left = min(c.plan_iterations - used, c.max_iterations)
             if k and (left < 1 or left < used / k):
                 break
-            solver = self._solvers[max(c for c in self._solvers if c <= left)]
+            solver = self._solvers[c.max_iterations if k == 0 else
+                                   max(cap for cap in self._solvers if cap <= left)]
             sol = solver(x0=self._start(guess, par), p=par, lbx=self._lbx, ubx=self._ubx,
                          lbg=self._lbg, ubg=self._ubg)
             stats = solver.stats()
@@ -288,7 +293,7 @@ class NMPCPlanner(PlanOnce):
 def _build(setting, units: int, stack, settings: NMPCConfig):
     """The registry's builder: ``units`` IPOPT iterations per plan over its starts (the first
     horizon alike)."""
-    config = replace(settings, max_iterations=units)
+    config = replace(settings, plan_iterations=units)
     first, later = setting.problems
     planner = NMPCPlanner(first, config)
     return baseline(setting, planner, planner if later is first else NMPCPlanner(later, config))
