@@ -86,8 +86,9 @@ class NMPCConfig:
 
     max_iterations: int = param(200, lo=1, hi=100_000, doc="IPOPT max_iter per start")
     plan_iterations: int = param(200, lo=1, hi=100_000,
-                                 doc="IPOPT iterations per plan over its starts, after the first "
-                                     "(the budget's knob; module docstring)")
+                                 doc="IPOPT iterations per plan over all its starts, within "
+                                     "which further starts begin (the first always runs; the "
+                                     "budget's knob; module docstring)")
     tolerance: float = param(1e-8, lo=0.0, lo_open=True, doc="IPOPT tol")
     scenarios: int = param(1, lo=1, hi=1000,
                            doc="replicates of the expected cost: 1 = the posterior mean with the "
@@ -273,7 +274,7 @@ class NMPCPlanner(PlanOnce):
             w = sol["x"].full().ravel()
             rec = {"status": stats["return_status"], "iterations": int(stats["iter_count"]),
                    "cost": float(sol["f"]), "violation": self._violation(w, par)}
-            rec["feasible"] = rec["violation"] <= self.config.feasibility_tol
+            rec["feasible"] = rec["violation"] <= c.feasibility_tol
             records.append(rec)
             used += rec["iterations"]
             key = (not rec["feasible"], rec["cost"] if rec["feasible"] else rec["violation"])
@@ -301,7 +302,7 @@ def _build(setting, units: int, stack, settings: NMPCConfig):
 
 def search(trial, base: NMPCConfig, nu: int) -> dict:
     """NMPC's hyperparameters for ``ppc-flight tune``: IPOPT's tolerance and the scenarios of the
-    expected cost (1: the mean).  The number of starts is the budget's (``max_iterations``)."""
+    expected cost (1: the mean).  The number of starts is the budget's (``plan_iterations``)."""
     return {"tolerance": trial.suggest_float("tolerance", 1e-8, 1e-2, log=True),
             "scenarios": trial.suggest_int("scenarios", 1, 8, log=True)}
 
