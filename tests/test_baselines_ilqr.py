@@ -66,7 +66,7 @@ def plan(problem, config, x0, u_init):
                                               np.random.default_rng(0))
 
 
-EXACT = ILQRConfig(iterations=60, mu_initial=1.0, mu_min=1e-12, tolerance=0.0)
+EXACT = ILQRConfig(iterations=60, mu_initial=1.0, mu_min=1e-12, tolerance=0.0, restarts=0)
 
 
 def test_linear_least_squares_optimum_without_a_box():
@@ -147,10 +147,46 @@ def test_f16_plan_lowers_the_cost_and_counts_its_rollouts(f16):
     result = plan(problem, ILQRConfig(iterations=10), x0, u)
     assert result.info["cost"] < 0.5 * result.info["start_cost"]
     assert (result.u <= problem.u_high).all() and (result.u >= problem.u_low).all()
-    # a rollout of the start, and per iteration 16 x (1 + 17 + 4) - 17 Jacobian rows plus a
+    # a rollout of each start, and per iteration 16 x (1 + 17 + 4) - 17 Jacobian rows plus a
     # rollout per try
     per_iteration = (problem.horizon * (1 + NZ_STAGE + 4) - NZ_STAGE) / problem.horizon
-    assert result.evaluations >= 1 + result.info["iterations"] * per_iteration
+    assert result.evaluations >= (len(result.info["costs"])
+                                  + result.info["iterations"] * per_iteration)
+
+
+def test_f16_further_starts_only_improve_on_the_warm_start(f16):
+    """With the same iterations, the plan of several starts costs no more than the warm start's
+    alone, whose record is the first start's; the iterations obey the start rule."""
+    problem, x0, u = f16
+    budget, tolerance = 25, 1e-2
+    single = plan(problem, ILQRConfig(iterations=budget, tolerance=tolerance, restarts=0), x0, u)
+    several = plan(problem, ILQRConfig(iterations=budget, tolerance=tolerance), x0, u)
+    assert several.info["costs"][0] == single.info["cost"]
+    assert several.info["start_iterations"][0] == single.info["iterations"]
+    assert len(several.info["costs"]) >= 2
+    assert several.info["cost"] == min(several.info["costs"]) <= single.info["cost"]
+    _check_start_rule(several.info["start_iterations"], budget)
+
+
+def _check_start_rule(its, budget):
+    """Every start after the first began with iterations left at least the mean so far, the
+    plan stopped only when they were not, and it took no more than its budget."""
+    for k in range(1, len(its)):
+        done = sum(its[:k])
+        assert budget - done >= 1 and budget - done >= done / k
+    done = sum(its)
+    assert done <= budget and (budget - done < 1 or budget - done < done / len(its))
+
+
+def test_linear_least_squares_starts_spend_the_budget_and_find_the_optimum():
+    m, c = stacked_least_squares()
+    best, *_ = np.linalg.lstsq(m, -c, rcond=None)
+    config = replace(EXACT, iterations=33, restarts=1000, restart_spread=0.1)
+    result = plan(linear_problem(), config, np.zeros(2), np.zeros((N, 1)))
+    assert len(result.info["costs"]) >= 2
+    _check_start_rule(result.info["start_iterations"], 33)
+    assert result.info["iterations"] == sum(result.info["start_iterations"])
+    assert result.u[:, 0] == pytest.approx(best, abs=1e-6)
 
 
 def test_a_problem_without_stages_is_one_line():

@@ -27,11 +27,17 @@ posterior mean ``x`` with no disturbance (certainty equivalence, as NMPC with on
    unstable aircraft is good only close to the trajectory (the F-16's control Jacobian has
    singular values from 50 down to 1e-19), so ``mu`` acts as a trust region.
 
-The knob of the registry is the number of iterations per plan (the first horizon
-``FIRST_FACTOR`` times as many); a plan stops early once an accepted step lowers ``J`` by less
-than ``tolerance`` relative, or when no try of an iteration lowers it.  ``evaluations`` counts the
-one-interval model steps divided by the horizon (whole rollouts of one replicate).  Warm start by
-shifting is the controller's.
+A start (a control sequence iterated on) ends once an accepted step lowers ``J`` by less than
+``tolerance`` relative, when no try of an iteration lowers it, or at its iteration cap.  The knob
+of the registry is the number of iterations per plan over all its starts (the first horizon
+``FIRST_FACTOR`` times as many), and a plan never takes more: the first start is the warm start
+``u_init`` (shifting is the controller's) and may take all of them; another start begins while
+the iterations left are at least the mean a start has taken so far, capped at what is left, from
+``u_init`` plus independent normal perturbations of sd ``restart_spread`` times each control's
+range (clipped to the box; drawn from the plan's ``rng``), at most ``restarts`` of them.  So a
+converged plan spends the rest of its budget looking for a better local optimum nearby; the plan
+is the start of least ``J``.  ``evaluations`` counts the one-interval model steps divided by the
+horizon (whole rollouts of one replicate).
 
 >>> ILQRConfig(tries=0)
 Traceback (most recent call last):
@@ -57,7 +63,14 @@ from ppc_flight.util.validation import param, validate
 class ILQRConfig:
     """iLQR's settings (module docstring)."""
 
-    iterations: int = param(8, lo=1, hi=10_000, doc="iterations per plan (the knob)")
+    iterations: int = param(8, lo=1, hi=10_000,
+                            doc="iterations per plan over its starts, never exceeded (the knob)")
+    restarts: int = param(1000, lo=0, hi=100_000,
+                          doc="the most starts after the warm start, begun while the iterations "
+                              "last (module docstring)")
+    restart_spread: float = param(0.05, lo=0.0, hi=1.0,
+                                  doc="sd of a further start's perturbation of the warm start, as "
+                                      "a fraction of each control's range")
     tries: int = param(8, lo=1, hi=30,
                        doc="steps tried per iteration, mu growing by mu_factor after each that "
                            "does not lower J")
@@ -191,19 +204,15 @@ class ILQRPlanner(PlanOnce):
             vzz = 0.5 * (vzz + vzz.T)
         return k, K
 
-    def plan(self, u_init: np.ndarray, replicates: Replicates, y: np.ndarray,
-             rng: np.random.Generator) -> Plan:
-        """iLQR from ``u_init`` ``(N, nu)`` on the posterior mean of ``replicates.start``.
-        ``info``: ``cost`` (J of the plan), ``start_cost`` (J of ``u_init``), ``iterations`` run,
-        ``accepted`` steps, ``mu`` at the end and ``converged``."""
+    def solve(self, model: CountedSteps, x: np.ndarray, u: np.ndarray,
+              iterations: int) -> tuple[Trajectory, dict]:
+        """One start: iLQR from ``u`` ``(N, nu)`` for at most ``iterations`` iterations.  Returns
+        its trajectory and ``{"start_cost" (J of u), "iterations", "accepted", "mu",
+        "converged"}``."""
         c = self.config
-        model = CountedSteps(self.model)
-        x = replicates.start.mean()
-        u = np.clip(np.asarray(u_init, dtype=np.float64), self.low, self.high)
         tr = self.rollout(model, x, u)
-        start_cost, mu = tr.cost, c.mu_initial
-        accepted, converged, iterations = 0, False, 0
-        for iterations in range(1, c.iterations + 1):
+        start_cost, mu, accepted, converged, done = tr.cost, c.mu_initial, 0, False, 0
+        for done in range(1, iterations + 1):
             A, B, Rz, Ru = self.jacobians(model, x, tr)
             better = None
             for _ in range(c.tries):
@@ -222,8 +231,42 @@ class ILQRPlanner(PlanOnce):
             if decrease < c.tolerance:
                 converged = True
                 break
-        info = {"cost": tr.cost, "start_cost": start_cost, "iterations": iterations,
-                "accepted": accepted, "mu": mu, "converged": converged}
+        return tr, {"start_cost": start_cost, "iterations": done, "accepted": accepted, "mu": mu,
+                    "converged": converged}
+
+    def _starts(self, u_init: np.ndarray, rng: np.random.Generator):
+        """The starts in order (module docstring), each drawn only when it is asked for."""
+        u = np.clip(np.asarray(u_init, dtype=np.float64), self.low, self.high)
+        yield u
+        sd = self.config.restart_spread * (self.high - self.low)
+        for _ in range(self.config.restarts):
+            yield np.clip(u + sd * rng.standard_normal(u.shape), self.low, self.high)
+
+    def plan(self, u_init: np.ndarray, replicates: Replicates, y: np.ndarray,
+             rng: np.random.Generator) -> Plan:
+        """iLQR from ``u_init`` ``(N, nu)`` and the further starts while the iterations last, on
+        the posterior mean of ``replicates.start``.  ``info``: ``cost`` (J of the plan),
+        ``start_cost`` (J of ``u_init``), ``iterations`` over all starts, ``best_start``, and per
+        start ``costs``, ``start_iterations``, ``accepted`` steps, ``mu`` at its end and
+        ``converged``."""
+        model = CountedSteps(self.model)
+        x = replicates.start.mean()
+        budget, used, best, starts = self.config.iterations, 0, None, []
+        for k, u in enumerate(self._starts(u_init, rng)):
+            left = budget - used
+            if k and (left < 1 or left < used / k):
+                break
+            tr, record = self.solve(model, x, u, left)
+            starts.append((tr.cost, record))
+            used += record["iterations"]
+            if best is None or tr.cost < best[0].cost:
+                best = (tr, k)
+        tr, k_best = best
+        info = {"cost": tr.cost, "start_cost": starts[0][1]["start_cost"], "iterations": used,
+                "best_start": k_best, "costs": [c for c, _ in starts],
+                **{key: [r[key] for _, r in starts]
+                   for key in ("accepted", "mu", "converged")},
+                "start_iterations": [r["iterations"] for _, r in starts]}
         return Plan(tr.u.copy(), info, -(-model.steps // self.n))
 
 
@@ -238,12 +281,14 @@ def _build(setting, units: int, stack, settings: ILQRConfig):
 
 def search(trial, base: ILQRConfig, nu: int) -> dict:
     """iLQR's hyperparameters for ``ppc-flight tune``: the initial regularisation and its
-    factor, the steps tried per iteration, the finite-difference step and the stopping tolerance."""
+    factor, the steps tried per iteration, the finite-difference step, the stopping tolerance and
+    the spread of the further starts (their number is the budget's)."""
     return {"mu_initial": trial.suggest_float("mu_initial", 1e-1, 1e6, log=True),
             "mu_factor": trial.suggest_float("mu_factor", 1.5, 10.0, log=True),
             "tries": trial.suggest_int("tries", 2, 12),
             "fd_step": trial.suggest_float("fd_step", 1e-8, 1e-4, log=True),
-            "tolerance": trial.suggest_float("tolerance", 1e-8, 1e-3, log=True)}
+            "tolerance": trial.suggest_float("tolerance", 1e-8, 1e-3, log=True),
+            "restart_spread": trial.suggest_float("restart_spread", 1e-3, 0.3, log=True)}
 
 
 #: the registry entry (entry point ``ppc_flight.controllers``)
