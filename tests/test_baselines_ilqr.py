@@ -192,3 +192,34 @@ def test_linear_least_squares_starts_spend_the_budget_and_find_the_optimum():
 def test_a_problem_without_stages_is_one_line():
     with pytest.raises(PPCInputError, match="iLQR baseline needs .* stagewise"):
         ILQRPlanner(SimpleNamespace(u_low=np.zeros(1), u_high=np.ones(1), horizon=3))
+
+
+
+@pytest.mark.parametrize("warm", [0.0, 2.5])
+def test_a_start_the_model_does_not_survive_ends_at_once_and_loses(warm):
+    """Where the double integrator overflows for a first control above 2 (a NaN residual), a
+    start there counts one iteration and no Jacobians, and never wins: from a surviving warm
+    start (0) or a failing one (2.5) the plan is the optimum."""
+    def fragile_step(x, z, u, i):
+        z_next, r = linear_step(x, z, u, i)
+        if i == 0:
+            r[u[:, 0] > 2.0] = np.nan
+        return z_next, r
+
+    problem = linear_problem(low=-3.0, high=3.0)
+    model = StagewiseModel(nz=2, nr=3, start=lambda x: np.asarray(x, float).copy(),
+                           step=fragile_step, names=("position", "velocity", "effort"))
+    problem.stagewise = lambda: model
+    config = replace(EXACT, iterations=60, restarts=1000, restart_spread=0.5)
+    result = plan(problem, config, np.zeros(2), np.full((N, 1), warm))
+    costs = np.array(result.info["costs"])
+    failed = ~np.isfinite(costs)
+    assert failed.any() and not failed.all()
+    assert np.isfinite(costs[0]) == (warm < 2.0)
+    assert (np.array(result.info["start_iterations"])[failed] == 1).all()
+    _check_start_rule(result.info["start_iterations"], 60)
+    assert result.info["cost"] == np.min(costs[~failed])
+    m, c = stacked_least_squares()
+    best, *_ = np.linalg.lstsq(m, -c, rcond=None)
+    assert best[0] < 2.0
+    assert result.u[:, 0] == pytest.approx(best, abs=1e-6)

@@ -28,7 +28,8 @@ posterior mean ``x`` with no disturbance (certainty equivalence, as NMPC with on
    singular values from 50 down to 1e-19), so ``mu`` acts as a trust region.
 
 A start (a control sequence iterated on) ends once an accepted step lowers ``J`` by less than
-``tolerance`` relative, when no try of an iteration lowers it, or at its iteration cap.  The knob
+``tolerance`` relative, when no try of an iteration lowers it, or at its iteration cap (at once,
+counted as one iteration, where its rollout's cost is not finite).  The knob
 of the registry is the number of iterations per plan over all its starts (the first horizon
 ``FIRST_FACTOR`` times as many), and a plan never takes more: the first start is the warm start
 ``u_init`` (shifting is the controller's) and may take all of them; another start begins while
@@ -212,6 +213,11 @@ class ILQRPlanner(PlanOnce):
         c = self.config
         tr = self.rollout(model, x, u)
         start_cost, mu, accepted, converged, done = tr.cost, c.mu_initial, 0, False, 0
+        if not np.isfinite(tr.cost):
+            # a start the model does not survive (its states overflow) has no Jacobians: it
+            # ends at once and counts as one iteration, so such starts cannot loop for free
+            return tr, {"start_cost": start_cost, "iterations": 1, "accepted": 0, "mu": mu,
+                        "converged": False}
         for done in range(1, iterations + 1):
             A, B, Rz, Ru = self.jacobians(model, x, tr)
             better = None
@@ -259,7 +265,7 @@ class ILQRPlanner(PlanOnce):
             tr, record = self.solve(model, x, u, left)
             starts.append((tr.cost, record))
             used += record["iterations"]
-            if best is None or tr.cost < best[0].cost:
+            if best is None or _finite_cost(tr) < _finite_cost(best[0]):
                 best = (tr, k)
         tr, k_best = best
         info = {"cost": tr.cost, "start_cost": starts[0][1]["start_cost"], "iterations": used,
@@ -268,6 +274,11 @@ class ILQRPlanner(PlanOnce):
                    for key in ("accepted", "mu", "converged")},
                 "start_iterations": [r["iterations"] for _, r in starts]}
         return Plan(tr.u.copy(), info, -(-model.steps // self.n))
+
+
+def _finite_cost(tr: Trajectory) -> float:
+    """``tr.cost``, or inf where it is NaN or inf (a start the model did not survive)."""
+    return tr.cost if np.isfinite(tr.cost) else np.inf
 
 
 def _build(setting, units: int, stack, settings: ILQRConfig):
