@@ -195,14 +195,16 @@ def test_a_problem_without_stages_is_one_line():
 
 
 
+@pytest.mark.parametrize("where", ["rollout", "jacobians"])
 @pytest.mark.parametrize("warm", [0.0, 2.5])
-def test_a_start_the_model_does_not_survive_ends_at_once_and_loses(warm):
-    """Where the double integrator overflows for a first control above 2 (a NaN residual), a
-    start there counts one iteration and no Jacobians, and never wins: from a surviving warm
-    start (0) or a failing one (2.5) the plan is the optimum."""
+def test_a_start_the_model_does_not_survive_ends_at_once_and_loses(warm, where):
+    """Where the double integrator overflows for a first control above 2 (a NaN residual) in
+    its rollouts or only in its Jacobians' batches, a start there ends (a failed rollout counts
+    one iteration) and never wins: from a surviving warm start (0) or a failing one (2.5) the
+    plan is the optimum."""
     def fragile_step(x, z, u, i):
         z_next, r = linear_step(x, z, u, i)
-        if i == 0:
+        if i == 0 and (where == "rollout" or z.shape[0] > 1):
             r[u[:, 0] > 2.0] = np.nan
         return z_next, r
 
@@ -213,12 +215,16 @@ def test_a_start_the_model_does_not_survive_ends_at_once_and_loses(warm):
     config = replace(EXACT, iterations=60, restarts=1000, restart_spread=0.5)
     result = plan(problem, config, np.zeros(2), np.full((N, 1), warm))
     costs = np.array(result.info["costs"])
-    failed = ~np.isfinite(costs)
+    its = np.array(result.info["start_iterations"])
+    failed = ~np.isfinite(costs) if where == "rollout" else its == 1
     assert failed.any() and not failed.all()
-    assert np.isfinite(costs[0]) == (warm < 2.0)
-    assert (np.array(result.info["start_iterations"])[failed] == 1).all()
+    assert failed[0] == (warm > 2.0)
+    assert (its[failed] == 1).all()
+    if where == "jacobians":        # the failed starts end on their start's finite cost
+        assert np.isfinite(costs).all()
+        assert (np.array(result.info["accepted"])[failed] == 0).all()
     _check_start_rule(result.info["start_iterations"], 60)
-    assert result.info["cost"] == np.min(costs[~failed])
+    assert result.info["cost"] == np.min(costs[np.isfinite(costs)])
     m, c = stacked_least_squares()
     best, *_ = np.linalg.lstsq(m, -c, rcond=None)
     assert best[0] < 2.0

@@ -28,8 +28,9 @@ posterior mean ``x`` with no disturbance (certainty equivalence, as NMPC with on
    singular values from 50 down to 1e-19), so ``mu`` acts as a trust region.
 
 A start (a control sequence iterated on) ends once an accepted step lowers ``J`` by less than
-``tolerance`` relative, when no try of an iteration lowers it, or at its iteration cap (at once,
-counted as one iteration, where its rollout's cost is not finite).  The knob
+``tolerance`` relative, when no try of an iteration lowers it, when its Jacobians are not finite,
+or at its iteration cap (at once, counted as one iteration, where its rollout's cost is not
+finite).  The knob
 of the registry is the number of iterations per plan over all its starts (the first horizon
 ``FIRST_FACTOR`` times as many), and a plan never takes more: the first start is the warm start
 ``u_init`` (shifting is the controller's) and may take all of them; another start begins while
@@ -194,6 +195,8 @@ class ILQRPlanner(PlanOnce):
             free = ~held
             if free.any():
                 f = np.ix_(free, free)
+                if not np.isfinite(quu[f]).all():     # the value function overflowed
+                    return None
                 try:
                     factor = cho_factor(quu[f])
                 except np.linalg.LinAlgError:       # not positive definite
@@ -220,6 +223,8 @@ class ILQRPlanner(PlanOnce):
                         "converged": False}
         for done in range(1, iterations + 1):
             A, B, Rz, Ru = self.jacobians(model, x, tr)
+            if not all(np.isfinite(m).all() for m in (A, B, Rz, Ru)):
+                break           # the model overflows next to this trajectory: no step from it
             better = None
             for _ in range(c.tries):
                 step = self.backward(tr, A, B, Rz, Ru, mu)
