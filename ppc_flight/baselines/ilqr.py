@@ -30,11 +30,11 @@ posterior mean ``x`` with no disturbance (certainty equivalence, as NMPC with on
 A start (a control sequence iterated on) ends once an accepted step lowers ``J`` by less than
 ``tolerance`` relative, when no try of an iteration lowers it, when its Jacobians are not finite,
 or at its iteration cap (at once, counted as one iteration, where its rollout's cost is not
-finite).  The knob
-of the registry is the number of iterations per plan over all its starts (the first horizon
-``FIRST_FACTOR`` times as many), and a plan never takes more: the first start is the warm start
-``u_init`` (shifting is the controller's) and may take all of them; another start begins while
-the iterations left are at least the mean a start has taken so far, capped at what is left, from
+finite).  The knob of the registry is the number of iterations per plan over all its starts (the
+first horizon ``FIRST_FACTOR`` times as many), and a plan never takes more: the first start is the
+warm start ``u_init`` (shifting is the controller's) and may take all of them; another start
+begins while the iterations left are at least the mean a start has taken so far
+(:func:`~ppc_flight.baselines.planner.another_start`), capped at what is left, from
 ``u_init`` plus independent normal perturbations of sd ``restart_spread`` times each control's
 range (clipped to the box; drawn from the plan's ``rng``), at most ``restarts`` of them.  So a
 converged plan spends the rest of its budget looking for a better local optimum nearby; the plan
@@ -54,7 +54,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve
 
-from ppc_flight.baselines.planner import PlanOnce, control_box, optional_model
+from ppc_flight.baselines.planner import PlanOnce, another_start, control_box, optional_model
 from ppc_flight.core.model import StagewiseModel
 from ppc_flight.core.planner import Plan, Replicates
 from ppc_flight.harness.controllers import FIRST_FACTOR, ControllerSpec, baseline
@@ -265,7 +265,7 @@ class ILQRPlanner(PlanOnce):
         budget, used, best, starts = self.config.iterations, 0, None, []
         for k, u in enumerate(self._starts(u_init, rng)):
             left = budget - used
-            if k and (left < 1 or left < used / k):
+            if not another_start(k, used, left):
                 break
             tr, record = self.solve(model, x, u, left)
             starts.append((tr.cost, record))

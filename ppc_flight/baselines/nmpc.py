@@ -62,7 +62,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ppc_flight.baselines.planner import PlanOnce, optional_model
+from ppc_flight.baselines.planner import PlanOnce, another_start, optional_model
 from ppc_flight.core.filter import FilterState
 from ppc_flight.core.planner import Plan, Replicates
 from ppc_flight.errors import PPCInputError
@@ -264,7 +264,7 @@ class NMPCPlanner(PlanOnce):
         c = self.config
         for k, guess in enumerate(self._guesses(u_init, rng)):
             left = min(c.plan_iterations - used, c.max_iterations)
-            if k and (left < 1 or left < used / k):
+            if not another_start(k, used, left):
                 break
             solver = self._solvers[c.max_iterations if k == 0 else
                                    max(cap for cap in self._solvers if cap <= left)]

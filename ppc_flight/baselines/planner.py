@@ -59,6 +59,13 @@ def control_box(problem: HorizonProblem) -> tuple[np.ndarray, np.ndarray]:
             np.asarray(problem.u_high, dtype=np.float64))
 
 
+def another_start(started: int, used: int, left: int) -> bool:
+    """The multi-start rule of the gradient baselines (NMPC, iLQR): after ``started`` starts
+    that took ``used`` iterations, another begins only while the ``left`` iterations are at
+    least one and at least the mean a start has taken; the first always begins."""
+    return started == 0 or (left >= 1 and left >= used / started)
+
+
 def per_component(values, nu: int) -> np.ndarray:
     """One value for all ``nu`` control components, or one each: ``(nu,)``."""
     return np.broadcast_to(np.asarray(values, dtype=np.float64), (nu,)).copy()
