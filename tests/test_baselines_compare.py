@@ -92,7 +92,7 @@ def test_compare_writes_its_files_and_resumes(tiny_cfg, tmp_path, capsys):
     cal = json.loads((out / "calibration.json").read_text())
     assert set(cal) == {f"{n}@{b}" for n in ("ppc", "mppi", "cem") for b in (1, 3)}
     for c in cal.values():       # what the calibration measured fits the budget (or is flagged)
-        assert c["measured_s"] <= 1.15 * c["budget_s"] or c["below_floor"]
+        assert c["measured_s"] <= 1.15 * c["budget_s"] or not c["within_tolerance"]
     records = JsonLines(out / "runs.jsonl").read()
     assert len(records) == 12
     mtimes = (out / "runs.jsonl").stat().st_mtime_ns, (out / "calibration.json").stat().st_mtime_ns

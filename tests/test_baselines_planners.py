@@ -1,7 +1,7 @@
 """MPPI and CEM against exact answers: on the deterministic linear-quadratic horizon problem of
 ``linear_problem`` (no disturbance, a known start) the expected-reward cost is a quadratic in u
 whose minimiser is closed-form (``marginal_map(y, noise=False)``); MPPI's weighted mean must
-approach it, CEM's elites must shrink onto it.  And the budget calibration meets its budget."""
+approach it, CEM's elites must shrink onto it."""
 
 from __future__ import annotations
 
@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 from linear_problem import LinearHorizon, marginal_map, posterior_of_x
 
-from ppc_flight.baselines.budget import calibrate
 from ppc_flight.baselines.cem import CEMConfig, CEMPlanner
 from ppc_flight.baselines.mppi import MPPIConfig, MPPIPlanner, moving_average
 from ppc_flight.baselines.planner import ExpectedCost
@@ -85,34 +84,3 @@ def test_cem_std_floor_holds():
     result = CEMPlanner(NoNoise(), config).plan(np.zeros((3, 1)), Replicates(point_posterior(), None), Y,
                                                np.random.default_rng(0))
     assert min(result.info["std"]) >= 0.2
-
-
-@pytest.mark.parametrize("fixed, per_unit", [(1e-3, 1e-5), (0.0, 2e-4), (5e-3, 1e-6)])
-def test_calibration_meets_the_budget(fixed, per_unit):
-    calls = []
-
-    def measure(n):
-        calls.append(n)
-        return fixed + per_unit * n * (1 + 0.05 * np.sin(n))   # a little non-linear
-
-    budget = 8e-3
-    cal = calibrate(measure, budget, min_units=2, max_units=10 ** 7)
-    assert abs(cal.measured_s / budget - 1) <= 0.10 and not cal.below_floor
-    assert [n for n, _ in cal.points] == calls
-
-
-@pytest.mark.parametrize("budget_ms", [3.0, 8.0, 20.0, 50.0])
-def test_calibration_keeps_the_measurement_closest_to_the_budget(budget_ms):
-    """Noisy times (+-35 %, fixed per knob): the chosen knob is the measured one whose time is
-    closest to the budget by ratio, never merely the last one measured."""
-    noise = np.random.default_rng(7).uniform(0.65, 1.35, size=200_000)
-    budget = budget_ms / 1e3
-    cal = calibrate(lambda n: 2e-4 + 1e-6 * n * noise[n], budget, min_units=2, max_units=199_999)
-    ratios = [abs(np.log(t / budget)) for _, t in cal.points]
-    assert (cal.units, cal.measured_s) == cal.points[int(np.argmin(ratios))]
-    assert cal.below_floor == (cal.measured_s > 1.1 * budget)
-
-
-def test_calibration_flags_a_budget_below_the_fixed_cost():
-    cal = calibrate(lambda n: 1e-2 + 1e-6 * n, 1e-3, min_units=4, max_units=100)
-    assert cal.units == 4 and cal.below_floor

@@ -1,21 +1,34 @@
 """Fitting a controller to a compute budget per control step by a short measured calibration.
 
-Compute per (later) control step is close to affine in a controller's knob ``n`` (SAME iterations,
-MPPI samples, CEM population, IPOPT iterations): ``t(n) = a + b n``.  :func:`calibrate` measures
-``t`` at two sizes with ``measure(n)`` (the median wall time of real control steps, e.g. a
-closed loop on a calibration seed that no experiment uses), fits ``a`` and ``b``, takes
-``n = (budget - a) / b`` and measures once more; while that step is off the budget by more
-than ``tolerance`` (10 %) either way, the next ``n`` is interpolated between the two
-measurements that bracket the budget most tightly (scaled by the ratio while none lies on one
-side), and measured again (at most ``max_checks`` times).  The knob chosen is the measured one
-whose time is closest to the budget (by ratio): measured times are noisy and not exactly affine,
-and the last measurement need not be the best.  Every measurement is kept in the
-:class:`Calibration`: the budget is what was measured, not what was assumed.  A budget below
-the controller's fixed cost ``a`` gives the smallest knob (``below_floor``).
+Compute per (later) control step grows with a controller's knob ``n`` (SAME iterations, MPPI
+samples, CEM population, IPOPT iterations), close to affinely: ``t(n) = a + b n``.
+:func:`calibrate` measures ``t`` with ``measure(n)`` (the median wall time of real control steps,
+e.g. a closed loop on a calibration seed that no experiment uses) and searches the knob whose
+step time is within ``tolerance`` (10 %) of the budget either way, as a bracketing search that
+takes ``t`` to be non-decreasing in ``n``:
+
+* while no measured knob is over the budget, the next probe is the affine fit's (or the ratio's)
+  estimate, but at most ``max_growth`` (8) times the largest knob measured within the budget: a
+  clock that shows no growth (a flat, noisy or decreasing measurement) cannot send the next probe
+  to ``max_units`` at once, and one probe costs at most about 8 times a step that fitted;
+* while none is within it, the next probe is the smallest over-budget knob scaled down by the
+  ratio of budget to time;
+* once the budget is bracketed -- the largest knob within it below the smallest knob over it
+  -- the next probe is interpolated linearly between the two, inside the bracket.
+
+It stops at the first probe within the tolerance, when the bracket closes, at a range limit, or
+after ``max_probes`` (12) probes: 16 to 30 000 units (the F-16's range) takes at most five
+growth probes.  The knob chosen is the measured one closest to the budget (by ratio): measured
+times are noisy and not exactly affine, and the last measurement need not be the best.  Every
+measurement is kept in the :class:`Calibration`: the budget is what was measured, not what was
+assumed.  A budget below what the smallest knob costs is a :class:`BudgetBelowOneUnit` error
+naming the measured minimum.
 
 >>> cal = calibrate(lambda n: 1e-3 + 1e-5 * n, budget_s=2e-3, min_units=1, max_units=10**6)
->>> cal.units, round(cal.measured_s * 1e3, 6)
-(100, 2.0)
+>>> cal.units, round(cal.measured_s * 1e3, 6), cal.within_tolerance
+(99, 1.99, True)
+>>> [n for n, _ in cal.points]            # the ratio's estimate, then the affine fit's
+[16, 27, 99]
 """
 
 from __future__ import annotations
@@ -24,17 +37,20 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Callable
 
+from ppc_flight.errors import PPCInputError
+
 
 @dataclass(frozen=True)
 class Calibration:
-    """The knob ``units`` chosen for ``budget_s``, the step time ``measured_s`` at it, whether the
-    budget lies below the smallest knob's time (``below_floor``), and every ``(units, seconds)``
-    measured (``points``)."""
+    """The knob ``units`` chosen for ``budget_s``, the step time ``measured_s`` at it, whether that
+    is within the calibration's tolerance of the budget (``within_tolerance``; False where the
+    probes ran out or the knob's range ended first), and every ``(units, seconds)`` measured
+    (``points``, in the order measured)."""
 
     budget_s: float
     units: int
     measured_s: float
-    below_floor: bool
+    within_tolerance: bool
     points: tuple[tuple[int, float], ...]
 
     def to_json(self) -> dict:
@@ -43,53 +59,70 @@ class Calibration:
     @classmethod
     def from_json(cls, d: dict) -> "Calibration":
         return cls(float(d["budget_s"]), int(d["units"]), float(d["measured_s"]),
-                   bool(d["below_floor"]), tuple((int(n), float(t)) for n, t in d["points"]))
+                   bool(d["within_tolerance"]), tuple((int(n), float(t)) for n, t in d["points"]))
+
+
+class BudgetBelowOneUnit(PPCInputError):
+    """The budget is below what the smallest knob costs per step (``minimum_s``, measured at
+    ``units``); ``who`` names the controller and its knob in the message."""
+
+    def __init__(self, budget_s: float, units: int, minimum_s: float, who: str = "the knob"):
+        self.budget_s, self.units, self.minimum_s = budget_s, units, minimum_s
+        super().__init__(f"a budget of {budget_s * 1e3:.4g} ms per step is below what {who} "
+                         f"costs at its smallest ({units}): measured {minimum_s * 1e3:.4g} ms")
 
 
 def calibrate(measure: Callable[[int], float], budget_s: float, *, min_units: int,
               max_units: int, probe_units: int | None = None, tolerance: float = 0.10,
-              max_checks: int = 3) -> Calibration:
+              max_probes: int = 12, max_growth: float = 8.0) -> Calibration:
     """The knob whose measured step time is within ``tolerance`` of ``budget_s`` either way
     (module docstring).  ``probe_units`` is the first size measured (default
-    ``max(min_units, 16)``)."""
-    n0 = max(min_units, probe_units or 16)
-    n1 = min(max_units, 4 * n0)
-    points = [(n0, measure(n0)), (n1, measure(n1))]
-    (a_n, a_t), (b_n, b_t) = points
-    slope = max((b_t - a_t) / (b_n - a_n), 1e-12) if b_n > a_n else max(a_t / a_n, 1e-12)
-    fixed = max(a_t - slope * a_n, 0.0)
-    units = int((budget_s - fixed) / slope)
-    below = units < min_units
-    units = max(min_units, min(max_units, units))
-    points.append((units, measure(units)))
-    for _ in range(max_checks):
-        units, t = _closest(points, budget_s)
-        if (abs(t / budget_s - 1) <= tolerance or (units == min_units and t > budget_s)
-                or (units == max_units and t < budget_s)):
+    ``max(min_units, 16)``).  Raises :class:`BudgetBelowOneUnit` where even ``min_units`` costs
+    more than ``(1 + tolerance) budget_s``."""
+    if not budget_s > 0:
+        raise PPCInputError(f"a compute budget must be > 0 s per step, not {budget_s!r}")
+    points: list[tuple[int, float]] = []
+    units = max(min_units, min(max_units, probe_units or 16))
+    while True:
+        points.append((units, float(measure(units))))
+        if _fits(points[-1][1], budget_s, tolerance) or len(points) >= max_probes:
             break
-        guess = max(min_units, min(max_units, _next_units(points, budget_s)))
-        if any(n == guess for n, _ in points):
+        units = _next_units(points, budget_s, min_units, max_units, max_growth)
+        if units is None or any(n == units for n, _ in points):
             break
-        points.append((guess, measure(guess)))
-    units, t = _closest(points, budget_s)
-    return Calibration(float(budget_s), int(units), float(t), bool(below or t > budget_s *
-                                                                   (1 + tolerance)),
+    floor = [t for n, t in points if n == min_units]
+    if floor and floor[0] > (1 + tolerance) * budget_s:
+        raise BudgetBelowOneUnit(budget_s, min_units, floor[0])
+    units, t = min(points, key=lambda p: abs(math.log(max(p[1], 1e-15) / budget_s)))
+    return Calibration(float(budget_s), int(units), float(t), _fits(t, budget_s, tolerance),
                        tuple(points))
 
 
-def _closest(points: list[tuple[int, float]], budget_s: float) -> tuple[int, float]:
-    """The measurement whose time is closest to the budget by ratio."""
-    return min(points, key=lambda p: abs(math.log(max(p[1], 1e-15) / budget_s)))
+def _fits(t: float, budget_s: float, tolerance: float) -> bool:
+    return abs(t / budget_s - 1) <= tolerance
 
 
-def _next_units(points: list[tuple[int, float]], budget_s: float) -> int:
-    """The knob to measure next: linear between the fastest measurement above the budget and the
-    slowest below it, or the closest one scaled by the ratio while one side has none."""
-    below = [p for p in points if p[1] < budget_s]
-    above = [p for p in points if p[1] >= budget_s]
-    if below and above:
-        (n_lo, t_lo), (n_hi, t_hi) = max(below, key=lambda p: p[1]), min(above, key=lambda p: p[1])
-        if t_hi > t_lo:
-            return int(round(n_lo + (n_hi - n_lo) * (budget_s - t_lo) / (t_hi - t_lo)))
-    n, t = _closest(points, budget_s)
-    return int(n * budget_s / t)
+def _next_units(points: list[tuple[int, float]], budget_s: float, min_units: int,
+                max_units: int, max_growth: float) -> int | None:
+    """The knob to measure next (module docstring), or None where the search is over."""
+    within = [p for p in points if p[1] <= budget_s]
+    lo = max(within) if within else None                  # the largest knob within the budget
+    over = [p for p in points if p[1] > budget_s and (lo is None or p[0] > lo[0])]
+    hi = min(over) if over else None                      # the smallest knob over it, above lo
+    if lo is not None and hi is not None:                 # bracketed: interpolate inside
+        if hi[0] - lo[0] <= 1:
+            return None
+        share = (budget_s - lo[1]) / (hi[1] - lo[1])
+        return min(hi[0] - 1, max(lo[0] + 1, int(round(lo[0] + share * (hi[0] - lo[0])))))
+    if hi is not None:                                    # all over the budget: shrink
+        if hi[0] <= min_units:
+            return None
+        return max(min_units, min(hi[0] - 1, int(hi[0] * budget_s / hi[1])))
+    if lo[0] >= max_units:                                # all within it: grow, boundedly
+        return None
+    guess = lo[0] * budget_s / max(lo[1], 1e-15)
+    below = sorted(p for p in within if p[0] < lo[0])
+    if below and lo[1] > below[-1][1]:                    # the affine fit of the two largest
+        slope = (lo[1] - below[-1][1]) / (lo[0] - below[-1][0])
+        guess = lo[0] + (budget_s - lo[1]) / slope
+    return int(min(max_units, max_growth * lo[0], max(lo[0] + 1, guess)))

@@ -81,7 +81,7 @@ def tuned_documents(option: str, entry, config: str | None, label: str, controll
 
 def run(args: argparse.Namespace) -> int:
     from ppc_flight.errors import PPCInputError
-    from ppc_flight.harness.comparison import ComparisonSpec, run_comparison
+    from ppc_flight.harness.comparison import ComparisonSpec, budget_mismatches, run_comparison
     from ppc_flight.harness.registry import check_controllers, problem
     from ppc_flight.harness.tuning import describe
     from ppc_flight.util.io import output_folder
@@ -102,5 +102,7 @@ def run(args: argparse.Namespace) -> int:
     summary = run_comparison(experiment, spec, out, workers=args.workers, progress=not args.quiet)
     with open(out / "compare.md") as fh:
         print(fh.read(), end="")
+    for line in budget_mismatches(summary):
+        print(f"budget check: {line}")
     print(f"results in {out}/ (compare.json, compare.md, compare.png, runs.jsonl)")
     return 0 if summary else 1

@@ -23,6 +23,7 @@ the planner differs.
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 from typing import Any, Callable, Protocol, runtime_checkable
@@ -30,7 +31,7 @@ from typing import Any, Callable, Protocol, runtime_checkable
 import numpy as np
 
 from ppc_flight.core.filter import FilterState, ParticleFilter, PriorMixture
-from ppc_flight.core.planner import Plan, Planner, ReplicateHook, Replicates
+from ppc_flight.core.planner import Budget, Plan, Planner, ReplicateHook, Replicates
 from ppc_flight.core.same import SamePlanner
 from ppc_flight.core.setting import Setting
 from ppc_flight.core.warmstart import WARM_STARTS
@@ -65,13 +66,18 @@ class Controller(Protocol):
 class TakenStep:
     """A control step an earlier run took: its observation ``y`` ``(ny,)``, the applied control
     ``u`` ``(nu,)``, the full plan ``plan`` ``(N, nu)`` (the next warm start), the wall time
-    ``wall_s`` it took then and the planner's ``evaluations`` (rollouts of one replicate)."""
+    ``wall_s`` it took then, the planner's ``evaluations`` (rollouts of one replicate) and
+    ``work`` (:attr:`~ppc_flight.core.planner.Plan.work`), the process CPU time ``cpu_s`` and the
+    load average ``load`` at its end (:class:`ControlStep`)."""
 
     y: np.ndarray
     u: np.ndarray
     plan: np.ndarray
     wall_s: float
     evaluations: int = 0
+    work: tuple[int, ...] = ()
+    cpu_s: float = 0.0
+    load: float = 0.0
 
 
 @runtime_checkable
@@ -89,20 +95,53 @@ class ResumableController(Controller, Protocol):
 class ControlStep:
     """One control instant: ``k``, the control to apply ``u`` ``(nu,)``, the planner's ``plan``
     (:class:`~ppc_flight.core.planner.Plan`: ``plan.u`` ``(N, nu)`` warm-starts the next horizon,
-    ``plan.info`` its diagnostics), the filter ``posterior`` at k and the wall time of filtering +
-    planning ``wall_s``.  A replayed step (:meth:`RecedingHorizonController.replay`) has only
-    ``plan.u`` (``plan.info`` None)."""
+    ``plan.info`` its diagnostics), the filter ``posterior`` at k, the wall time of filtering +
+    planning ``wall_s``, the process CPU time it took ``cpu_s`` (all threads; s) and the one-minute
+    load average of the machine at its end ``load`` (what else ran beside it).  A replayed step
+    (:meth:`RecedingHorizonController.replay`) has only ``plan.u``, ``plan.evaluations`` and
+    ``plan.work`` (``plan.info`` None)."""
 
     k: int
     u: np.ndarray
     plan: Plan
     posterior: FilterState
     wall_s: float
+    cpu_s: float = 0.0
+    load: float = 0.0
 
     @property
     def diagnostics(self) -> Any:
         """The planner's diagnostics of this step (``plan.info``)."""
         return self.plan.info
+
+
+#: ``budget_at(k, t0) -> Budget | None``: the budget of control step ``k``, which began at the
+#: ``time.perf_counter()`` instant ``t0`` (None: the planner's configured work)
+BudgetHook = Callable[[int, float], "Budget | None"]
+
+
+def deadlines(first_s: float, later_s: float) -> BudgetHook:
+    """Wall-clock budgets per control step: ``first_s`` for the first (k = 0), ``later_s`` for
+    every later one, counted from the step's start (the filter update included).
+
+    >>> deadlines(2.0, 0.5)(3, 10.0)
+    Budget(deadline=10.5, work=None)
+    """
+    return lambda k, t0: Budget(deadline=t0 + (first_s if k == 0 else later_s))
+
+
+def logged_work(work: list[tuple[int, ...]]) -> BudgetHook:
+    """The work each step of a logged episode did (``work[k]``), to redo exactly: an episode
+    planned against deadlines, run again bit for bit."""
+    return lambda k, t0: Budget(work=tuple(work[k]))
+
+
+def _load() -> float:
+    """The one-minute load average (0 where the system has none)."""
+    try:
+        return float(os.getloadavg()[0])
+    except OSError:
+        return 0.0
 
 
 class RecedingHorizonController:
@@ -122,13 +161,36 @@ class RecedingHorizonController:
 
     def __init__(self, particle_filter: ParticleFilter, planners: Planner | tuple[Planner, Planner],
                  warm_start: Callable[[np.ndarray], np.ndarray], u_init: np.ndarray, *,
-                 replicates: ReplicateHook | None = None):
+                 replicates: ReplicateHook | None = None, budgets: BudgetHook | None = None):
         self.filter = particle_filter
         self.first_planner, self.later_planner = (planners if isinstance(planners, tuple)
                                                   else (planners, planners))
         self.warm_start = warm_start
         self.u_init = np.asarray(u_init, dtype=np.float64)
         self.hook = replicates
+        self.budgets = budgets
+
+    def with_budgets(self, budgets: BudgetHook | None) -> "RecedingHorizonController":
+        """The same controller planning each step within ``budgets(k, t0)`` (:func:`deadlines`,
+        :func:`logged_work`; None: the planners' configured work).  A budget needs planners that
+        plan against one (``anytime``): a one-line error names a planner that does not."""
+        from ppc_flight.errors import PPCInputError
+
+        if budgets is not None:
+            for planner in (self.first_planner, self.later_planner):
+                if not getattr(planner, "anytime", False):
+                    raise PPCInputError(f"{type(planner).__name__} does not plan against a "
+                                        "deadline (no anytime = True): use fixed units")
+        return RecedingHorizonController(self.filter, (self.first_planner, self.later_planner),
+                                         self.warm_start, self.u_init, replicates=self.hook,
+                                         budgets=budgets)
+
+    def _plan(self, planner: Planner, k: int, t0: float, u_init: np.ndarray,
+              replicates: Replicates, y: np.ndarray, rng: np.random.Generator) -> Plan:
+        budget = self.budgets(k, t0) if self.budgets is not None else None
+        if budget is None:
+            return planner.plan(u_init, replicates, y, rng)
+        return planner.plan(u_init, replicates, y, rng, budget)
 
     @classmethod
     def for_setting(cls, setting: Setting, planners: Planner | tuple[Planner, Planner]
@@ -165,34 +227,38 @@ class RecedingHorizonController:
 
     def start(self, y0: np.ndarray, rng: np.random.Generator) -> ControlStep:
         """k = 0: filter from the prior, plan the first horizon from ``u_init``."""
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         posterior = self.filter.initialise(y0, rng)
-        plan = self.first_planner.plan(self.u_init, self.replicates_at(None, posterior, None, y0),
-                                       y0, rng)
-        return ControlStep(0, plan.u[0].copy(), plan, posterior, time.perf_counter() - t0)
+        plan = self._plan(self.first_planner, 0, t0, self.u_init,
+                          self.replicates_at(None, posterior, None, y0), y0, rng)
+        return ControlStep(0, plan.u[0].copy(), plan, posterior, time.perf_counter() - t0,
+                           time.process_time() - c0, _load())
 
     def step(self, previous: ControlStep, y: np.ndarray, rng: np.random.Generator) -> ControlStep:
         """k >= 1: filter update with the applied ``previous.u`` and ``y_k``; warm-started plan."""
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
+        k = previous.k + 1
         posterior = self.filter.update(previous.posterior, previous.u, y, rng)
         replicates = self.replicates_at(previous.posterior, posterior, previous.u, y)
-        plan = self.later_planner.plan(self.warm_start(previous.plan.u), replicates, y, rng)
-        return ControlStep(previous.k + 1, plan.u[0].copy(), plan, posterior,
-                           time.perf_counter() - t0)
+        plan = self._plan(self.later_planner, k, t0, self.warm_start(previous.plan.u), replicates,
+                          y, rng)
+        return ControlStep(k, plan.u[0].copy(), plan, posterior, time.perf_counter() - t0,
+                           time.process_time() - c0, _load())
 
     def replay(self, previous: ControlStep | None, y: np.ndarray, taken: TakenStep,
                rng: np.random.Generator) -> ControlStep:
         """A step already taken: the filter initialised (k = 0) or updated with ``previous.u`` and
         ``y`` -- the first draws of ``rng``, as in :meth:`start` / :meth:`step` -- and the logged
-        control and plan; no planning.  Its ``wall_s`` and ``plan.evaluations`` are the original
-        step's."""
+        control and plan; no planning.  Its ``wall_s``, ``cpu_s``, ``load``, ``plan.evaluations``
+        and ``plan.work`` are the original step's."""
         if previous is None:
             k, posterior = 0, self.filter.initialise(y, rng)
         else:
             k, posterior = previous.k + 1, self.filter.update(previous.posterior, previous.u, y, rng)
-        plan = Plan(np.array(taken.plan, dtype=np.float64), evaluations=int(taken.evaluations))
+        plan = Plan(np.array(taken.plan, dtype=np.float64), evaluations=int(taken.evaluations),
+                    work=tuple(taken.work))
         return ControlStep(k, np.array(taken.u, dtype=np.float64), plan, posterior,
-                           float(taken.wall_s))
+                           float(taken.wall_s), float(taken.cpu_s), float(taken.load))
 
     def warm_up(self, y0: np.ndarray) -> None:
         """One filter step and each planner's warm-up on a private random stream: compiles the

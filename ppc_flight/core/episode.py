@@ -50,8 +50,7 @@ def run_episode(controller: Controller, plant: Plant, n_steps: int,
     taken = log.open(fingerprint or {}) if log is not None else []
 
     def write(decision, y, _plant) -> None:
-        log.step(decision.k, y, decision.u, decision.plan.u, decision.wall_s, np.empty(0),
-                 evaluations=decision.plan.evaluations)
+        log.step(decision, y, np.empty(0))
 
     loop = run_closed_loop(controller, plant, n_steps, streams, taken=taken,
                            on_decision=write if log is not None else None, progress=progress,

@@ -3,10 +3,17 @@
 At control instant k a planner maps a warm-start control trajectory and the replicate
 distributions of the horizon to a plan::
 
-    plan = planner.plan(u_init (N, nu), replicates, y_k (ny,), rng)      # -> Plan
+    plan = planner.plan(u_init (N, nu), replicates, y_k (ny,), rng, budget)   # -> Plan
     plan.u (N, nu);  plan.info (the planner's diagnostics);  plan.evaluations (rollouts used)
+    plan.work (the work done, e.g. (iterations,));  plan.converged
 
-and keeps nothing on itself between calls (STYLE 3).  :class:`Replicates` says where the
+and keeps nothing on itself between calls.  ``budget`` (:class:`Budget`, optional) says how much
+the plan may spend: None is the planner's configured work (its knob, fixed: the same seed gives
+the same plan on any machine); ``Budget(deadline=t)`` makes an **anytime** planner stop its work
+at the wall-clock instant ``t`` (``time.perf_counter()``), checking the clock between its
+iterations or batches; ``Budget(work=plan.work)`` redoes exactly the work a logged plan did,
+without the clock, so a plan made against a deadline replays bit for bit.  A planner that plans
+against deadlines says so with a class attribute ``anytime = True``.  :class:`Replicates` says where the
 replicates ``c = (x_k, v)`` of the horizon come from: ``start``, the filter ``{x~_k, W_k}`` that
 new replicates start from (the baselines draw their initial states from it), and ``proposal``,
 the sampler of the predicted filter (12) that SAME's state sampler proposes from (Algorithm 2).
@@ -43,15 +50,30 @@ class Replicates(NamedTuple):
     proposal: Sampler
 
 
+class Budget(NamedTuple):
+    """What one plan may spend (module docstring): ``deadline``, a ``time.perf_counter()``
+    instant (s) where an anytime planner stops, or ``work``, the :attr:`Plan.work` of a logged
+    plan to redo exactly (the clock ignored).  At most one of the two is set."""
+
+    deadline: float | None = None
+    work: tuple[int, ...] | None = None
+
+
 class Plan(NamedTuple):
     """A planned horizon: the control trajectory ``u`` ``(N, nu)`` (``u[0]`` is applied, the rest
     warm-starts the next horizon), the planner's diagnostics ``info`` (SAME:
-    :class:`~ppc_flight.core.same.SameDiagnostics`; a baseline: a dict; None for a replayed step)
-    and the number of horizon ``evaluations`` it used (log-rewards of one replicate each)."""
+    :class:`~ppc_flight.core.same.SameDiagnostics`; a baseline: a dict; None for a replayed step),
+    the number of horizon ``evaluations`` it used (log-rewards of one replicate each), the
+    ``work`` it did in the units of its knob (a tuple of counts, e.g. SAME ``(iterations,)``, MPPI
+    the samples of each update, NMPC the iterations of each start: what ``Budget(work=...)``
+    redoes) and whether it stopped before its deadline because it had ``converged`` with no
+    further start to try (a gradient method)."""
 
     u: np.ndarray
     info: Any = None
     evaluations: int = 0
+    work: tuple[int, ...] = ()
+    converged: bool = False
 
 
 @runtime_checkable
@@ -59,8 +81,9 @@ class Planner(Protocol):
     """A planner of one horizon (module docstring)."""
 
     def plan(self, u_init: np.ndarray, replicates: Replicates, y: np.ndarray,
-             rng: np.random.Generator) -> Plan:
-        """Plan from the warm start ``u_init`` ``(N, nu)`` after observing ``y``."""
+             rng: np.random.Generator, budget: Budget | None = None) -> Plan:
+        """Plan from the warm start ``u_init`` ``(N, nu)`` after observing ``y``, within
+        ``budget`` (None: the configured work)."""
 
     def warm_up(self, u_init: np.ndarray, replicates: Replicates, y: np.ndarray,
                 rng: np.random.Generator) -> None:

@@ -49,11 +49,20 @@ as the harness's one planner protocol (:mod:`ppc_flight.core.planner`).
 
 The log-reward's scale acts as an inverse temperature (the target of ``u`` is ``r^rho``, (16)):
 :mod:`ppc_flight.core.model` says how to choose it.
+
+**Against a deadline** (:class:`~ppc_flight.core.planner.Budget`) SAME is anytime: it runs the
+schedule of its ``L`` iterations and then, while the deadline has not passed, goes on at the final
+rho (the iterations averaged by the ``final_mean`` estimates), up to ``DEADLINE_HEADROOM`` times
+``L`` in all; it checks the clock after each block of iterations, the blocks then about
+``1 / DEADLINE_BLOCKS`` of the schedule's proposals each, and a deadline that comes first ends the
+annealing where it is.  The work is the iterations run, ``(l,)``: ``Budget(work=(l,))`` runs the
+same blocks on the same draws and stops after the same one.
 """
 
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -61,7 +70,7 @@ import numpy as np
 
 from ppc_flight.util.validation import param, validate
 from ppc_flight.core.model import HorizonProblem, StateSpaceModel
-from ppc_flight.core.planner import Plan, Replicates
+from ppc_flight.core.planner import Budget, Plan, Replicates
 from ppc_flight.core.resampling import multinomial
 from ppc_flight.core.same_kernels import Chain, ControlWalk, Draws, Scratch, Trace
 from ppc_flight.errors import ConfigError
@@ -269,6 +278,11 @@ ADAPT_GAIN = 3.0
 
 #: iterations of the compile-only run of :meth:`SamePlanner.warm_up`
 WARM_UP_ITERATIONS = 2
+#: against a deadline: at most this many times the schedule's iterations (the rest at its final rho)
+DEADLINE_HEADROOM = 4
+#: against a deadline: the schedule's proposals per chain over this is the size of a block, after
+#: each of which the clock is read
+DEADLINE_BLOCKS = 32
 
 
 class SamePlanner:
@@ -297,15 +311,19 @@ class SamePlanner:
                                  config.control_box == "reflect",
                                  config.figure2_statistic == "paper")
 
+    #: plans against a deadline (module docstring)
+    anytime = True
+
     def plan(self, u_init: np.ndarray, replicates: Replicates, y: np.ndarray,
-             rng: np.random.Generator) -> Plan:
+             rng: np.random.Generator, budget: Budget | None = None) -> Plan:
         """:meth:`run` as a :class:`~ppc_flight.core.planner.Plan`: the plan u*, the
-        :class:`SameDiagnostics` and the replicate evaluations of Algorithms 2 and 3 (``2 rho(l)``
-        per chain and iteration, a proposal outside the control box included)."""
-        state, diag = self.run(u_init, replicates, y, rng)
+        :class:`SameDiagnostics`, the replicate evaluations of Algorithms 2 and 3 (``2 rho(l)``
+        per chain and iteration, a proposal outside the control box included) and the work
+        ``(iterations,)``."""
+        state, diag = self.run(u_init, replicates, y, rng, budget)
         chains = np.where(np.arange(diag.rho.size) < diag.tempered_iterations,
                           self.config.chains, 1)
-        return Plan(state.u, diag, int(2 * np.sum(chains * diag.rho)))
+        return Plan(state.u, diag, int(2 * np.sum(chains * diag.rho)), (int(diag.rho.size),))
 
     def warm_up(self, u_init: np.ndarray, replicates: Replicates, y: np.ndarray,
                 rng: np.random.Generator) -> None:
@@ -318,8 +336,10 @@ class SamePlanner:
         return SamePlanner(self.problem, self.model, self.config, self.evaluator, rho)
 
     def run(self, u_init: np.ndarray, replicates: Replicates, y: np.ndarray,
-            rng: np.random.Generator) -> tuple[ChainState, SameDiagnostics]:
-        """Run the ``L`` SAME iterations of the schedule from ``u_init`` ``(N, nu)``.
+            rng: np.random.Generator, budget: Budget | None = None
+            ) -> tuple[ChainState, SameDiagnostics]:
+        """Run the ``L`` SAME iterations of the schedule from ``u_init`` ``(N, nu)`` (with a
+        ``budget``: until its deadline, or its work; module docstring).
 
         ``y`` is the current observation ``y_k``; ``replicates.proposal`` samples (12) (the
         proposal of Algorithm 2); ``replicates.start`` is the filter ``{x~_k, W_k}`` that new
@@ -336,6 +356,11 @@ class SamePlanner:
         n_iter = rho.size
         hold = int(np.argmax(rho != rho[0])) if np.any(rho != rho[0]) else n_iter
         hold = max(hold, min(int(round(cfg.temper_fraction * n_iter)), n_iter))
+        block_limit = None
+        if budget is not None:      # anytime: the schedule, then its final rho; small blocks
+            block_limit = max(int(rho.max()), -(-int(rho.sum()) // DEADLINE_BLOCKS))
+            rho = np.concatenate([rho, np.full((DEADLINE_HEADROOM - 1) * n_iter, rho[-1])])
+            n_iter = rho.size
         tempered = cfg.sampler == "tempered" and hold > 0
         betas = cfg.betas() if tempered else np.ones(1)
         n_chains = betas.size
@@ -364,7 +389,11 @@ class SamePlanner:
         scale, updates = 1.0, 0
         start = 0
         for stop in self._block_ends(rho, hold if tempered else n_iter, n_chains,
-                                     cfg.adapt_every if adaptive else n_iter):
+                                     cfg.adapt_every if adaptive else n_iter, block_limit):
+            if budget is not None and start > 0 and (
+                    start >= budget.work[0] if budget.work is not None
+                    else time.perf_counter() >= budget.deadline):
+                break
             if tempered and start == hold:  # leave the tempering phase: the cold chain goes on
                 chain = chain.cold()
                 init_x, init_v, init_ll = init_x[:1].copy(), init_v[:1].copy(), init_ll[:1].copy()
@@ -392,6 +421,8 @@ class SamePlanner:
                 scale *= math.exp(ADAPT_GAIN * (rate - cfg.target_acceptance) / math.sqrt(updates))
             start = stop
 
+        done = start                               # the iterations run
+        rho, average, trace = rho[:done], average[:done], Trace(*(a[:done] for a in trace))
         n = int(chain.rho_cur[0])
         u_star, lr_star = chain.u[0].copy(), chain.lr[0, :n].copy()
         x0_star, v_star = chain.x0[0, :n].copy(), chain.v[0, :n].copy()
@@ -429,10 +460,13 @@ class SamePlanner:
             eps *= factor[:, :, None, None]
         return eps
 
-    def _block_ends(self, rho: np.ndarray, phase_end: int, n_chains: int, every: int):
-        """Block boundaries: at most ``block_rows`` proposals per block, a boundary at the end
-        of the tempering phase and at every multiple of ``every`` iterations."""
-        limit = max(self.config.block_rows // n_chains, int(rho.max()))
+    def _block_ends(self, rho: np.ndarray, phase_end: int, n_chains: int, every: int,
+                    limit: int | None = None):
+        """Block boundaries: at most ``block_rows`` proposals per block (and at most ``limit``
+        per chain where given), a boundary at the end of the tempering phase and at every
+        multiple of ``every`` iterations."""
+        limit = max(min(self.config.block_rows // n_chains, limit or self.config.block_rows),
+                    int(rho.max()))
         cum = np.cumsum(rho)
         start, base = 0, 0
         while start < rho.size:

@@ -7,7 +7,8 @@ kill is dropped on reading)::
 
     {"kind": "header", "format": 1, "fingerprint": {everything that determines the episode}}
     {"kind": "step", "k": 0, "y": [y_0 (ny,)], "u": [u_0 (nu,)], "plan": [u*_0 (N, nu)],
-     "wall_s": 1.7, "row": [the problem's own numbers of the step]}
+     "wall_s": 1.7, "cpu_s": 1.7, "load": 0.4, "evaluations": 5000, "work": [250],
+     "row": [the problem's own numbers of the step]}
     ...                                                    one "step" record per control step k
     {"kind": "end", "status": "ok", "control_steps": K}    the episode ended (any status)
 
@@ -120,20 +121,29 @@ class StepLog:
             self.taken.append(TakenStep(np.array(rec["y"], dtype=np.float64),
                                         np.array(rec["u"], dtype=np.float64),
                                         np.array(rec["plan"], dtype=np.float64),
-                                        float(rec["wall_s"]), int(rec.get("evaluations", 0))))
+                                        float(rec["wall_s"]), int(rec.get("evaluations", 0)),
+                                        tuple(int(n) for n in rec.get("work", ())),
+                                        float(rec.get("cpu_s", 0.0)),
+                                        float(rec.get("load", 0.0))))
             self.rows.append(np.array(rec["row"], dtype=np.float64))
         return list(self.taken)
 
-    def step(self, k: int, y: np.ndarray, u: np.ndarray, plan: np.ndarray, wall_s: float,
-             row: np.ndarray, so_far: Callable[[], object] | None = None,
-             evaluations: int = 0) -> None:
-        """Append control step ``k`` with the problem's ``row`` and the planner's
-        ``evaluations`` (flushed to disk); every ``checkpoint_every`` steps call
+    def step(self, decision, y: np.ndarray, row: np.ndarray,
+             so_far: Callable[[], object] | None = None) -> None:
+        """Append the control step ``decision`` (a
+        :class:`~ppc_flight.core.controller.ControlStep`: its control, plan, wall and CPU time,
+        load, the planner's evaluations and work) taken after observing ``y``, with the problem's
+        ``row`` (flushed to disk); every ``checkpoint_every`` steps call
         ``on_checkpoint(so_far())``."""
+        k, plan = decision.k, decision.plan
         self.lines.append({"kind": "step", "k": int(k), "y": np.asarray(y, float).tolist(),
-                           "u": np.asarray(u, float).tolist(),
-                           "plan": np.asarray(plan, float).tolist(), "wall_s": float(wall_s),
-                           "evaluations": int(evaluations),
+                           "u": np.asarray(decision.u, float).tolist(),
+                           "plan": np.asarray(plan.u, float).tolist(),
+                           "wall_s": float(decision.wall_s),
+                           "cpu_s": float(getattr(decision, "cpu_s", 0.0)),
+                           "load": float(getattr(decision, "load", 0.0)),
+                           "evaluations": int(plan.evaluations),
+                           "work": [int(n) for n in getattr(plan, "work", ())],
                            "row": np.asarray(row, float).tolist()})
         if self.on_checkpoint is not None and so_far is not None \
                 and (k + 1) % self.checkpoint_every == 0:

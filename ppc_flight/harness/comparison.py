@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ppc_flight.baselines.budget import Calibration, calibrate
+from ppc_flight.baselines.budget import BudgetBelowOneUnit, Calibration, calibrate
 from ppc_flight.errors import PPCInputError
 from ppc_flight.harness import registry
 from ppc_flight.harness.controllers import FIRST_FACTOR
@@ -79,11 +79,58 @@ def cell_key(name: str, budget_ms: float) -> str:
 
 
 def calibrate_controller(experiment: Experiment, name: str, budget_ms: float) -> dict:
-    """The calibration of controller ``name`` to ``budget_ms``."""
+    """The calibration of controller ``name`` to ``budget_ms``; a budget below what its smallest
+    knob costs is a :class:`~ppc_flight.baselines.budget.BudgetBelowOneUnit` naming it."""
     spec = registry.controller(name)
-    cal = calibrate(lambda n: experiment.measure(name, n), budget_ms / 1e3,
-                    min_units=spec.min_units, max_units=spec.max_units)
+    try:
+        cal = calibrate(lambda n: experiment.measure(name, n), budget_ms / 1e3,
+                        min_units=spec.min_units, max_units=spec.max_units)
+    except BudgetBelowOneUnit as e:
+        raise BudgetBelowOneUnit(e.budget_s, e.units, e.minimum_s,
+                                 f"{name} ({spec.knob})") from None
     return {"key": cell_key(name, budget_ms), **cal.to_json()}
+
+
+#: how far a controller's median compute per later step may lie from its budget, either way
+MEDIAN_TOLERANCE = 0.10
+#: how far above its budget a controller's p95 compute per later step may lie (a ratio)
+P95_LIMIT = 1.5
+
+
+def budget_check(median_ms: float | None, p95_ms: float | None, budget_ms: float) -> str:
+    """Whether a controller spent its budget, from the compute measured in its episodes:
+    ``"met"`` (median within :data:`MEDIAN_TOLERANCE` of the budget either way and p95 at most
+    :data:`P95_LIMIT` times it), ``"under"`` or ``"over"`` (the median outside the tolerance),
+    ``"tail"`` (the median met, the p95 over its limit), ``"unmeasured"`` (no later step).
+
+    >>> budget_check(9.5, 12.0, 10.0), budget_check(2.6, 3.0, 10.0), budget_check(10.0, 16.0, 10.0)
+    ('met', 'under', 'tail')
+    """
+    if median_ms is None:
+        return "unmeasured"
+    ratio = median_ms / budget_ms
+    if ratio < 1 - MEDIAN_TOLERANCE:
+        return "under"
+    if ratio > 1 + MEDIAN_TOLERANCE:
+        return "over"
+    return "tail" if p95_ms is not None and p95_ms > P95_LIMIT * budget_ms else "met"
+
+
+def budget_mismatches(summary: dict) -> list[str]:
+    """One line per (controller, budget) of ``compare.json`` that did not spend its budget."""
+    return [f"{cell_key(row['controller'], row['budget_ms'])} did not spend its budget: "
+            f"{budget_text(row)} (allowed: median within {100 * MEDIAN_TOLERANCE:g} % either "
+            f"way, p95 at most {P95_LIMIT:g}x)"
+            for row in summary["rows"] if row["budget_check"] not in ("met", "unmeasured")]
+
+
+def budget_text(row: dict) -> str:
+    """A row's budget check for tables and messages: ``met``, or the check with the measured
+    ratios, e.g. ``UNDER: median 0.26x, p95 0.31x``."""
+    if row["budget_check"] in ("met", "unmeasured"):
+        return row["budget_check"]
+    return (f"{row['budget_check'].upper()}: median {row['median_step_ms'] / row['budget_ms']:.2f}x"
+            f", p95 {row['p95_step_ms'] / row['budget_ms']:.2f}x")
 
 
 def episode_name(name: str, budget_ms: float, seed: int) -> str:
@@ -121,14 +168,16 @@ def summarise(experiment: Experiment, spec: ComparisonSpec, calibrations: dict,
             later = [t for r in mine for t in r["step_ms"][1:]]
             rollouts = [n for r in mine for n in r.get("rollouts", [])[1:]]
             cal = calibrations.get(key)
+            median, p95 = _quantile(later, 0.5), _quantile(later, 0.95)
+            check = budget_check(median, p95, budget)
             rows.append({
                 "controller": name, "budget_ms": budget, "knob": registry.controller(name).knob,
                 "settings": spec.settings.get(name, "defaults"),
                 "units": cal["units"] if cal else None,
                 "calibrated_ms": cal["measured_s"] * 1e3 if cal else None,
-                "budget_met": (not cal["below_floor"]) if cal else None,
+                "budget_check": check, "budget_met": check == "met" if mine else None,
                 "seeds": [r["seed"] for r in mine],
-                "median_step_ms": _quantile(later, 0.5), "p95_step_ms": _quantile(later, 0.95),
+                "median_step_ms": median, "p95_step_ms": p95,
                 "median_rollouts": _quantile(rollouts, 0.5),
                 "median_first_step_ms": _quantile([r["step_ms"][0] for r in mine], 0.5),
                 **summarise_metrics(mine, entry.metrics)})
@@ -187,7 +236,7 @@ def table(experiment: Experiment, summary: dict) -> str:
     """``compare.md``: one row per controller and budget; rates with their 95 % interval."""
     metrics = experiment.entry.metrics
     head = ["controller", "settings", "budget ms", "knob", "episodes", "median ms/step",
-            "p95 ms/step", "rollouts/step"]
+            "p95 ms/step", "budget check", "rollouts/step"]
     head += [m.title + (" (95 % CI)" if m.kind == "rate" else "") for m in metrics]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for row in summary["rows"]:
@@ -196,6 +245,7 @@ def table(experiment: Experiment, summary: dict) -> str:
                  str(row["episodes"])]
         cells += ["-" if row[k] is None else format(row[k], ".3g")
                   for k in ("median_step_ms", "p95_step_ms")]
+        cells.append(budget_text(row))
         cells.append("-" if row.get("median_rollouts") is None
                      else format(row["median_rollouts"], ".3g"))
         cells += [_cell(row, m) for m in metrics]

@@ -287,8 +287,7 @@ def fly(config: TFConfig, terrain, reference, plant_config: PlantConfig, seed: i
             *wind_moments(post.wind_mean, post.wind_cov), step.u, ref,
             [dh, dv, post.ess], _planner_columns(step), [step.wall_s, step.plan.evaluations]]))
         if log is not None:
-            log.step(step.k, y, step.u, step.plan.u, step.wall_s, rows[-1],
-                     lambda: flight_so_far("in_progress"), evaluations=step.plan.evaluations)
+            log.step(step, y, rows[-1], lambda: flight_so_far("in_progress"))
         computed_s += step.wall_s
         return (f"t={y[T_S]:6.2f}s dev h {dh:5.1f} m v {dv:+5.1f} m "
                 f"rtf {computed_s / max(y[T_S] + m.control_interval_s, 1e-9):5.2f}")
