@@ -77,7 +77,8 @@ def test_compare_writes_its_files_and_resumes(tiny_cfg, tmp_path, capsys):
     _, toml = tiny_cfg
     out = tmp_path / "cmp"
     argv = ["compare", "--config", str(toml), "--seeds", "2", "--budget-ms", "1", "3",
-            "--controllers", "ppc,mppi,cem", "--out", str(out), "--quiet"]
+            "--controllers", "ppc,mppi,cem", "--out", str(out), "--quiet",
+            "--budget-mode", "calibrated"]
     assert main(argv) == 0
     summary = json.loads((out / "compare.json").read_text())
     assert len(summary["rows"]) == 6
@@ -114,9 +115,9 @@ def test_compare_refuses_another_configuration_in_the_same_folder(tiny_cfg, tmp_
     _, toml = tiny_cfg
     out = tmp_path / "cmp"
     assert main(["compare", "--config", str(toml), "--seeds", "1", "--budget-ms", "1",
-                 "--controllers", "mppi", "--out", str(out), "--quiet"]) == 0
+                 "--controllers", "ppc", "--out", str(out), "--quiet"]) == 0
     assert main(["compare", "--config", "hard", "--seeds", "1", "--budget-ms", "1",
-                 "--controllers", "mppi", "--out", str(out), "--quiet"]) == 2
+                 "--controllers", "ppc", "--out", str(out), "--quiet"]) == 2
 
 
 @pytest.mark.parametrize("argv, needles", [
@@ -164,7 +165,7 @@ def test_the_figure_is_drawn_when_every_episode_succeeded(tiny_cfg, tmp_path):
     below the rate and the figure raised); every plotted metric gets its panel."""
     cfg, _ = tiny_cfg
     experiment = Experiment("carhill", cfg)
-    records = [{"controller": name, "budget_ms": budget, "seed": seed, "status": "ok",
+    records = [{"controller": name, "budget": budget, "seed": seed, "status": "ok",
                 "step_ms": [3.0, budget, budget], "success": True, "time_to_goal_s": 1.0,
                 "cost": 4.0 + seed / 10, "violations": 0, "box_depth_z_m": 0.0,
                 "box_depth_zdot_m_s": 0.0, "trapped_in_valley": False}
@@ -187,18 +188,18 @@ def test_probability_of_improvement_is_reported_per_budget_and_over_budgets(tiny
     cfg, _ = tiny_cfg
     experiment = Experiment("carhill", cfg)
     cost = {("ppc", 5.0): 1.0, ("mppi", 5.0): 2.0, ("ppc", 10.0): 1.5, ("mppi", 10.0): 1.5}
-    records = [{"controller": name, "budget_ms": budget, "seed": seed, "status": "ok",
+    records = [{"controller": name, "budget": budget, "seed": seed, "status": "ok",
                 "step_ms": [3.0, budget, budget], "success": True, "time_to_goal_s": 1.0,
                 "cost": cost[name, budget] + seed / 100 * (name == "ppc"), "violations": 0,
                 "box_depth_z_m": 0.0, "box_depth_zdot_m_s": 0.0, "trapped_in_valley": False}
                for name in ("ppc", "mppi") for budget in (5.0, 10.0) for seed in range(5)]
     spec = ComparisonSpec(("ppc", "mppi"), (5.0, 10.0), tuple(range(5)))
-    found = {(i["metric"], i["budget_ms"]): i for i in summarise(experiment, spec, {}, records)
+    found = {(i["metric"], i["budget"]): i for i in summarise(experiment, spec, {}, records)
              ["improvement"]}
     expected = {}
     for budget in (5.0, 10.0):
-        ppc = [r["cost"] for r in records if r["controller"] == "ppc" and r["budget_ms"] == budget]
-        mppi = [r["cost"] for r in records if r["controller"] == "mppi" and r["budget_ms"] == budget]
+        ppc = [r["cost"] for r in records if r["controller"] == "ppc" and r["budget"] == budget]
+        mppi = [r["cost"] for r in records if r["controller"] == "mppi" and r["budget"] == budget]
         expected[budget] = mannwhitneyu(mppi, ppc).statistic / 25      # lower cost is better
     assert found["cost", 5.0]["probability"] == pytest.approx(expected[5.0]) == 1.0
     assert found["cost", 10.0]["probability"] == pytest.approx(expected[10.0])

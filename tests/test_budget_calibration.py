@@ -102,7 +102,7 @@ def test_a_budget_below_one_unit_is_an_error_naming_the_measured_minimum():
         calibrate(lambda n: 1e-2 + 1e-6 * n, 1e-3, min_units=4, max_units=100)
     message = str(info.value)
     assert "\n" not in message and "10 ms" in message and "1 ms" in message
-    assert info.value.minimum_s == pytest.approx(1e-2 + 4e-6)
+    assert info.value.minimum == pytest.approx(1e-2 + 4e-6)
 
 
 def test_a_budget_just_within_the_smallest_knob_is_met():

@@ -63,24 +63,31 @@ class Calibration:
 
 
 class BudgetBelowOneUnit(PPCInputError):
-    """The budget is below what the smallest knob costs per step (``minimum_s``, measured at
-    ``units``); ``who`` names the controller and its knob in the message."""
+    """The budget is below what the smallest knob costs per step (``minimum``, measured at
+    ``units``, in the clock's unit: seconds, or rollouts where ``unit`` says so); ``who`` names
+    the controller and its knob in the message."""
 
-    def __init__(self, budget_s: float, units: int, minimum_s: float, who: str = "the knob"):
-        self.budget_s, self.units, self.minimum_s = budget_s, units, minimum_s
-        super().__init__(f"a budget of {budget_s * 1e3:.4g} ms per step is below what {who} "
-                         f"costs at its smallest ({units}): measured {minimum_s * 1e3:.4g} ms")
+    def __init__(self, budget: float, units: int, minimum: float, who: str = "the knob",
+                 unit: str = "s"):
+        self.budget, self.units, self.minimum, self.unit = budget, units, minimum, unit
+
+        def text(v: float) -> str:
+            return f"{v * 1e3:.4g} ms" if unit == "s" else f"{v:.4g} {unit}"
+
+        super().__init__(f"a budget of {text(budget)} per step is below what {who} costs at its "
+                         f"smallest ({units}): measured {text(minimum)}")
 
 
 def calibrate(measure: Callable[[int], float], budget_s: float, *, min_units: int,
               max_units: int, probe_units: int | None = None, tolerance: float = 0.10,
-              max_probes: int = 12, max_growth: float = 8.0) -> Calibration:
+              max_probes: int = 12, max_growth: float = 8.0, unit: str = "s") -> Calibration:
     """The knob whose measured step time is within ``tolerance`` of ``budget_s`` either way
     (module docstring).  ``probe_units`` is the first size measured (default
-    ``max(min_units, 16)``).  Raises :class:`BudgetBelowOneUnit` where even ``min_units`` costs
-    more than ``(1 + tolerance) budget_s``."""
+    ``max(min_units, 16)``).  ``measure`` may count another cost per step than seconds
+    (rollouts: ``unit`` names it for messages).  Raises :class:`BudgetBelowOneUnit` where even
+    ``min_units`` costs more than ``(1 + tolerance) budget_s``."""
     if not budget_s > 0:
-        raise PPCInputError(f"a compute budget must be > 0 s per step, not {budget_s!r}")
+        raise PPCInputError(f"a budget must be > 0 {unit} per step, not {budget_s!r}")
     points: list[tuple[int, float]] = []
     units = max(min_units, min(max_units, probe_units or 16))
     while True:
@@ -92,7 +99,7 @@ def calibrate(measure: Callable[[int], float], budget_s: float, *, min_units: in
             break
     floor = [t for n, t in points if n == min_units]
     if floor and floor[0] > (1 + tolerance) * budget_s:
-        raise BudgetBelowOneUnit(budget_s, min_units, floor[0])
+        raise BudgetBelowOneUnit(budget_s, min_units, floor[0], unit=unit)
     units, t = min(points, key=lambda p: abs(math.log(max(p[1], 1e-15) / budget_s)))
     return Calibration(float(budget_s), int(units), float(t), _fits(t, budget_s, tolerance),
                        tuple(points))

@@ -22,6 +22,53 @@ INTERRUPTED = ("finished episodes are kept in --out (runs.jsonl, calibration.jso
 MAX_BUDGET_MS = 600_000.0
 
 
+MAX_BUDGET_ROLLOUTS = 10 ** 9
+
+
+def add_budget_arguments(p: argparse.ArgumentParser, *, several: bool = True) -> None:
+    """``--budget-mode``, ``--budget-ms`` and ``--budget-rollouts`` (``compare`` and ``tune``;
+    ``several``: a list of budgets)."""
+    from ppc_flight.harness.comparison import BUDGET_MODES
+
+    many = {"nargs": "+"} if several else {}
+    p.add_argument("--budget-mode", choices=BUDGET_MODES, default="deadline",
+                   help="how a budget is held: 'deadline' (default: every step planned against "
+                        "a wall-clock deadline of --budget-ms, fair on a busy machine; each step's "
+                        "work is recorded, so episodes replay), 'calibrated' (the knob fixed by a "
+                        "timed calibration: reproducible from scratch) or 'rollouts' (the knob "
+                        "calibrated to --budget-rollouts rollouts per step: machine-independent)")
+    p.add_argument("--budget-ms", **many, type=number("--budget-ms", 0.0, MAX_BUDGET_MS,
+                                                      lo_open=True),
+                   default=None, help="compute budget(s) per control step, ms (deadline and "
+                                      "calibrated modes; default: the problem's, e.g. car-hill "
+                                      "5 20, f16 1000)")
+    p.add_argument("--budget-rollouts", **many,
+                   type=number("--budget-rollouts", 0.0, MAX_BUDGET_ROLLOUTS, lo_open=True),
+                   default=None, help="rollouts per later control step (--budget-mode rollouts)")
+
+
+def budgets_of(args: argparse.Namespace, default: tuple[float, ...] | None) -> tuple[float, ...]:
+    """The budgets of the parsed ``--budget-mode`` and ``--budget-ms`` / ``--budget-rollouts``
+    (a one-line PPCInputError for the option that does not belong to the mode, a missing or a
+    repeated one)."""
+    from ppc_flight.errors import PPCInputError
+
+    mine, other = (("--budget-rollouts", "--budget-ms") if args.budget_mode == "rollouts"
+                   else ("--budget-ms", "--budget-rollouts"))
+    given = getattr(args, mine[2:].replace("-", "_"))
+    if getattr(args, other[2:].replace("-", "_")) is not None:
+        raise PPCInputError(f"{other} does not apply to --budget-mode {args.budget_mode} "
+                            f"(use {mine})")
+    if given is None:
+        if args.budget_mode == "rollouts" or default is None:
+            raise PPCInputError(f"--budget-mode {args.budget_mode} needs {mine}")
+        return tuple(default)
+    budgets = tuple(given) if isinstance(given, list) else (given,)
+    if len(set(budgets)) != len(budgets):
+        raise PPCInputError(f"{mine} {' '.join(f'{b:g}' for b in budgets)}: repeated budget")
+    return budgets
+
+
 def controller_list(text: str) -> tuple[str, ...]:
     """``type=`` of ``--controllers``: a comma-separated list of registered names, no repeats."""
     from ppc_flight.harness.registry import controller_names
@@ -40,10 +87,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_problem_arguments(p, default_problem="carhill")
     p.add_argument("--controllers", type=controller_list, default=("ppc", "mppi", "cem"),
                    help="comma-separated registered controllers (default ppc,mppi,cem)")
-    p.add_argument("--budget-ms", nargs="+", type=number("--budget-ms", 0.0, MAX_BUDGET_MS,
-                                                          lo_open=True),
-                   default=None, help="compute budgets per control step, ms (default: the "
-                                      "problem's, e.g. car-hill 5 20, f16 1000)")
+    add_budget_arguments(p)
     p.add_argument("--tuned", default="shipped",
                    help="the controllers' settings: 'shipped' (default: the tuned files in "
                         "ppc_flight/configs/tuned/ for this problem and configuration, defaults "
@@ -82,22 +126,22 @@ def tuned_documents(option: str, entry, config: str | None, label: str, controll
 def run(args: argparse.Namespace) -> int:
     from ppc_flight.errors import PPCInputError
     from ppc_flight.harness.comparison import ComparisonSpec, budget_mismatches, run_comparison
-    from ppc_flight.harness.registry import check_controllers, problem
+    from ppc_flight.harness.registry import check_budget_mode, check_controllers, problem
     from ppc_flight.harness.tuning import describe
     from ppc_flight.util.io import output_folder
 
     entry = problem(args.problem)
     check_controllers(args.controllers, entry)
+    check_budget_mode(args.controllers, args.budget_mode)
     defaults = entry.compare
+    budgets = budgets_of(args, defaults.budgets_ms)
     entry, label, experiment = experiment_of(args, defaults.steps)
     documents = tuned_documents(args.tuned, entry, args.config, label, args.controllers)
     experiment = replace(experiment, tuned={n: d["overrides"] for n, d in documents.items()})
-    budgets = tuple(args.budget_ms or defaults.budgets_ms)
-    if len(set(budgets)) != len(budgets):
-        raise PPCInputError(f"--budget-ms {' '.join(f'{b:g}' for b in budgets)}: repeated budget")
     seeds = args.seeds or defaults.seeds
     spec = ComparisonSpec(tuple(args.controllers), budgets, tuple(range(seeds)),
-                          {n: describe(documents.get(n)) for n in args.controllers})
+                          {n: describe(documents.get(n)) for n in args.controllers},
+                          args.budget_mode)
     out = output_folder(args.out or os.path.join("runs", f"compare-{entry.name}-{label}"), "--out")
     summary = run_comparison(experiment, spec, out, workers=args.workers, progress=not args.quiet)
     with open(out / "compare.md") as fh:

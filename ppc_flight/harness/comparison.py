@@ -40,7 +40,7 @@ from ppc_flight.baselines.budget import BudgetBelowOneUnit, Calibration, calibra
 from ppc_flight.errors import PPCInputError
 from ppc_flight.harness import registry
 from ppc_flight.harness.controllers import FIRST_FACTOR
-from ppc_flight.harness.experiment import (Experiment, check_out_dir, episode_log,
+from ppc_flight.harness.experiment import (Experiment, StepBudget, check_out_dir, episode_log,
                                            finished_episode)
 from ppc_flight.core.stats import probability_of_improvement
 from ppc_flight.harness.summary import summarise as summarise_metrics, summary_keys
@@ -50,17 +50,40 @@ from ppc_flight.util.progress import Progress
 from ppc_flight.util.validation import to_dict
 
 
+#: how a comparison's budgets are held (:class:`ComparisonSpec`)
+BUDGET_MODES = ("deadline", "calibrated", "rollouts")
+
+
 @dataclass(frozen=True)
 class ComparisonSpec:
-    """The controllers, budgets (ms per control step) and seeds of a comparison, and how each
-    controller's settings were found (``settings``: name -> e.g. ``defaults`` or ``tuned: 20
-    trials ...``, :func:`ppc_flight.harness.tuning.describe`; the settings themselves are the
-    experiment's ``tuned`` overrides)."""
+    """The controllers, budgets and seeds of a comparison, how each controller's settings were
+    found (``settings``: name -> e.g. ``defaults`` or ``tuned: 20 trials ...``,
+    :func:`ppc_flight.harness.tuning.describe`; the settings themselves are the experiment's
+    ``tuned`` overrides), and how a budget is held (``mode``):
+
+    * ``"deadline"`` -- ``budgets`` in ms per control step; every step is planned against that
+      wall-clock deadline (the first against ``FIRST_FACTOR`` times it), the knob's nominal size
+      calibrated first, the work each step did recorded so the episode replays;
+    * ``"calibrated"`` -- ms per step; the knob fixed by the calibration for the whole episode
+      (reproducible from scratch, but the step times drift with the machine's load);
+    * ``"rollouts"`` -- rollouts per later step; the knob calibrated to them by counting, not
+      timing (the machine-independent sample-efficiency axis)."""
 
     controllers: tuple[str, ...]
-    budgets_ms: tuple[float, ...]
+    budgets: tuple[float, ...]
     seeds: tuple[int, ...]
     settings: dict = field(default_factory=dict)
+    mode: str = "deadline"
+
+    def __post_init__(self):
+        if self.mode not in BUDGET_MODES:
+            raise PPCInputError(f"--budget-mode = {self.mode!r}: allowed "
+                                f"{', '.join(BUDGET_MODES)}")
+
+    @property
+    def unit(self) -> str:
+        """The budgets' unit: ``"ms"`` or ``"rollouts"`` (per control step)."""
+        return "rollouts" if self.mode == "rollouts" else "ms"
 
 
 def fingerprint(experiment: Experiment, spec: ComparisonSpec) -> dict:
@@ -70,25 +93,31 @@ def fingerprint(experiment: Experiment, spec: ComparisonSpec) -> dict:
     settings = {name: to_dict(registry.controller(name).settings)
                 for name in spec.controllers if registry.controller(name).settings is not None}
     return {**experiment.fingerprint(), "first_factor": FIRST_FACTOR, "controllers": settings,
-            "metrics": [m.key for m in experiment.entry.metrics]}
+            "metrics": [m.key for m in experiment.entry.metrics], "budget_mode": spec.mode}
 
 
-def cell_key(name: str, budget_ms: float) -> str:
+def cell_key(name: str, budget: float) -> str:
     """The key of a controller at a budget, e.g. ``"mppi@20"``."""
-    return f"{name}@{budget_ms:g}"
+    return f"{name}@{budget:g}"
 
 
-def calibrate_controller(experiment: Experiment, name: str, budget_ms: float) -> dict:
-    """The calibration of controller ``name`` to ``budget_ms``; a budget below what its smallest
-    knob costs is a :class:`~ppc_flight.baselines.budget.BudgetBelowOneUnit` naming it."""
+def calibrate_controller(experiment: Experiment, name: str, budget: float,
+                         mode: str = "calibrated") -> dict:
+    """The calibration of controller ``name`` to ``budget`` (ms per step, or rollouts per step
+    where ``mode`` is ``"rollouts"``: counted, not timed); a budget below what its smallest knob
+    costs is a :class:`~ppc_flight.baselines.budget.BudgetBelowOneUnit` naming it."""
     spec = registry.controller(name)
+    if mode == "rollouts":
+        measure, target, unit = (lambda n: experiment.measure_rollouts(name, n)), budget, "rollouts"
+    else:
+        measure, target, unit = (lambda n: experiment.measure(name, n)), budget / 1e3, "s"
     try:
-        cal = calibrate(lambda n: experiment.measure(name, n), budget_ms / 1e3,
-                        min_units=spec.min_units, max_units=spec.max_units)
+        cal = calibrate(measure, target, min_units=spec.min_units, max_units=spec.max_units,
+                        unit=unit)
     except BudgetBelowOneUnit as e:
-        raise BudgetBelowOneUnit(e.budget_s, e.units, e.minimum_s,
-                                 f"{name} ({spec.knob})") from None
-    return {"key": cell_key(name, budget_ms), **cal.to_json()}
+        raise BudgetBelowOneUnit(e.budget, e.units, e.minimum, f"{name} ({spec.knob})",
+                                 unit) from None
+    return {"key": cell_key(name, budget), **cal.to_json()}
 
 
 #: how far a controller's median compute per later step may lie from its budget, either way
@@ -97,56 +126,67 @@ MEDIAN_TOLERANCE = 0.10
 P95_LIMIT = 1.5
 
 
-def budget_check(median_ms: float | None, p95_ms: float | None, budget_ms: float) -> str:
-    """Whether a controller spent its budget, from the compute measured in its episodes:
-    ``"met"`` (median within :data:`MEDIAN_TOLERANCE` of the budget either way and p95 at most
-    :data:`P95_LIMIT` times it), ``"under"`` or ``"over"`` (the median outside the tolerance),
-    ``"tail"`` (the median met, the p95 over its limit), ``"unmeasured"`` (no later step).
+def budget_check(median: float | None, p95: float | None, budget: float,
+                 converged: float = 0.0) -> str:
+    """Whether a controller spent its budget, from the cost per later step measured in its
+    episodes (ms, or rollouts): ``"met"`` (the median within :data:`MEDIAN_TOLERANCE` of the
+    budget either way and the p95 at most :data:`P95_LIMIT` times it), ``"under"`` or ``"over"``
+    (the median outside the tolerance), ``"tail"`` (the median met, the p95 over its limit),
+    ``"converged"`` (under, but a gradient method that stopped early converged on at least half
+    of the steps, the share ``converged``), ``"unmeasured"`` (no later step).
 
     >>> budget_check(9.5, 12.0, 10.0), budget_check(2.6, 3.0, 10.0), budget_check(10.0, 16.0, 10.0)
     ('met', 'under', 'tail')
+    >>> budget_check(2.6, 3.0, 10.0, converged=0.8)
+    'converged'
     """
-    if median_ms is None:
+    if median is None:
         return "unmeasured"
-    ratio = median_ms / budget_ms
+    ratio = median / budget
     if ratio < 1 - MEDIAN_TOLERANCE:
-        return "under"
+        return "converged" if converged >= 0.5 else "under"
     if ratio > 1 + MEDIAN_TOLERANCE:
         return "over"
-    return "tail" if p95_ms is not None and p95_ms > P95_LIMIT * budget_ms else "met"
+    return "tail" if p95 is not None and p95 > P95_LIMIT * budget else "met"
+
+
+#: the budget checks that are not a mismatch
+SPENT = ("met", "converged", "unmeasured")
 
 
 def budget_mismatches(summary: dict) -> list[str]:
     """One line per (controller, budget) of ``compare.json`` that did not spend its budget."""
-    return [f"{cell_key(row['controller'], row['budget_ms'])} did not spend its budget: "
-            f"{budget_text(row)} (allowed: median within {100 * MEDIAN_TOLERANCE:g} % either "
-            f"way, p95 at most {P95_LIMIT:g}x)"
-            for row in summary["rows"] if row["budget_check"] not in ("met", "unmeasured")]
+    return [f"{cell_key(row['controller'], row['budget'])} did not spend its budget of "
+            f"{row['budget']:g} {summary['budget_unit']}: {budget_text(row)} (allowed: median "
+            f"within {100 * MEDIAN_TOLERANCE:g} % either way, p95 at most {P95_LIMIT:g}x)"
+            for row in summary["rows"] if row["budget_check"] not in SPENT]
 
 
 def budget_text(row: dict) -> str:
-    """A row's budget check for tables and messages: ``met``, or the check with the measured
-    ratios, e.g. ``UNDER: median 0.26x, p95 0.31x``."""
-    if row["budget_check"] in ("met", "unmeasured"):
+    """A row's budget check for tables and messages: ``met``, ``converged``, or the check with the
+    measured ratios, e.g. ``UNDER: median 0.26x, p95 0.31x``."""
+    if row["budget_check"] in SPENT:
         return row["budget_check"]
-    return (f"{row['budget_check'].upper()}: median {row['median_step_ms'] / row['budget_ms']:.2f}x"
-            f", p95 {row['p95_step_ms'] / row['budget_ms']:.2f}x")
+    return (f"{row['budget_check'].upper()}: median {row['median_ratio']:.2f}x, "
+            f"p95 {row['p95_ratio']:.2f}x")
 
 
-def episode_name(name: str, budget_ms: float, seed: int) -> str:
+def episode_name(name: str, budget: float, seed: int) -> str:
     """The folder of an episode's step log in ``episodes/``."""
-    return f"{cell_key(name, budget_ms)}-seed{seed}"
+    return f"{cell_key(name, budget)}-seed{seed}"
 
 
-def run_episode(experiment: Experiment, name: str, budget_ms: float, units: int, seed: int,
-                out: Path) -> dict:
+def run_episode(experiment: Experiment, name: str, budget: float, units: int, seed: int,
+                out: Path, mode: str = "calibrated") -> dict:
     """One episode's record, tagged with its controller, budget and knob (run in a worker), its
-    steps logged where the problem's episodes resume mid-way."""
+    steps logged where the problem's episodes resume mid-way; in ``mode`` ``"deadline"`` every
+    step planned against the budget (ms)."""
     identity = {"experiment": experiment.fingerprint(), "controller": name,
-                "budget_ms": budget_ms, "units": units}
-    log = episode_log(out, episode_name(name, budget_ms, seed), experiment.entry, identity)
-    record = experiment.episode(name, units, seed, log=log)
-    return {"controller": name, "budget_ms": budget_ms, "units": units, **record}
+                "budget": budget, "units": units, "budget_mode": mode}
+    log = episode_log(out, episode_name(name, budget, seed), experiment.entry, identity)
+    step_budget = StepBudget(deadline_ms=budget) if mode == "deadline" else None
+    record = experiment.episode(name, units, seed, log=log, budget=step_budget)
+    return {"controller": name, "budget": budget, "units": units, **record}
 
 
 def _quantile(values: list[float], q: float) -> float | None:
@@ -160,29 +200,40 @@ def summarise(experiment: Experiment, spec: ComparisonSpec, calibrations: dict,
     entry = experiment.entry
     rows = []
     for name in spec.controllers:
-        for budget in spec.budgets_ms:
+        for budget in spec.budgets:
             key = cell_key(name, budget)
             mine = sorted((r for r in records if r["controller"] == name
-                           and r["budget_ms"] == budget and r["seed"] in spec.seeds),
+                           and r["budget"] == budget and r["seed"] in spec.seeds),
                           key=lambda r: r["seed"])
             later = [t for r in mine for t in r["step_ms"][1:]]
             rollouts = [n for r in mine for n in r.get("rollouts", [])[1:]]
+            converged = [c for r in mine for c in r.get("converged", [])[1:]]
             cal = calibrations.get(key)
             median, p95 = _quantile(later, 0.5), _quantile(later, 0.95)
-            check = budget_check(median, p95, budget)
+            spent = (_quantile(rollouts, 0.5), _quantile(rollouts, 0.95)) \
+                if spec.mode == "rollouts" else (median, p95)
+            check = budget_check(*spent, budget,
+                                 float(np.mean(converged)) if converged else 0.0)
             rows.append({
-                "controller": name, "budget_ms": budget, "knob": registry.controller(name).knob,
+                "controller": name, "budget": budget, "knob": registry.controller(name).knob,
                 "settings": spec.settings.get(name, "defaults"),
                 "units": cal["units"] if cal else None,
                 "calibrated_ms": cal["measured_s"] * 1e3 if cal else None,
-                "budget_check": check, "budget_met": check == "met" if mine else None,
+                "budget_check": check,
+                "budget_met": check in ("met", "converged") if mine else None,
+                "median_ratio": None if spent[0] is None else spent[0] / budget,
+                "p95_ratio": None if spent[1] is None else spent[1] / budget,
                 "seeds": [r["seed"] for r in mine],
                 "median_step_ms": median, "p95_step_ms": p95,
+                "median_cpu_ms": _quantile([t for r in mine
+                                            for t in r.get("step_cpu_ms", [])[1:]], 0.5),
+                "median_load": _quantile([x for r in mine for x in r.get("load", [])[1:]], 0.5),
                 "median_rollouts": _quantile(rollouts, 0.5),
                 "median_first_step_ms": _quantile([r["step_ms"][0] for r in mine], 0.5),
                 **summarise_metrics(mine, entry.metrics)})
     return {"problem": entry.name, "controllers": list(spec.controllers),
-            "budgets_ms": list(spec.budgets_ms), "seeds": list(spec.seeds),
+            "budgets": list(spec.budgets), "budget_unit": spec.unit, "budget_mode": spec.mode,
+            "seeds": list(spec.seeds),
             "quality": entry.plotted[0], "rows": rows,
             "improvement": improvement(experiment, spec, records) if with_improvement else []}
 
@@ -194,7 +245,7 @@ REFERENCE = "ppc"
 def _values(records: list[dict], metric, name: str, budget: float, seeds) -> list:
     """The per-episode values of ``metric`` (finite numbers, or booleans for a rate)."""
     values = [metric.value(r) for r in records if r["controller"] == name
-              and r["budget_ms"] == budget and r["seed"] in seeds]
+              and r["budget"] == budget and r["seed"] in seeds]
     if metric.kind == "rate":
         return [bool(v) for v in values]
     return [float(v) for v in values if v is not None and np.isfinite(v)]
@@ -202,7 +253,7 @@ def _values(records: list[dict], metric, name: str, budget: float, seeds) -> lis
 
 def improvement(experiment: Experiment, spec: ComparisonSpec, records: list[dict]) -> list[dict]:
     """The probability that an episode of PPC is better than an episode of each baseline, for
-    each plotted metric, at each budget (``budget_ms``) and over all budgets (``budget_ms`` None:
+    each plotted metric, at each budget (``budget``) and over all budgets (``budget`` None:
     the mean over budgets, stratified by budget), with its 95 % bootstrap interval
     (:func:`~ppc_flight.core.stats.probability_of_improvement`; 0.5 is a tie, above 0.5 favours
     PPC).  Episodes of different controllers share their seeds (the same plant noise); the
@@ -213,11 +264,11 @@ def improvement(experiment: Experiment, spec: ComparisonSpec, records: list[dict
     for metric in (experiment.entry.metric(k) for k in experiment.entry.plotted):
         for baseline in (c for c in spec.controllers if c != REFERENCE):
             pairs = [(_values(records, metric, REFERENCE, b, spec.seeds),
-                      _values(records, metric, baseline, b, spec.seeds)) for b in spec.budgets_ms]
-            for budget, tasks in [*zip(spec.budgets_ms, ([p] for p in pairs)), (None, pairs)]:
+                      _values(records, metric, baseline, b, spec.seeds)) for b in spec.budgets]
+            for budget, tasks in [*zip(spec.budgets, ([p] for p in pairs)), (None, pairs)]:
                 p = probability_of_improvement([t[0] for t in tasks], [t[1] for t in tasks],
                                                lower_is_better=metric.lower_is_better)
-                out.append({"metric": metric.key, "baseline": baseline, "budget_ms": budget,
+                out.append({"metric": metric.key, "baseline": baseline, "budget": budget,
                             **dict(zip(("probability", "lo", "hi"), p or (None, None, None)))})
     return out
 
@@ -235,12 +286,12 @@ def _cell(row: dict, metric) -> str:
 def table(experiment: Experiment, summary: dict) -> str:
     """``compare.md``: one row per controller and budget; rates with their 95 % interval."""
     metrics = experiment.entry.metrics
-    head = ["controller", "settings", "budget ms", "knob", "episodes", "median ms/step",
-            "p95 ms/step", "budget check", "rollouts/step"]
+    head = ["controller", "settings", f"budget {summary['budget_unit']}", "knob", "episodes",
+            "median ms/step", "p95 ms/step", "budget check", "rollouts/step"]
     head += [m.title + (" (95 % CI)" if m.kind == "rate" else "") for m in metrics]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for row in summary["rows"]:
-        cells = [row["controller"], row["settings"], f"{row['budget_ms']:g}",
+        cells = [row["controller"], row["settings"], f"{row['budget']:g}",
                  f"{row['units']} {row['knob']}" if row["units"] is not None else "-",
                  str(row["episodes"])]
         cells += ["-" if row[k] is None else format(row[k], ".3g")
@@ -258,8 +309,9 @@ def table(experiment: Experiment, summary: dict) -> str:
 def improvement_table(experiment: Experiment, summary: dict) -> str:
     """The probability that PPC improves on each baseline (:func:`improvement`): one row per
     metric and baseline, one column per budget and one over all budgets."""
-    budgets = summary["budgets_ms"]
-    head = ["metric", "baseline", *[f"{b:g} ms" for b in budgets], "all budgets"]
+    budgets = summary["budgets"]
+    head = ["metric", "baseline", *[f"{b:g} {summary['budget_unit']}" for b in budgets],
+            "all budgets"]
     lines = [f"Probability that {REFERENCE} improves on each baseline (0.5: a tie; 95 % "
              "stratified bootstrap interval):", "",
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -267,7 +319,7 @@ def improvement_table(experiment: Experiment, summary: dict) -> str:
     for item in summary["improvement"]:
         text = "-" if item["probability"] is None else (
             f"{item['probability']:.2f} ({item['lo']:.2f}-{item['hi']:.2f})")
-        cells[(item["metric"], item["baseline"], item["budget_ms"])] = text
+        cells[(item["metric"], item["baseline"], item["budget"])] = text
     for metric in dict.fromkeys(i["metric"] for i in summary["improvement"]):
         title = experiment.entry.metric(metric).title
         for baseline in dict.fromkeys(i["baseline"] for i in summary["improvement"]):
@@ -370,31 +422,34 @@ def run_comparison(experiment: Experiment, spec: ComparisonSpec, out: str | Path
         raise PPCInputError(f"{cal_file} is corrupt; remove it")
     log = JsonLines(out / "runs.jsonl")
     records = log.read()
-    done = {(r.get("controller"), r.get("budget_ms"), r.get("seed")) for r in records}
-    cells = [(n, b) for n in spec.controllers for b in spec.budgets_ms]
+    done = {(r.get("controller"), r.get("budget"), r.get("seed")) for r in records}
+    cells = [(n, b) for n in spec.controllers for b in spec.budgets]
     todo_cal = [(n, b) for n, b in cells if cell_key(n, b) not in calibrations]
-    todo = [(n, b, s) for n, b in cells for s in spec.seeds if (n, b, s) not in done]
+    # interleaved, controllers alternating within each seed and budget: a change of the machine's
+    # load meets every controller alike
+    todo = [(n, b, s) for s in spec.seeds for b in spec.budgets for n in spec.controllers
+            if (n, b, s) not in done]
     label = f"compare[{experiment.problem}]"
     for name, budget in todo_cal:                       # one at a time: timing alone
         if progress:
-            print(f"{label}: calibrating {name} to {budget:g} ms per step ...",
+            print(f"{label}: calibrating {name} to {budget:g} {spec.unit} per step ...",
                   file=sys.stderr, flush=True)
-        cal = calibrate_controller(experiment, name, budget)
+        cal = calibrate_controller(experiment, name, budget, spec.mode)
         calibrations[cal.pop("key")] = cal
         write_json_atomic(cal_file, calibrations)
-    total = len(spec.controllers) * len(spec.budgets_ms) * len(spec.seeds)
+    total = len(spec.controllers) * len(spec.budgets) * len(spec.seeds)
     tasks = [(run_episode, (experiment, name, budget,
                             Calibration.from_json(calibrations[cell_key(name, budget)]).units,
-                            seed, out)) for name, budget, seed in todo]
+                            seed, out, spec.mode)) for name, budget, seed in todo]
     with Progress(total, label, enabled=progress and bool(todo),
                   initial=total - len(todo)) as bar:
         for record in run_all(tasks, workers):
             log.append(record)
             records.append(record)
-            finished_episode(out, episode_name(record["controller"], record["budget_ms"],
+            finished_episode(out, episode_name(record["controller"], record["budget"],
                                                record["seed"]))
             _write(experiment, spec, calibrations, records, out, final=False)
-            bar.update(1, f"{record['controller']}@{record['budget_ms']:g} seed "
+            bar.update(1, f"{record['controller']}@{record['budget']:g} seed "
                           f"{record['seed']}")
     summary = _write(experiment, spec, calibrations, records, out, final=True)
     figure(experiment, summary, out / "compare.png")

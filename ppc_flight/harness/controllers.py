@@ -55,7 +55,10 @@ class ControllerSpec:
     :class:`~ppc_flight.errors.PPCInputError` when something it needs is not installed.
     ``search(trial, base, nu) -> overrides`` draws the controller's hyperparameters from an
     optuna ``trial`` around ``base`` (its ``settings``; PPC: the setting's planner configuration)
-    for a problem with ``nu`` controls."""
+    for a problem with ``nu`` controls.  ``anytime``: its planners plan against a wall-clock
+    deadline (:class:`~ppc_flight.core.planner.Budget`; ``--budget-mode deadline``);
+    ``counts_rollouts``: its planner's evaluations are rollouts, so that budgets of rollouts apply
+    (``--budget-mode rollouts``; not IPOPT's iterations)."""
 
     name: str
     knob: str
@@ -67,6 +70,8 @@ class ControllerSpec:
     requires: tuple[str, ...] = ()
     check: Callable[[], None] | None = None
     search: Callable[[Any, Any, int], dict] | None = None
+    anytime: bool = False
+    counts_rollouts: bool = True
 
 
 def with_overrides(base: Any, overrides: dict | None) -> Any:
@@ -144,7 +149,7 @@ def search_ppc(trial, planner: PlannerConfig, nu: int) -> dict:
 
 #: PPC's registry entry (entry point ``ppc_flight.controllers``): SAME with the setting's settings
 PPC = ControllerSpec("ppc", "SAME iterations", 2, 1_000_000, _build_ppc, configured=True,
-                     search=search_ppc)
+                     search=search_ppc, anytime=True)
 
 
 def baseline(setting: Setting, first, later) -> Controller:

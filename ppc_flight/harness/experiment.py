@@ -3,9 +3,14 @@ experiment over seeds (``ppc-flight run``), resumable.
 
 :class:`Experiment` is the picklable shape every consumer of the registry uses (the comparison,
 the sweep's tasks, ``run``): a registered problem's name, its config, its scenario and the episode
-length.  :meth:`Experiment.episode` runs one controller on one seed; :meth:`Experiment.measure`
-times an episode for the budget calibration; :meth:`Experiment.fingerprint` is what its
-records depend on.
+length.  :meth:`Experiment.episode` runs one controller on one seed -- with its knob fixed, or
+planning every step against a wall-clock deadline, or redoing the work an earlier episode's steps
+logged (:class:`StepBudget`) -- and adds to the problem's record what each step cost:
+``work`` (the planner's work per step, :attr:`~ppc_flight.core.planner.Plan.work`), ``step_cpu_ms``
+(process CPU time), ``load`` (the one-minute load average at the step's end) and ``converged``
+(a gradient method that stopped early, converged).  :meth:`Experiment.measure` times an episode
+for the budget calibration, :meth:`Experiment.measure_rollouts` counts its rollouts;
+:meth:`Experiment.fingerprint` is what its records depend on.
 
 ``run_experiment(experiment, controller, units, seeds, out)`` writes into ``out``:
 
@@ -33,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from ppc_flight.core.controller import deadlines, logged_work
 from ppc_flight.core.step_log import StepLog
 from ppc_flight.errors import PPCInputError
 from ppc_flight.harness import registry
@@ -42,6 +48,66 @@ from ppc_flight.util.io import JsonLines, read_json, write_json_atomic
 from ppc_flight.util.procpool import run_all
 from ppc_flight.util.progress import Progress
 from ppc_flight.util.validation import to_dict
+
+
+@dataclass(frozen=True)
+class StepBudget:
+    """How an episode's controller spends each step, besides its knob: ``deadline_ms`` a
+    wall-clock budget per later control step (the first gets ``FIRST_FACTOR`` times it; the
+    planners stop there, :class:`~ppc_flight.core.planner.Budget`), or ``work`` the logged work
+    of every step of an earlier episode (``record["work"]``), redone exactly: that episode again,
+    bit for bit, whatever the clock says now."""
+
+    deadline_ms: float | None = None
+    work: tuple[tuple[int, ...], ...] | None = None
+
+    def hook(self):
+        """The controller's budget hook (:mod:`ppc_flight.core.controller`), None for neither."""
+        from ppc_flight.harness.controllers import FIRST_FACTOR
+
+        if self.work is not None:
+            return logged_work(list(self.work))
+        if self.deadline_ms is not None:
+            later = self.deadline_ms / 1e3
+            return deadlines(FIRST_FACTOR * later, later)
+        return None
+
+
+class _Recorder:
+    """A controller that keeps every decision it returns, planned or replayed (what each step
+    cost), and plans within a budget hook; everything else is the controller's own."""
+
+    def __init__(self, controller, budgets):
+        if budgets is not None:
+            if not hasattr(controller, "with_budgets"):
+                raise PPCInputError(f"{type(controller).__name__} cannot plan against a deadline "
+                                    "(no with_budgets): use --budget-mode calibrated")
+            controller = controller.with_budgets(budgets)
+        self.controller, self.decisions = controller, []
+
+    def _kept(self, decision):
+        self.decisions.append(decision)
+        return decision
+
+    def start(self, y0, rng):
+        return self._kept(self.controller.start(y0, rng))
+
+    def step(self, previous, y, rng):
+        return self._kept(self.controller.step(previous, y, rng))
+
+    def replay(self, previous, y, taken, rng):
+        return self._kept(self.controller.replay(previous, y, taken, rng))
+
+    def warm_up(self, y0):
+        self.controller.warm_up(y0)
+
+    def costs(self) -> dict:
+        """Per step: ``work``, ``step_cpu_ms``, ``load``, ``converged``."""
+        d = self.decisions
+        return {"work": [list(getattr(x.plan, "work", ())) for x in d],
+                "step_cpu_ms": [getattr(x, "cpu_s", 0.0) * 1e3 for x in d],
+                "load": [getattr(x, "load", 0.0) for x in d],
+                "converged": [bool(getattr(x.plan, "converged", False)) for x in d]}
 
 
 @dataclass(frozen=True)
@@ -75,16 +141,25 @@ class Experiment:
         return out
 
     def episode(self, controller: str, units: int | None, seed: int, *,
-                steps: int | None = None, log: StepLog | None = None) -> dict:
+                steps: int | None = None, log: StepLog | None = None,
+                budget: StepBudget | None = None) -> dict:
         """Controller ``controller`` with ``units`` of its knob (None: PPC as configured) on seed
-        ``seed``: the problem's episode record; ``log`` a step log (``resumable`` problems)."""
+        ``seed``, each step within ``budget`` (None: the knob alone): the problem's episode
+        record with what each step cost (module docstring); ``log`` a step log (``resumable``
+        problems)."""
+        recorders = []
+
         def build(setting, stack):
-            return registry.build_controller(controller, setting, units, stack,
-                                             self.tuned.get(controller))
+            built = registry.build_controller(controller, setting, units, stack,
+                                              self.tuned.get(controller))
+            recorders.append(_Recorder(built, budget.hook() if budget is not None else None))
+            return recorders[-1]
 
         entry = self.entry
-        return entry.episode(self.config, build, seed, steps=self.steps if steps is None else steps,
-                             scenario=self.scenario, log=log)
+        record = entry.episode(self.config, build, seed,
+                               steps=self.steps if steps is None else steps,
+                               scenario=self.scenario, log=log)
+        return {**record, **recorders[-1].costs()}
 
     def measure(self, controller: str, units: int) -> float:
         """Median wall time (s) of the later steps of an episode on the calibration seed (the
@@ -93,6 +168,13 @@ class Experiment:
         record = self.episode(controller, units, CALIBRATION_SEED,
                               steps=self.entry.calibration_steps)
         return float(np.median(record["step_ms"][1:])) / 1e3
+
+    def measure_rollouts(self, controller: str, units: int) -> float:
+        """Median rollouts per later step of the episode :meth:`measure` runs: what a calibration
+        to a budget of rollouts measures (no clock: the same on any machine)."""
+        record = self.episode(controller, units, CALIBRATION_SEED,
+                              steps=self.entry.calibration_steps)
+        return float(np.median(record["rollouts"][1:]))
 
 
 def episode_log(out: Path, name: str, entry: Problem, identity: dict) -> StepLog | None:

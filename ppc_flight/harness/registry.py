@@ -116,6 +116,21 @@ def check_controllers(names, entry, option: str = "--controllers") -> None:
                 raise PPCInputError(f"{option} {name}: {e}") from None
 
 
+def check_budget_mode(names, mode: str, option: str = "--controllers") -> None:
+    """A one-line PPCInputError, before any long work, for a controller that cannot hold budgets
+    the way ``mode`` says (:data:`~ppc_flight.harness.comparison.BUDGET_MODES`): one that does
+    not plan against a deadline (``"deadline"``), one whose evaluations are not rollouts
+    (``"rollouts"``)."""
+    for name in names:
+        spec = controller(name, option)
+        if mode == "deadline" and not spec.anytime:
+            raise PPCInputError(f"{option} {name}: it does not plan against a deadline; use "
+                                "--budget-mode calibrated (or rollouts)")
+        if mode == "rollouts" and not spec.counts_rollouts:
+            raise PPCInputError(f"{option} {name}: its evaluations are not rollouts "
+                                f"({spec.knob}); use --budget-mode deadline or calibrated")
+
+
 def build_controller(name: str, setting, units: int | None, stack, overrides: dict | None = None):
     """Controller ``name`` on ``setting`` with ``units`` of its knob (clipped to its range);
     ``units`` None: the controller as the setting configures it (one that is ``configured`` by
