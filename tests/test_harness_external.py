@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from ppc_flight.cli import main
+from ppc_flight.errors import PPCInputError
 from ppc_flight.harness import registry
 
 PROBLEM = '''
@@ -144,3 +145,77 @@ def test_the_problem_is_unknown_without_its_package(tmp_path, capsys):
         main(["run", "--problem", "tiny", "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err
     assert e.value.code == 2 and "'tiny'" in err and "carhill" in err
+
+
+def _dist_info(folder: Path, name: str, version: str, stem: str | None = None,
+               **groups: dict[str, str]) -> None:
+    """A hand-written ``NAME-VERSION.dist-info`` (or ``STEM.dist-info``) in ``folder``
+    registering ``groups`` (group's last part -> {entry name: value}), what an installed
+    distribution leaves on the path."""
+    info = folder / f"{stem or f'{name}-{version}'}.dist-info"
+    info.mkdir(parents=True)
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: {version}\n")
+    (info / "entry_points.txt").write_text("".join(
+        f"[ppc_flight.{group}]\n" + "".join(f"{k} = {v}\n" for k, v in entries.items())
+        for group, entries in groups.items()))
+
+
+@pytest.fixture
+def on_path(tmp_path, monkeypatch):
+    """``on_path(folder, first=True)`` puts ``folder`` ahead of (or behind) the path, the
+    registry read afresh before and after."""
+    def put(folder: Path, first: bool = True) -> None:
+        monkeypatch.setattr(sys, "path", [str(folder), *sys.path] if first
+                            else [*sys.path, str(folder)])
+        registry.refresh()
+    yield put
+    registry.refresh()
+
+
+def test_a_name_registered_by_two_distributions_is_one_line_naming_both(tmp_path, on_path,
+                                                                         capsys):
+    _dist_info(tmp_path, "rival-problems", "2.0", problems={"carhill": "rival:PROBLEM"},
+               controllers={"mppi": "rival:CONTROLLER"})
+    on_path(tmp_path)
+    assert "carhill" in registry.problem_names() and "mppi" in registry.controller_names()
+    assert main(["run", "--problem", "carhill", "--out", str(tmp_path / "o")]) == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert "ppc_flight.problems:carhill" in line and "more than one distribution" in line
+    assert "rival-problems 2.0 ('rival:PROBLEM')" in line
+    assert "ppc-flight" in line and "'ppc_flight.carhill.entry:PROBLEM'" in line
+    with pytest.raises(PPCInputError, match=r"controllers:mppi .*rival-problems 2\.0 "
+                                            r"\('rival:CONTROLLER'\)"):
+        registry.controller("mppi")
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_same_distribution_found_twice_is_no_clash(tmp_path, on_path):
+    """Copies of one project whose names differ only as PEP 503 allows, of other versions (one
+    in a folder named as old installers did, which importlib takes for another distribution):
+    the first found on the path is read; a stale copy of ppc-flight behind it changes nothing."""
+    ahead, behind, stale = tmp_path / "ahead", tmp_path / "behind", tmp_path / "stale"
+    ahead.mkdir()
+    (ahead / "twice_problem.py").write_text(
+        "import dataclasses\nfrom ppc_flight.pendulum.problem import PROBLEM as PENDULUM\n"
+        "PROBLEM = dataclasses.replace(PENDULUM, name='twice')\n")
+    _dist_info(ahead, "twice_problem", "0.2", problems={"twice": "twice_problem:PROBLEM"})
+    _dist_info(behind, "Twice.Problem", "0.1", "twice-problem-0.1", problems={"twice": "twice_problem:OLD"})
+    _dist_info(stale, "PPC_Flight", "0.0.1", problems={"carhill": "ppc_flight.old:PROBLEM"})
+    on_path(behind)
+    on_path(ahead)
+    on_path(stale, first=False)
+    try:
+        assert registry.problem_names().count("twice") == 1
+        assert registry.problem("twice").name == "twice"
+        assert registry.problem("carhill").name == "carhill"
+    finally:
+        sys.modules.pop("twice_problem", None)
+
+
+def test_a_new_name_of_another_distribution_is_listed(tmp_path, on_path):
+    _dist_info(tmp_path, "rocket-problems", "1.0", problems={"rocket": "rocket:PROBLEM"},
+               controllers={"icem": "rocket:CONTROLLER"})
+    on_path(tmp_path)
+    assert {"carhill", "rocket"} <= set(registry.problem_names())
+    assert "icem" in registry.controller_names()
+    assert registry.problem("carhill").name == "carhill"

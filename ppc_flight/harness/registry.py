@@ -14,11 +14,19 @@ imported when it is first asked for (:func:`problem`, :func:`controller`: a
 :class:`~ppc_flight.harness.problem.Problem`, a
 :class:`~ppc_flight.harness.controllers.ControllerSpec`).  An entry that fails to import, or is not of the right type,
 is a one-line :class:`~ppc_flight.errors.PPCInputError` naming the entry point and the package.
+
+A name registered by two different distributions (a package placed ahead on the path that
+registers ``carhill`` again) is listed, but asking for it is a one-line PPCInputError naming both
+distributions and both entry points: neither silently replaces the other.  Distributions are told
+apart by their PEP 503 normalised names, so the same project found twice (an editable install
+beside a stale ``*.egg-info`` or ``*.dist-info`` of it, of any version) is one distribution, and
+its first copy on the path is the one read, as Python imports it.
 """
 
 from __future__ import annotations
 
 import functools
+import re
 from importlib.metadata import EntryPoint, entry_points
 
 from ppc_flight.errors import PPCInputError
@@ -29,12 +37,19 @@ CONTROLLERS_GROUP = "ppc_flight.controllers"
 BUILT_IN_CONTROLLERS = ("ppc", "mppi", "cem", "nmpc")
 
 
+def _project(ep: EntryPoint) -> str:
+    """The PEP 503 normalised name of the distribution that registers ``ep``."""
+    return re.sub(r"[-_.]+", "-", ep.dist.name).lower()
+
+
 @functools.cache
-def _entry_points(group: str) -> dict[str, EntryPoint]:
-    found: dict[str, EntryPoint] = {}
+def _entry_points(group: str) -> dict[str, tuple[EntryPoint, ...]]:
+    """Each name of ``group`` -> its entry points, one per distribution registering it (the
+    first found of each)."""
+    found: dict[str, dict[str, EntryPoint]] = {}
     for ep in entry_points(group=group):
-        found.setdefault(ep.name, ep)
-    return found
+        found.setdefault(ep.name, {}).setdefault(_project(ep), ep)
+    return {name: tuple(by_project.values()) for name, by_project in found.items()}
 
 
 def refresh() -> None:
@@ -57,7 +72,13 @@ def controller_names() -> tuple[str, ...]:
 
 @functools.cache
 def _load(group: str, name: str, kind: type):
-    ep = _entry_points(group)[name]
+    registered = _entry_points(group)[name]
+    if len(registered) > 1:
+        owners = ", ".join(f"{ep.dist.name} {ep.dist.version} ({ep.value!r})"
+                           for ep in registered)
+        raise PPCInputError(f"entry point {group}:{name} is registered by more than one "
+                            f"distribution: {owners}; uninstall all but one")
+    (ep,) = registered
     where = f"entry point {group}:{name} = {ep.value!r}"
     try:
         obj = ep.load()
