@@ -1,10 +1,13 @@
 """The kernels' disk cache is keyed by the whole package's source, so that an edit of a kernel in
-one module recompiles the kernels of other modules that inline it (numba alone would not); the
-block kernels specialised to a problem's kernels are cached too and plan as the generic ones."""
+one module recompiles the kernels of other modules that inline it (numba alone would not), and a
+user's kernel by the user's sources it reaches as well; the block kernels specialised to a
+problem's kernels are cached too and plan as the generic ones."""
 
 import json
+import os
 import subprocess
 import sys
+import textwrap
 from pathlib import Path
 
 import numba
@@ -44,6 +47,71 @@ def test_the_cache_folder_is_the_packages_under_numba_cache_dir(tmp_path, monkey
     monkeypatch.delenv("NUMBA_CACHE_DIR")
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     assert jit.cache_folder() == tmp_path / "xdg" / "ppc-flight" / "numba" / jit.source_digest()
+
+
+USER_A = """
+from ppc_flight.util.jit import kernel
+
+
+@kernel(inline="always")
+def f():
+    return {value}
+"""
+
+USER_B = """
+from ppc_flight.util.jit import kernel
+
+from .a import f
+
+
+@kernel
+def g():
+    return f() + 0.0
+"""
+
+
+def test_a_users_kernel_recompiles_when_a_module_it_inlines_changes(tmp_path):
+    """numba stamps ``b.g``'s cache with ``b.py`` alone: after an edit of ``a.py`` it would load
+    ``g`` returning the old ``f``.  Unchanged, the second process loads ``g`` from the cache."""
+    (tmp_path / "userpkg").mkdir()
+    (tmp_path / "userpkg" / "__init__.py").write_text("")
+    (tmp_path / "userpkg" / "b.py").write_text(textwrap.dedent(USER_B))
+    env = {**os.environ, "PYTHONPATH": str(tmp_path), "NUMBA_CACHE_DIR": str(tmp_path / "cache"),
+           "PYTHONDONTWRITEBYTECODE": "1"}
+    script = ("import json\nfrom userpkg.b import g\nvalue = g()\n"
+              "print(json.dumps([value, sum(g.stats.cache_hits.values())]))")
+
+    def run(value: str) -> list:
+        (tmp_path / "userpkg" / "a.py").write_text(textwrap.dedent(USER_A.format(value=value)))
+        done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                              text=True, check=True)
+        return json.loads(done.stdout.strip().splitlines()[-1])
+
+    assert [run("2.0"), run("2.0"), run("3.0")] == [[2.0, 0], [2.0, 1], [3.0, 0]]
+
+
+def test_the_user_digest_follows_the_kernels_a_module_imports(tmp_path, monkeypatch):
+    """Across top-level modules the digest covers the module a kernel's module imports kernels
+    from (``import userlib`` and ``userlib.h()``), not a module it does not reach."""
+    (tmp_path / "userlib.py").write_text(
+        "from ppc_flight.util.jit import kernel\n\n\n@kernel(inline='always')\n"
+        "def h():\n    return 1.0\n")
+    (tmp_path / "usermain.py").write_text(
+        "import userlib\n\nfrom ppc_flight.util.jit import kernel\n\n\n@kernel\ndef g():\n"
+        "    return userlib.h()\n")
+    (tmp_path / "unrelated.py").write_text("X = 1\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    try:
+        import usermain
+        before = jit.user_digest(usermain.g.py_func)
+        (tmp_path / "unrelated.py").write_text("X = 2\n")
+        assert jit.user_digest(usermain.g.py_func) == before
+        (tmp_path / "userlib.py").write_text((tmp_path / "userlib.py").read_text()
+                                             .replace("1.0", "2.0"))
+        assert jit.user_digest(usermain.g.py_func) != before
+    finally:
+        for name in ("usermain", "userlib"):
+            sys.modules.pop(name, None)
 
 
 def _car_plan(cfg, evaluator):
