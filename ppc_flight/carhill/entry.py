@@ -34,7 +34,7 @@ from ppc_flight.carhill.config import DEFAULT_CONFIG, NAMED, CarHillConfig, load
 from ppc_flight.carhill.episode import closed_loop_metrics, run_episode, seed_streams
 from ppc_flight.carhill.problem import setting
 from ppc_flight.harness.figures import episode_lines
-from ppc_flight.harness.problem import CompareDefaults, Metric, Problem
+from ppc_flight.harness.problem import NONNEGATIVE, CompareDefaults, Metric, Problem
 
 def config(name: str | None) -> CarHillConfig:
     """A shipped configuration (``NAMED``; None: :data:`DEFAULT_CONFIG`) or a TOML file."""
@@ -115,13 +115,16 @@ PROBLEM = Problem(
     episode=episode,
     metrics=(Metric("success", "success", "rate", lower_is_better=False),
              Metric("reached", "reached", "rate", of=reached, lower_is_better=False),
-             Metric("time_to_goal_s", "time to goal s", "mean", ".2f"),
-             Metric("cost", "closed-loop cost", "mean"),
+             Metric("time_to_goal_s", "time to goal s", "mean", ".2f", support=NONNEGATIVE),
+             Metric("cost", "closed-loop cost", "mean", support=NONNEGATIVE),
              Metric("success_in_box", "success in box", "rate", of=success_in_box,
                     lower_is_better=False),
-             Metric("violations", "box violations/episode", "mean", ".2f"),
-             Metric("box_depth_z_m", "worst z excursion m", "mean", ".3f"),
-             Metric("box_depth_zdot_m_s", "worst zdot excursion m/s", "mean", ".3f"),
+             Metric("violations", "box violations/episode", "mean", ".2f",
+                    support=NONNEGATIVE),
+             Metric("box_depth_z_m", "worst z excursion m", "mean", ".3f",
+                    support=NONNEGATIVE),
+             Metric("box_depth_zdot_m_s", "worst zdot excursion m/s", "mean", ".3f",
+                    support=NONNEGATIVE),
              Metric("trapped_in_valley", "trapped in valley", "rate")),
     plotted=("success", "cost", "success_in_box", "box_depth_z_m"),
     config_names=tuple(NAMED),

@@ -43,7 +43,8 @@ from ppc_flight.harness.controllers import FIRST_FACTOR
 from ppc_flight.harness.experiment import (Experiment, check_out_dir, episode_log,
                                            finished_episode)
 from ppc_flight.core.stats import probability_of_improvement
-from ppc_flight.harness.summary import summarise as summarise_metrics, summary_keys
+from ppc_flight.harness.summary import (error_bars, summarise as summarise_metrics,
+                                        summary_keys, support)
 from ppc_flight.util.io import JsonLines, atomic_file, read_json, write_json_atomic
 from ppc_flight.util.procpool import run_all
 from ppc_flight.util.progress import Progress
@@ -246,7 +247,8 @@ def pareto_front(points: list[tuple[float, float]], lower_is_better: bool) -> li
 def figure(experiment: Experiment, summary: dict, path: Path) -> None:
     """``compare.png``: one panel per plotted metric of the problem (success and cost, ...)
     against the median measured compute per step (log x), one line per controller with its 95 %
-    intervals; the Pareto front over all controllers and budgets ringed in black."""
+    intervals (no bar beyond the metric's support); the Pareto front over all controllers and
+    budgets ringed in black."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -274,10 +276,10 @@ def figure(experiment: Experiment, summary: dict, path: Path) -> None:
             y = np.array([r[value] for r in rows])
             line, = ax.plot(x, y, "o-", label=name)
             if all(r.get(lo) is not None for r in rows):
-                low = np.array([r[lo] for r in rows])
-                high = np.array([r[hi] for r in rows])
-                ax.errorbar(x, y, yerr=[np.maximum(y - low, 0.0), np.maximum(high - y, 0.0)],
-                            fmt="none", ecolor=line.get_color(), alpha=0.5, capsize=3)
+                yerr = error_bars(y, [r[lo] for r in rows], [r[hi] for r in rows],
+                                  support(metric))
+                ax.errorbar(x, y, yerr=yerr, fmt="none", ecolor=line.get_color(), alpha=0.5,
+                            capsize=3)
             points += list(zip(x, y))
         front = [points[i] for i in pareto_front(points, metric.lower_is_better)]
         if front:

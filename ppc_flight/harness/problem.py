@@ -18,8 +18,8 @@ name no problem.  What it gives:
   keys of ``metrics``, and may hold ``rollouts`` (the planner's evaluations per control step:
   :attr:`~ppc_flight.core.planner.Plan.evaluations`);
 * ``metrics``: the outcomes of a record reported over seeds (:class:`Metric`: a rate with its
-  Wilson interval, a mean with its Student-t interval), and ``plotted``, those drawn in figures
-  (the first is the comparison's quality axis);
+  Wilson interval, a mean with an interval inside its declared support), and ``plotted``, those
+  drawn in figures (the first is the comparison's quality axis);
 * ``controllers``: which registered controllers apply (None: all); ``offers``: the optional
   models its horizon problem provides (:data:`OPTIONAL_MODELS`), so the controllers that require
   them apply (a CasADi model: gradient NMPC; stages with residuals: iLQR);
@@ -51,15 +51,27 @@ OPTIONAL_MODELS = {"symbolic": "a CasADi model, SymbolicModel",
 #: the seed of the budget calibration's episodes (no experiment uses it)
 CALIBRATION_SEED = 1_000_003
 
+#: the support of a mean metric that cannot be negative (a deviation, a count, a time, a cost of
+#: squares) and of one in [0, 1] (a share)
+NONNEGATIVE = (0.0, None)
+UNIT_INTERVAL = (0.0, 1.0)
+
 
 @dataclass(frozen=True)
 class Metric:
     """One outcome of an episode record reported over seeds: its ``key``, a ``title`` for tables
     and axes, its ``kind`` -- ``"rate"`` (a bool per episode: the share of True with the 95 %
     Wilson interval) or ``"mean"`` (a number per episode, None where it does not apply: the mean
-    with the 95 % Student-t interval) -- and the table format ``fmt``; ``lower_is_better`` says
-    which way is good (for labels).  The value is ``record[key]``, or ``of(record)`` for a value
-    derived from the record (a module-level function)."""
+    with its 95 % interval) -- and the table format ``fmt``; ``lower_is_better`` says which way is
+    good (for labels).  The value is ``record[key]``, or ``of(record)`` for a value derived from
+    the record (a module-level function).
+
+    ``support`` -- ``(lower, upper)``, None for an unbounded side -- is where a mean metric's
+    values lie (:data:`NONNEGATIVE`, :data:`UNIT_INTERVAL`): unbounded (the default: a quantity
+    of either sign, such as a reward or a signed clearance), its interval is Student's t; bounded,
+    it is the percentile bootstrap, which stays inside the support
+    (:func:`~ppc_flight.core.stats.mean_interval`), and figures draw no error bar beyond it.  A
+    rate's support is [0, 1] and its interval Wilson's: it declares none."""
 
     key: str
     title: str
@@ -67,10 +79,20 @@ class Metric:
     fmt: str = ".3g"
     lower_is_better: bool = True
     of: Callable[[dict], Any] | None = None
+    support: tuple[float | None, float | None] = (None, None)
 
     def __post_init__(self):
         if self.kind not in ("rate", "mean"):
             raise ValueError(f"Metric {self.key!r}: kind = {self.kind!r}, allowed 'rate', 'mean'")
+        object.__setattr__(self, "support", tuple(self.support))   # a list reads the same
+        if len(self.support) != 2:
+            raise ValueError(f"Metric {self.key!r}: support = {self.support!r}, "
+                             "allowed (lower, upper)")
+        low, high = self.support
+        if self.kind == "rate" and self.support != (None, None):
+            raise ValueError(f"Metric {self.key!r}: a rate declares no support (it is [0, 1])")
+        if low is not None and high is not None and not low < high:
+            raise ValueError(f"Metric {self.key!r}: support = {self.support!r} needs lower < upper")
 
     def value(self, record: dict) -> Any:
         """The metric's value in ``record``."""

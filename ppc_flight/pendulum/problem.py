@@ -27,7 +27,7 @@ from ppc_flight.core import (GaussianNoise, KernelHorizon, Setting, SimulatedMod
                              SymbolicModel, episode_streams, run_episode)
 from ppc_flight.core.episode import episode_status
 from ppc_flight.harness.figures import episode_lines
-from ppc_flight.harness.problem import CompareDefaults, Metric, Problem
+from ppc_flight.harness.problem import NONNEGATIVE, CompareDefaults, Metric, Problem
 from ppc_flight.pendulum.config import PendulumConfig, load_config
 from ppc_flight.util.jit import kernel
 from ppc_flight.util.validation import to_dict
@@ -181,8 +181,8 @@ PROBLEM = Problem(
     load_config=load_config, episode=episode,
     metrics=(Metric("success", "success", "rate", lower_is_better=False),
              Metric("upright", "upright", "rate", of=upright, lower_is_better=False),
-             Metric("time_to_upright_s", "time to upright s", "mean", ".2f"),
-             Metric("cost", "closed-loop cost", "mean")),
+             Metric("time_to_upright_s", "time to upright s", "mean", ".2f", support=NONNEGATIVE),
+             Metric("cost", "closed-loop cost", "mean", support=NONNEGATIVE)),
     plotted=("success", "cost"), config_names=("swingup",), default_config="swingup",
     offers=("symbolic",), resumable=True,
     compare=CompareDefaults(budgets_ms=(10.0, 30.0), seeds=10), figure=angles)

@@ -16,7 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from ppc_flight.harness import registry
-from ppc_flight.harness.summary import median_later_step_ms, summarise, summary_keys
+from ppc_flight.harness.summary import (STEP_MS_SUPPORT, error_bars, median_later_step_ms,
+                                        summarise, summary_keys, support)
 from ppc_flight.sweep.runner import task_path
 from ppc_flight.sweep.spec import SweepSpec
 from ppc_flight.util.io import atomic_file, read_json, write_figure_atomic
@@ -91,12 +92,14 @@ def write_csv(path: Path, table: list[dict]) -> None:
         w.writerows({k: "" if v is None else v for k, v in row.items()} for row in table)
 
 
-def _plotted(spec: SweepSpec) -> list[tuple[tuple[str, str, str], str]]:
-    """``((value, lower, upper) keys, axis title)`` of each plotted metric and the compute."""
+def _plotted(spec: SweepSpec) -> list[tuple[tuple[str, str, str], str, tuple]]:
+    """``((value, lower, upper) keys, axis title, support)`` of each plotted metric and the
+    compute."""
     entry = registry.problem(spec.problem)
-    out = [(summary_keys(entry.metric(k)), entry.metric(k).title
-            + (" rate" if entry.metric(k).kind == "rate" else "")) for k in entry.plotted]
-    return out + [(("step_ms_mean", "step_ms_lo", "step_ms_hi"), "compute per step, ms")]
+    out = [(summary_keys(m), m.title + (" rate" if m.kind == "rate" else ""), support(m))
+           for m in (entry.metric(k) for k in entry.plotted)]
+    return out + [(("step_ms_mean", "step_ms_lo", "step_ms_hi"), "compute per step, ms",
+                   STEP_MS_SUPPORT)]
 
 
 def sparse_points(spec: SweepSpec) -> bool:
@@ -115,8 +118,9 @@ def point_label(row: dict, paths: tuple[str, ...]) -> str:
 
 def plot(spec: SweepSpec, summary: list[dict], path: Path) -> None:
     """Each plotted metric (rows) against each swept parameter (columns); one line per controller
-    and value of the other parameters, with the 95 % intervals.  Points that are not a product
-    of their parameters' values (:func:`sparse_points`) share one column, one tick per point."""
+    and value of the other parameters, with the 95 % intervals (no bar beyond a metric's
+    support).  Points that are not a product of their parameters' values
+    (:func:`sparse_points`) share one column, one tick per point."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -140,16 +144,15 @@ def plot(spec: SweepSpec, summary: list[dict], path: Path) -> None:
                 other = ", ".join(filter(None, (s["scenario"], other)))
             label = s["controller"] + (f" ({other})" if other else "")
             lines.setdefault(label, []).append(s)
-        for i, ((key, lo_key, hi_key), title) in enumerate(metrics):
+        for i, ((key, lo_key, hi_key), title, bounds) in enumerate(metrics):
             ax = axes[i][j]
             for label, members in lines.items():
                 members = sorted(members, key=lambda s: xs[s[p]])
                 x = [xs[s[p]] for s in members]
                 y = np.array([np.nan if s[key] is None else s[key] for s in members], float)
-                lo = np.array([np.nan if s[lo_key] is None else s[lo_key] for s in members], float)
-                hi = np.array([np.nan if s[hi_key] is None else s[hi_key] for s in members], float)
-                ax.errorbar(x, y, yerr=[np.nan_to_num(y - lo), np.nan_to_num(hi - y)],
-                            marker="o", capsize=3, label=label)
+                yerr = error_bars(y, [s[lo_key] for s in members], [s[hi_key] for s in members],
+                                  bounds)
+                ax.errorbar(x, y, yerr=yerr, marker="o", capsize=3, label=label)
             if not numeric:
                 ax.set_xticks(list(xs.values()), [str(v) for v in values],
                               rotation=20 if p == "point" else 0,

@@ -24,7 +24,8 @@ from pathlib import Path
 
 from ppc_flight.aircraft.jsbsim_plant import turbulence_regime
 from ppc_flight.errors import ConfigError, PPCInputError
-from ppc_flight.harness.problem import CompareDefaults, Metric, Problem, Scenarios
+from ppc_flight.harness.problem import (NONNEGATIVE, UNIT_INTERVAL, CompareDefaults, Metric,
+                                        Problem, Scenarios)
 from ppc_flight.terrain.route import RouteSpec, route_reference
 from ppc_flight.terrain_following.config import TFConfig, load_config
 from ppc_flight.terrain_following.flight import fly, plant_config
@@ -101,14 +102,17 @@ PROBLEM = Problem(
     summary="F-16 terrain following over a DEM (paper Section 5.2; JSBSim plant)",
     load_config=config,
     episode=episode,
+    # deviations and the share are bounded; min AGL (a clearance, below 0 under the ground)
+    # and the load factor (negative inverted) are not
     metrics=(Metric("ok", "ok", "rate", of=ok, lower_is_better=False),
-             Metric("max_horizontal_dev_m", "max h dev m", "mean", ".1f"),
-             Metric("max_vertical_dev_m", "max v dev m", "mean", ".1f"),
-             Metric("rms_horizontal_dev_m", "rms h dev m", "mean", ".1f"),
-             Metric("rms_vertical_dev_m", "rms v dev m", "mean", ".1f"),
+             Metric("max_horizontal_dev_m", "max h dev m", "mean", ".1f", support=NONNEGATIVE),
+             Metric("max_vertical_dev_m", "max v dev m", "mean", ".1f", support=NONNEGATIVE),
+             Metric("rms_horizontal_dev_m", "rms h dev m", "mean", ".1f", support=NONNEGATIVE),
+             Metric("rms_vertical_dev_m", "rms v dev m", "mean", ".1f", support=NONNEGATIVE),
              Metric("min_agl_m", "min AGL m", "mean", ".1f", lower_is_better=False),
              Metric("max_load_factor", "max nz g", "mean", ".2f"),
-             Metric("high_altitude_share", "share > 2000 ft ASL", "mean", ".2f")),
+             Metric("high_altitude_share", "share > 2000 ft ASL", "mean", ".2f",
+                    support=UNIT_INTERVAL)),
     plotted=("rms_vertical_dev_m", "ok", "max_horizontal_dev_m"),
     config_names=(PAPER,),
     default_config=PAPER,
