@@ -135,7 +135,7 @@ def test_the_comparison_figure_draws_no_error_bar_beyond_a_support(monkeypatch, 
 
     drawn = _capture(monkeypatch, ppc_flight.util.io)
     experiment = Experiment("carhill", load_config("hard"))
-    rows = [{"controller": "ppc", "budget_ms": b, "median_step_ms": b, **OUT_OF_SUPPORT}
+    rows = [{"controller": "ppc", "budget": b, "median_step_ms": b, **OUT_OF_SUPPORT}
             for b in (5.0, 20.0)]
     figure(experiment, {"problem": "carhill", "controllers": ["ppc"], "seeds": [0, 1, 2],
                         "rows": rows}, tmp_path / "compare.png")
