@@ -82,6 +82,7 @@ def tuned_documents(option: str, entry, config: str | None, label: str, controll
 def run(args: argparse.Namespace) -> int:
     from ppc_flight.errors import PPCInputError
     from ppc_flight.harness.comparison import ComparisonSpec, run_comparison
+    from ppc_flight.harness.experiment import check_models
     from ppc_flight.harness.registry import check_controllers, problem
     from ppc_flight.harness.tuning import describe
     from ppc_flight.util.io import output_folder
@@ -90,6 +91,7 @@ def run(args: argparse.Namespace) -> int:
     check_controllers(args.controllers, entry)
     defaults = entry.compare
     entry, label, experiment = experiment_of(args, defaults.steps)
+    models = check_models(experiment, args.controllers)
     documents = tuned_documents(args.tuned, entry, args.config, label, args.controllers)
     experiment = replace(experiment, tuned={n: d["overrides"] for n, d in documents.items()})
     budgets = tuple(args.budget_ms or defaults.budgets_ms)
@@ -97,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
         raise PPCInputError(f"--budget-ms {' '.join(f'{b:g}' for b in budgets)}: repeated budget")
     seeds = args.seeds or defaults.seeds
     spec = ComparisonSpec(tuple(args.controllers), budgets, tuple(range(seeds)),
-                          {n: describe(documents.get(n)) for n in args.controllers})
+                          {n: describe(documents.get(n)) for n in args.controllers}, models)
     out = output_folder(args.out or os.path.join("runs", f"compare-{entry.name}-{label}"), "--out")
     summary = run_comparison(experiment, spec, out, workers=args.workers, progress=not args.quiet)
     with open(out / "compare.md") as fh:

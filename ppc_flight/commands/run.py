@@ -36,7 +36,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ppc_flight.errors import PPCInputError
-    from ppc_flight.harness.experiment import run_experiment
+    from ppc_flight.harness.experiment import check_models, run_experiment
     from ppc_flight.harness.registry import check_controllers, controller, problem
     from ppc_flight.util.io import output_folder
 
@@ -50,6 +50,7 @@ def run(args: argparse.Namespace) -> int:
         raise PPCInputError(f"--units = {args.units} is out of range for {args.controller}: "
                             f"allowed [{spec.min_units}, {spec.max_units}] ({spec.knob})")
     entry, label, experiment = experiment_of(args)
+    check_models(experiment, [args.controller])
     seeds = list(range(args.seeds or DEFAULT_SEEDS))
     name = os.path.join("runs", f"run-{entry.name}-{label}-{args.controller}")
     out = output_folder(args.out or name, "--out")

@@ -53,6 +53,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ppc_flight.commands.problem_options import experiment_of
+    from ppc_flight.harness.experiment import check_models
     from ppc_flight.harness.registry import check_controllers, problem
     from ppc_flight.harness.tuning import TuningSpec, run_tuning, sampler
     from ppc_flight.util.io import output_folder
@@ -61,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
     check_controllers([args.controller], entry, "--controller")
     sampler(args.sampler, args.sampler_seed)            # a missing package: one line, now
     entry, label, experiment = experiment_of(args)
+    check_models(experiment, [args.controller])
     seeds = tuple(range(args.seed0, args.seed0 + (args.seeds or DEFAULT_TUNING_SEEDS)))
     spec = TuningSpec(args.controller, args.budget_ms, args.trials, seeds, args.sampler,
                       args.sampler_seed)

@@ -53,6 +53,13 @@ a kernel that is not a numba function, parameters numba cannot pass, wrong shape
 that does not compile for the contract's arguments are one line naming the problem, the function
 and what is wrong (:class:`ProblemContractError`), not a numba traceback from inside the core.
 
+:func:`check_optional_model` measures an optional model against the kernel on random draws (its
+:class:`ModelGap`): the largest gap of the horizon log-reward, relative, below one unit of
+log-reward absolute.  A model that is beyond rounding (:data:`ROUNDING_GAP`) must say so
+(``approximate=True``: a soft box, a smooth stand-in for a kink, the exact rollout of a kernel
+that approximates), else the check is a ProblemContractError; the harness runs it before any run
+of a controller that plans on the model and reports the gap of an approximate one.
+
 **The log-reward's scale is an inverse temperature.**  SAME samples ``u`` from a target
 proportional to ``r(c, u)^rho`` (paper (16)), so multiplying a log-reward by ``a`` acts as the
 schedule ``a * rho``.  A log-reward of a few units per horizon near the optimum (car-hill:
@@ -160,7 +167,9 @@ class SymbolicModel(NamedTuple):
     ``sum_t node_cost(x_t+1) + running_t`` (to rounding).  ``state_low``, ``state_high`` ``(nx,)``:
     hard bounds on every state at the control instants and in ``path`` (+-inf: none; a kernel
     that rejects outside its box has them).  ``nominal_v`` ``(nv,)``: the disturbance of the
-    single-scenario NLP (e.g. the mean friction).
+    single-scenario NLP (e.g. the mean friction).  ``approximate``: the model differs from the
+    kernel on purpose (a soft box, a smooth stand-in for a kink) rather than equalling it to
+    rounding; its measured gap is reported (:func:`check_optional_model`).
     """
 
     interval: Any
@@ -168,6 +177,7 @@ class SymbolicModel(NamedTuple):
     state_low: np.ndarray
     state_high: np.ndarray
     nominal_v: np.ndarray
+    approximate: bool = False
 
 
 class StagewiseModel(NamedTuple):
@@ -181,7 +191,9 @@ class StagewiseModel(NamedTuple):
     from each row's stage state under its held control, and the residuals ``r`` of the control
     instant it ends at.  Over a trajectory, ``sum_i sum_j r_ij^2`` is minus the kernel's
     log-reward of the replicate ``(x, v = 0)`` (to rounding).  The first interval starts from
-    ``x`` itself, whatever ``z`` says.  ``names`` ``(nr,)`` label the residuals.
+    ``x`` itself, whatever ``z`` says.  ``names`` ``(nr,)`` label the residuals.  ``approximate``:
+    the residuals differ from the kernel on purpose rather than equal it to rounding (as
+    :attr:`SymbolicModel.approximate`).
     """
 
     nz: int
@@ -189,6 +201,7 @@ class StagewiseModel(NamedTuple):
     start: Callable[[np.ndarray], np.ndarray]
     step: Callable[..., tuple[np.ndarray, np.ndarray]]
     names: tuple[str, ...]
+    approximate: bool = False
 
 
 @kernel(cache=False)
@@ -289,3 +302,139 @@ def check_problem(problem: HorizonProblem) -> None:
             f"contract's arguments (x0 (2, {nx}), v (2, {n}, {nv}), u ({n}, {nu}) float64, "
             f"params, memo, out (2,) float64): {reason}" + (f" ({where})" if where else "")
         ) from None
+
+
+#: the largest gap of an optional model to the kernel that counts as rounding: float64 sums of a
+#: horizon's terms in another order differ by ~1e-15 relative and a chaotic horizon amplifies that
+#: to ~1e-12 at most, while a soft box or a reward off by a factor 1.0001 is 1e-4 or more
+ROUNDING_GAP = 1e-6
+
+#: below this magnitude of log-reward the gap is measured absolutely: one unit of log-reward is
+#: what a plan's scale at rho = 1 resolves (module docstring), so 1e-6 of it is rounding
+GAP_FLOOR = 1.0
+
+#: the random draws (x0, v, u) an optional model is compared on
+GAP_DRAWS = 32
+
+#: what each optional model is, for messages
+MODEL_KINDS = {"symbolic": "SymbolicModel", "stagewise": "StagewiseModel"}
+
+
+class ModelGap(NamedTuple):
+    """An optional model measured against the kernel (:func:`check_optional_model`): the
+    ``model`` (``"symbolic"``, ``"stagewise"``), the largest relative ``gap`` of the horizon
+    log-reward ``|a - b| / max(|a|, GAP_FLOOR)`` over the ``draws`` compared where both are
+    finite, the ``disagreements`` (draws where one of the two is finite and the other not), and
+    whether the model is declared ``approximate``."""
+
+    model: str
+    gap: float
+    draws: int
+    disagreements: int
+    approximate: bool
+
+    def describe(self) -> str:
+        """E.g. ``symbolic() (declared approximate): max relative gap 0.031 to the kernel over 32
+        draws``."""
+        how = " (declared approximate)" if self.approximate else ""
+        odd = (f", {self.disagreements} of them finite in one only" if self.disagreements
+               else "")
+        return (f"{self.model}(){how}: max relative gap {self.gap:.2g} to the kernel over "
+                f"{self.draws} draws{odd}")
+
+
+def _finite_gaps(kernel_values: np.ndarray, model_values: np.ndarray) -> tuple[float, int]:
+    """The largest ``|a - b| / max(|a|, GAP_FLOOR)`` where both are finite (0 if none) and the
+    draws where exactly one of the two is finite."""
+    a, b = np.isfinite(kernel_values), np.isfinite(model_values)
+    both = a & b
+    gaps = (np.abs(kernel_values[both] - model_values[both])
+            / np.maximum(np.abs(kernel_values[both]), GAP_FLOOR))
+    return float(gaps.max(initial=0.0)), int(np.sum(a != b))
+
+
+def _kernel_values(problem: HorizonProblem, x0: np.ndarray, v: np.ndarray,
+                   u: np.ndarray) -> np.ndarray:
+    """The kernel's log-reward of each draw ``(x0[d], v[d], u[d])``, one replicate a call (a
+    kernel may assume the rows of one call share all but their navigation states)."""
+    memo = problem.new_memo()
+    return np.array([log_reward(problem, x0[d:d + 1], v[d:d + 1], u[d], memo)[0]
+                     for d in range(x0.shape[0])])
+
+
+def _symbolic_costs(model: SymbolicModel, x0, v, u) -> np.ndarray:
+    """Minus the log-reward of each draw as the CasADi model gives it (NMPC's cost of the
+    rollout), NaN where the rollout leaves the model's hard state bounds (NMPC never plans
+    there, so the draw is not compared)."""
+    low = np.asarray(model.state_low, dtype=np.float64)
+    high = np.asarray(model.state_high, dtype=np.float64)
+    costs = np.empty(x0.shape[0])
+    for d in range(x0.shape[0]):
+        x, cost, inside = x0[d], 0.0, True
+        for t in range(u.shape[1]):
+            x_next, path, running = model.interval(x, u[d, t], v[d, t])
+            x = np.asarray(x_next).ravel()
+            states = np.concatenate([x, np.asarray(path).ravel()]).reshape(-1, x.size)
+            inside &= bool(np.all((states >= low) & (states <= high)))
+            cost += float(model.node_cost(x)) + float(running)
+        costs[d] = cost if inside else np.nan
+    return costs
+
+
+def _stagewise_costs(model: StagewiseModel, x0, u) -> np.ndarray:
+    """``sum_i sum_j r_ij^2`` of each draw's stage rollout (iLQR's cost; ``v = 0``), inf where
+    the rollout overflows (a start the model does not survive)."""
+    costs = np.empty(x0.shape[0])
+    with np.errstate(invalid="ignore", over="ignore"):
+        for d in range(x0.shape[0]):
+            z, cost = np.asarray(model.start(x0[d]), dtype=np.float64), 0.0
+            for i in range(u.shape[1]):
+                z_next, r = model.step(x0[d], z[None], u[d, i][None], i)
+                z, cost = np.asarray(z_next)[0], cost + float(np.sum(np.square(r[0])))
+            costs[d] = cost if np.isfinite(cost) else np.inf
+    return costs
+
+
+def check_optional_model(problem: HorizonProblem, method: str, x0: np.ndarray, u: np.ndarray,
+                         rng: np.random.Generator, owner: str | None = None) -> ModelGap:
+    """``problem.<method>()`` (``"symbolic"`` or ``"stagewise"``) measured against the kernel on
+    the draws of states ``x0`` ``(D, nx)`` (e.g. the filter's prior) and controls ``u``
+    ``(D, N, nu)`` inside the control box, with the disturbances the model's planner uses: the
+    problem's (drawn from ``rng``) for the CasADi model, as NMPC's scenarios; ``v = 0`` for the
+    stages, as iLQR.  Draws of a CasADi rollout outside its hard state bounds are not compared
+    (NMPC never plans there); a stage rollout that overflows counts as a log-reward of -inf.
+    Returns the :class:`ModelGap`.  A gap beyond :data:`ROUNDING_GAP` or a disagreement on
+    finiteness of a model not declared ``approximate``, or no draw left to compare, is one
+    ProblemContractError line naming ``owner`` (default the problem's class), the model and the
+    gap."""
+    owner = owner or f"problem {type(problem).__name__}"
+    kind = MODEL_KINDS[method]
+    if getattr(problem, method, None) is None:
+        raise ProblemContractError(f"{owner}: the horizon problem {type(problem).__name__} has "
+                                   f"no {method}() (a {kind})")
+    model = getattr(problem, method)()
+    x0 = np.ascontiguousarray(x0, dtype=np.float64)
+    u = np.ascontiguousarray(u, dtype=np.float64)
+    draws, n = x0.shape[0], problem.horizon
+    if method == "symbolic":
+        v = np.asarray(problem.sample_disturbances(draws, rng), dtype=np.float64)
+        costs = _symbolic_costs(model, x0, v, u)
+    else:
+        v = np.zeros((draws, n, problem.nv))
+        costs = _stagewise_costs(model, x0, u)
+    values = _kernel_values(problem, x0, v, u)
+    compared = ~np.isnan(costs)
+    if not compared.any():
+        raise ProblemContractError(
+            f"{owner}: {method}() ({kind}) cannot be compared with the kernel: all {draws} random "
+            "draws leave its state bounds")
+    gap, disagreements = _finite_gaps(values[compared], -costs[compared])
+    result = ModelGap(method, gap, int(compared.sum()), disagreements, bool(model.approximate))
+    if (gap > ROUNDING_GAP or disagreements) and not result.approximate:
+        odd = (f" and {disagreements} draws finite in one only" if disagreements else "")
+        raise ProblemContractError(
+            f"{owner}: {method}() ({kind}) differs from the kernel's log-reward by {gap:.2g} "
+            f"relative{odd} (over {result.draws} random draws; rounding is <= "
+            f"{ROUNDING_GAP:g}): fix it, or declare it {kind}(..., approximate=True) if it "
+            "differs on purpose")
+    return result

@@ -17,7 +17,9 @@
   the problem's
   metrics with their 95 % intervals (:mod:`ppc_flight.harness.summary`), and under
   ``improvement`` the probability that PPC improves on each baseline in each plotted metric, at
-  each budget and over all budgets (:func:`improvement`); rewritten atomically after every
+  each budget and over all budgets (:func:`improvement`), and under ``models`` the optional
+  models the controllers plan on with their measured gap to the kernel
+  (:func:`~ppc_flight.harness.experiment.check_models`); rewritten atomically after every
   episode, with ``compare.md`` (the tables);
 * ``compare.png`` -- each of the problem's ``plotted`` metrics against the median compute per
   step, one panel each, one line per controller, log x axis, the Pareto front marked.
@@ -55,12 +57,14 @@ class ComparisonSpec:
     """The controllers, budgets (ms per control step) and seeds of a comparison, and how each
     controller's settings were found (``settings``: name -> e.g. ``defaults`` or ``tuned: 20
     trials ...``, :func:`ppc_flight.harness.tuning.describe`; the settings themselves are the
-    experiment's ``tuned`` overrides)."""
+    experiment's ``tuned`` overrides), and the optional models the controllers plan on with
+    their gaps to the kernel (``models``: :func:`~ppc_flight.harness.experiment.check_models`)."""
 
     controllers: tuple[str, ...]
     budgets_ms: tuple[float, ...]
     seeds: tuple[int, ...]
     settings: dict = field(default_factory=dict)
+    models: list = field(default_factory=list)
 
 
 def fingerprint(experiment: Experiment, spec: ComparisonSpec) -> dict:
@@ -134,7 +138,7 @@ def summarise(experiment: Experiment, spec: ComparisonSpec, calibrations: dict,
                 **summarise_metrics(mine, entry.metrics)})
     return {"problem": entry.name, "controllers": list(spec.controllers),
             "budgets_ms": list(spec.budgets_ms), "seeds": list(spec.seeds),
-            "quality": entry.plotted[0], "rows": rows,
+            "quality": entry.plotted[0], "rows": rows, "models": list(spec.models),
             "improvement": improvement(experiment, spec, records) if with_improvement else []}
 
 
@@ -184,7 +188,8 @@ def _cell(row: dict, metric) -> str:
 
 
 def table(experiment: Experiment, summary: dict) -> str:
-    """``compare.md``: one row per controller and budget; rates with their 95 % interval."""
+    """``compare.md``: one row per controller and budget; rates with their 95 % interval; below,
+    each optional model the controllers plan on with its gap to the kernel."""
     metrics = experiment.entry.metrics
     head = ["controller", "settings", "budget ms", "knob", "episodes", "median ms/step",
             "p95 ms/step", "rollouts/step"]
@@ -200,6 +205,12 @@ def table(experiment: Experiment, summary: dict) -> str:
                      else format(row["median_rollouts"], ".3g"))
         cells += [_cell(row, m) for m in metrics]
         lines.append("| " + " | ".join(cells) + " |")
+    for m in summary.get("models", []):
+        how = "declared approximate" if m["approximate"] else "equal to rounding"
+        odd = (f", {m['disagreements']} finite in one only" if m["disagreements"] else "")
+        lines += ["", f"The problem's {m['model']}() (used by {', '.join(m['controllers'])}), "
+                      f"{how}: max relative gap {m['gap']:.2g} to the kernel's log-reward over "
+                      f"{m['draws']} random draws{odd}."]
     if summary.get("improvement"):
         lines += ["", improvement_table(experiment, summary)]
     return "\n".join(lines) + "\n"

@@ -5,7 +5,9 @@ experiment over seeds (``ppc-flight run``), resumable.
 the sweep's tasks, ``run``): a registered problem's name, its config, its scenario and the episode
 length.  :meth:`Experiment.episode` runs one controller on one seed; :meth:`Experiment.measure`
 times an episode for the budget calibration; :meth:`Experiment.fingerprint` is what its
-records depend on.
+records depend on; :meth:`Experiment.setting` is the setting its controllers are built from.
+:func:`check_models` measures the optional models that controllers plan on against the kernel,
+once per command, before any run.
 
 ``run_experiment(experiment, controller, units, seeds, out)`` writes into ``out``:
 
@@ -33,6 +35,8 @@ from typing import Any
 
 import numpy as np
 
+from ppc_flight.core.model import GAP_DRAWS, check_optional_model
+from ppc_flight.core.setting import Setting
 from ppc_flight.core.step_log import StepLog
 from ppc_flight.errors import PPCInputError
 from ppc_flight.harness import registry
@@ -93,6 +97,68 @@ class Experiment:
         record = self.episode(controller, units, CALIBRATION_SEED,
                               steps=self.entry.calibration_steps)
         return float(np.median(record["step_ms"][1:])) / 1e3
+
+    def setting(self) -> Setting:
+        """The :class:`~ppc_flight.core.setting.Setting` the episodes build their controllers
+        from (the calibration seed's): an episode started and stopped when it builds its
+        controller."""
+        found = []
+
+        def build(setting, stack):
+            found.append(setting)
+            raise _SettingFound
+
+        try:
+            self.entry.episode(self.config, build, CALIBRATION_SEED, steps=1,
+                               scenario=self.scenario)
+        except _SettingFound:
+            return found[0]
+        raise PPCInputError(f"problem {self.problem}: its episode ran without building a "
+                            "controller")
+
+
+class _SettingFound(Exception):
+    """Stops the episode :meth:`Experiment.setting` starts, once it holds the setting."""
+
+
+def check_models(experiment: Experiment, controllers) -> list[dict]:
+    """The optional models of the horizon problem that ``controllers`` plan on (their
+    ``requires``: NMPC the CasADi model, iLQR the stages), each measured against the kernel on
+    the experiment's setting (the first and the later horizons' problems), on
+    :data:`~ppc_flight.core.model.GAP_DRAWS` seeded draws: states from the filter's prior,
+    controls uniform in the control box (half of them) or around the first horizon's start with
+    the exploration std (the other half: plans a controller tries, where a model that survives
+    only moderate controls is still compared).  Returns ``[{"model", "controllers", "gap",
+    "draws", "disagreements", "approximate"}]`` of the problem with the larger gap.  A model beyond rounding
+    that is not declared approximate is a one-line ProblemContractError
+    (:func:`~ppc_flight.core.model.check_optional_model`); a declared approximate one's gap is one
+    line on stderr."""
+    needs: dict[str, list[str]] = {}
+    for name in controllers:
+        for model in registry.controller(name).requires:
+            needs.setdefault(model, []).append(name)
+    if not needs:
+        return []
+    setting = experiment.setting()
+    first, later = setting.problems
+    rng = np.random.default_rng(CALIBRATION_SEED)
+    x0 = setting.model.sample_initial(GAP_DRAWS, rng)
+    low, high = np.asarray(first.u_low, float), np.asarray(first.u_high, float)
+    half = GAP_DRAWS // 2
+    u = np.concatenate([
+        rng.uniform(low, high, (half, first.horizon, first.nu)),
+        np.clip(setting.u_init + np.asarray(setting.exploration_std, float)
+                * rng.standard_normal((GAP_DRAWS - half, first.horizon, first.nu)), low, high)])
+    out = []
+    for model, users in needs.items():
+        gap = max((check_optional_model(p, model, x0, u, rng, f"problem {experiment.problem}")
+                   for p in ((first,) if later is first else (first, later))),
+                  key=lambda g: (g.disagreements, g.gap))
+        if gap.approximate:
+            print(f"problem {experiment.problem}: {gap.describe()} (used by "
+                  f"{', '.join(users)})", file=sys.stderr, flush=True)
+        out.append({"model": model, "controllers": users, **gap._asdict()})
+    return out
 
 
 def episode_log(out: Path, name: str, entry: Problem, identity: dict) -> StepLog | None:

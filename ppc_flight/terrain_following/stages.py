@@ -11,7 +11,9 @@ on the general path (the atmosphere at the row's own altitude; no position noise
 :func:`stage_step` is the kernel's general-path rollout of ``x`` with ``v = 0``, number for
 number, and the residuals (:func:`~ppc_flight.terrain_following.reward.instant_residuals`) square
 and sum to its per-instant penalty.  The first interval starts from ``x`` (its actuator
-positions; the throttle at its first command, as every rollout does).
+positions; the throttle at its first command, as every rollout does).  A kernel on the structure
+path with the live atmosphere approximates that rollout, so there the model is declared
+``approximate``.
 """
 
 from __future__ import annotations
@@ -82,5 +84,10 @@ def stagewise_model(params) -> StagewiseModel:
                    np.ascontiguousarray(u, dtype=np.float64), int(i), params, z_next, residuals)
         return z_next, residuals
 
+    # the stages are the general path; a kernel on the structure path with the live atmosphere
+    # takes the atmosphere at the nominal altitude x[H_ATM] instead of the replicate's own
+    # (problem module docstring), so it differs from the stages beyond rounding
+    ro = params.rollout
     return StagewiseModel(nz=NZ_STAGE, nr=N_RESIDUALS, start=stage_start, step=step,
-                          names=RESIDUAL_NAMES)
+                          names=RESIDUAL_NAMES,
+                          approximate=bool(ro.structure and not ro.frozen_atmosphere))
