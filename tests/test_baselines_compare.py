@@ -154,7 +154,7 @@ def test_an_entry_point_that_cannot_be_loaded_is_one_line(monkeypatch):
 
     registry.refresh()
     broken = EntryPoint("broken", "no_such_module_here:CONTROLLER", registry.CONTROLLERS_GROUP)
-    monkeypatch.setitem(registry._entry_points(registry.CONTROLLERS_GROUP), "broken", broken)
+    monkeypatch.setitem(registry._entry_points(registry.CONTROLLERS_GROUP), "broken", (broken,))
     with pytest.raises(PPCInputError, match="ppc_flight.controllers:broken .* cannot be loaded"):
         registry.controller("broken")
     registry.refresh()

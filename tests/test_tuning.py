@@ -19,7 +19,7 @@ from ppc_flight.errors import ConfigError
 from ppc_flight.harness import registry, tuning
 from ppc_flight.harness.controllers import with_overrides
 from ppc_flight.harness.experiment import Experiment
-from ppc_flight.harness.tuning import (TuningSpec, experiment_setting, read_tuned, run_tuning,
+from ppc_flight.harness.tuning import (TuningSpec, read_tuned, run_tuning,
                                        tuned_file_name)
 from ppc_flight.pendulum.config import load_config
 
@@ -33,7 +33,7 @@ def _csv_rows(path):
 
 def test_overrides_reach_the_controllers_settings():
     cfg = load_config()
-    setting = experiment_setting(Experiment("pendulum", cfg))
+    setting = Experiment("pendulum", cfg).setting()
     std = np.asarray(setting.exploration_std)
     with contextlib.ExitStack() as stack:
         mppi = registry.build_controller("mppi", setting, 16, stack, {"sigma": [2.0],
@@ -55,7 +55,7 @@ def test_ppc_searches_the_smoothing_only_where_the_walk_rejects_at_the_box(probl
                                                                           smoothed):
     """car-hill ``hard`` reflects its later walk at the control box (smoothed increments would not
     be symmetric there): no window is drawn and every drawn setting builds."""
-    setting = experiment_setting(Experiment(problem, registry.problem(problem).load_config(config)))
+    setting = Experiment(problem, registry.problem(problem).load_config(config)).setting()
     study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0))
     for _ in range(8):
         trial = study.ask()

@@ -127,6 +127,7 @@ def run(args: argparse.Namespace) -> int:
     from ppc_flight.errors import PPCInputError
     from ppc_flight.harness.comparison import ComparisonSpec, budget_mismatches, run_comparison
     from ppc_flight.harness.registry import check_budget_mode, check_controllers, problem
+    from ppc_flight.harness.experiment import check_models
     from ppc_flight.harness.tuning import describe
     from ppc_flight.util.io import output_folder
 
@@ -136,12 +137,13 @@ def run(args: argparse.Namespace) -> int:
     defaults = entry.compare
     budgets = budgets_of(args, defaults.budgets_ms)
     entry, label, experiment = experiment_of(args, defaults.steps)
+    models = check_models(experiment, args.controllers)
     documents = tuned_documents(args.tuned, entry, args.config, label, args.controllers)
     experiment = replace(experiment, tuned={n: d["overrides"] for n, d in documents.items()})
     seeds = args.seeds or defaults.seeds
     spec = ComparisonSpec(tuple(args.controllers), budgets, tuple(range(seeds)),
                           {n: describe(documents.get(n)) for n in args.controllers},
-                          args.budget_mode)
+                          args.budget_mode, models)
     out = output_folder(args.out or os.path.join("runs", f"compare-{entry.name}-{label}"), "--out")
     summary = run_comparison(experiment, spec, out, workers=args.workers, progress=not args.quiet)
     with open(out / "compare.md") as fh:

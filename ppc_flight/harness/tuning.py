@@ -142,27 +142,6 @@ def trial_value(records: list[dict], metric: Metric, budget_ms: float,
     return float(np.mean(values))
 
 
-class _SettingCaptured(Exception):
-    pass
-
-
-def experiment_setting(experiment: Experiment):
-    """The :class:`~ppc_flight.core.setting.Setting` the experiment's controllers are built on
-    (the problem builds it at the start of an episode; the episode is stopped there)."""
-    captured = []
-
-    def build(setting, stack):
-        captured.append(setting)
-        raise _SettingCaptured
-
-    try:
-        experiment.entry.episode(experiment.config, build, CALIBRATION_SEED, steps=1,
-                                 scenario=experiment.scenario)
-    except _SettingCaptured:
-        return captured[0]
-    raise RuntimeError(f"problem {experiment.problem}: its episode built no controller")
-
-
 def sampler(name: str, seed: int):
     """The optuna sampler ``name`` (:data:`SAMPLERS`) seeded with ``seed``."""
     import optuna
@@ -356,7 +335,7 @@ def _tune(experiment: Experiment, spec: TuningSpec, out: Path, label: str, episo
                    "budget_ms": spec.budget_ms, "seeds": list(spec.seeds),
                    "sampler": spec.sampler, "sampler_seed": spec.sampler_seed,
                    "objective": objective}, "a tuning")
-    setting = experiment_setting(experiment)
+    setting = experiment.setting()
     base = setting.planner if controller.configured else controller.settings
     nu = len(setting.exploration_std)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
