@@ -84,3 +84,16 @@ def test_cem_std_floor_holds():
     result = CEMPlanner(NoNoise(), config).plan(np.zeros((3, 1)), Replicates(point_posterior(), None), Y,
                                                np.random.default_rng(0))
     assert min(result.info["std"]) >= 0.2
+
+
+@pytest.mark.parametrize("started, used, left, expected", [
+    (0, 0, 0, True),         # the first start always begins
+    (2, 10, 5, True),        # left equals the mean a start took: another begins
+    (2, 10, 4, False),       # one iteration short of it
+    (4, 2, 1, True),         # at least one left, at least the mean (0.5)
+    (4, 2, 0, False),        # nothing left
+])
+def test_another_start_begins_at_the_mean_iterations_of_a_start(started, used, left, expected):
+    from ppc_flight.baselines.planner import another_start
+
+    assert another_start(started, used, left) is expected

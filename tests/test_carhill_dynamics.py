@@ -191,7 +191,9 @@ def test_dp_horizon_optimum_equals_exhaustive_bang_bang_search(tiny_car):
 def test_dp_minimum_time_is_reached_by_its_own_controls_and_not_earlier_by_bang_bang(tiny_car):
     cfg = replace(tiny_car, model=replace(tiny_car.model, start=(0.5, 1.0)))
     res = dp.minimum_time(cfg, cells=(400, 400), levels=3)
-    k = int(round(res.value / cfg.model.control_interval_s))
+    k = res.u.shape[0]                      # the time reported is the controls' own duration
+    assert res.value == pytest.approx(k * cfg.model.control_interval_s, rel=1e-12)
+    assert res.states.shape == (k + 1, 2)
     g = np.asarray(cfg.reward.goal)
     assert np.all(np.abs(res.states[-1] - g) <= [cfg.experiment.goal_z_tol, cfg.experiment.goal_zdot_tol])
     model = CarModel(replace(cfg, model=replace(cfg.model, friction_std=0.0)))

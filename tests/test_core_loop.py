@@ -140,3 +140,14 @@ def test_replay_needs_per_step_streams_and_a_resumable_controller():
     with pytest.raises(TypeError, match="cannot replay"):
         run_closed_loop(_ScriptedController([]), _CountingPlant([]), 2,
                         step_streams(np.random.SeedSequence(0)), taken=taken)
+
+
+def test_per_step_streams_differ_from_step_to_step_and_repeat_for_the_same_step():
+    """Control instant k draws from its own stream: different numbers at every step (the step
+    index is part of the spawn key), the same numbers for the same step however often it runs."""
+    streams = step_streams(np.random.SeedSequence(11))
+    first = [streams(k).random(4) for k in range(32)]
+    assert len({row.tobytes() for row in first}) == 32
+    np.testing.assert_array_equal(streams(5).random(4), first[5])
+    other = step_streams(np.random.SeedSequence(12))
+    assert not np.array_equal(other(5).random(4), first[5])

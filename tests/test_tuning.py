@@ -24,7 +24,7 @@ from ppc_flight.harness.tuning import (TuningSpec, read_tuned, run_tuning,
 from ppc_flight.pendulum.config import load_config
 
 TUNE = ["tune", "--problem", "pendulum", "--controller", "mppi", "--budget-ms", "4",
-        "--seeds", "2", "--steps", "8", "--quiet"]
+        "--seeds", "2", "--steps", "8", "--quiet", "--budget-mode", "calibrated"]
 
 
 def _csv_rows(path):
@@ -70,27 +70,65 @@ def test_ppc_searches_the_smoothing_only_where_the_walk_rejects_at_the_box(probl
 
 @pytest.mark.parametrize("problem, task", [("carhill", "success"), ("pendulum", "success"),
                                            ("f16", "ok")])
-def test_a_trial_must_achieve_the_task_on_every_tuning_seed(problem, task):
-    """The task rate is the problem's own success; a trial with one failed episode scores inf
-    although its cost is the lowest."""
+def test_trials_rank_by_the_task_first_and_then_by_the_quality(problem, task):
+    """The task rate is the problem's own success; a trial that fails it on fewer tuning seeds
+    ranks first whatever its quality, and at the same rate the better quality ranks first."""
     entry = registry.problem(problem)
     metric, required = tuning.objective_metric(entry), tuning.task_metric(entry)
     assert required.key == task
     ok = {"status": "ok", "step_ms": [1.0, 1.0]}
-    cheap = {**ok, metric.key: 1.0, task: True}
-    short = {**ok, metric.key: 0.5, task: False}
-    if problem == "f16":            # ok is the status itself, which every trial must have
-        return
-    assert tuning.trial_value([cheap, cheap], metric, 10.0, required) == 1.0
-    assert tuning.trial_value([cheap, short], metric, 10.0, required) == math.inf
-    assert tuning.trial_value([cheap, short], metric, 10.0) == 0.75
+
+    def records(*done_and_quality):
+        out = []
+        for done, quality in done_and_quality:
+            record = {**ok, metric.key: quality}
+            if task == "ok":
+                record["status"] = "ok" if done else "ground_contact"
+            else:
+                record[task] = done
+            out.append(record)
+        return out
+
+    def score(*done_and_quality):
+        result = tuning.trial_outcome(records(*done_and_quality), metric, 10.0, required)
+        return result.score(reference=2.0)
+
+    all_done = score((True, 9.0), (True, 9.0), (True, 9.0))
+    two = score((True, 1.0), (True, 1.0), (False, 0.1))
+    one = score((True, 0.5), (False, 0.1), (False, 0.1))
+    assert all_done < two < one
+    assert score((True, 1.0), (True, 1.0), (False, 0.0)) < two < score((True, 1.0),
+                                                                       (True, 2.0), (False, 0.5))
+    assert tuning.trial_outcome(records((True, 1.0), (False, 2.0)), metric, 10.0,
+                                required).task_rate == 0.5
+
+
+def test_tuning_episodes_run_on_the_recorded_tuning_seeds_never_an_evaluation_seed(
+        tmp_path, monkeypatch):
+    seen = []
+
+    def episode(self, controller, units, seed, **kwargs):
+        seen.append(seed)
+        return {"seed": seed, "status": "ok", "step_ms": [1.0, 1.0], "rollouts": [1, 1],
+                "cost": float(seed % 7), "success": seed % 2 == 0, "time_to_upright_s": 1.0}
+
+    monkeypatch.setattr(Experiment, "episode", episode)
+    monkeypatch.setattr(tuning, "calibrate_controller", lambda *a, **k: {"units": 24})
+    experiment = Experiment("pendulum", load_config(), steps=6)
+    result = run_tuning(experiment, TuningSpec("mppi", 4.0, 2, (1000, 1001, 1002),
+                                               mode="calibrated"),
+                        tmp_path, label="swingup", progress=False)
+    first, last = (int(n) for n in result["provenance"]["tuning_seeds"].split("-"))
+    assert sorted(set(seen)) == list(range(first, last + 1)) == [1000, 1001, 1002]
+    assert not set(seen) & set(range(registry.problem("pendulum").compare.seeds))
+    assert len(seen) == 2 * 3
 
 
 @pytest.fixture
 def any_compute(monkeypatch):
     """Trials within any compute and whatever their episodes achieve (what these tests check
     depends neither on the load of the machine nor on 8-step episodes swinging the pendulum up;
-    the budget rule is ``trial_value``'s doctest, the task rule the test above)."""
+    the budget rule is ``trial_outcome``'s doctest, the task rule the test above)."""
     monkeypatch.setattr(tuning, "BUDGET_TOLERANCE", math.inf)
     monkeypatch.setattr(tuning, "task_metric", lambda entry: None)
 
@@ -103,7 +141,7 @@ def test_tune_writes_resumes_and_compare_uses_its_file(tmp_path, any_compute):
     assert main(TUNE + ["--trials", "2", "--out", str(out)]) == 0
     rows = _csv_rows(out / "trials.csv")
     # the resumed trial keeps its row; the columns of the parameters drawn later stay empty
-    assert len(rows) == 2 and rows[0].rstrip(",") == first[0]
+    assert len(rows) == 2 and rows[0].rstrip(",") == first[0].rstrip(",")
     study = optuna.load_study(study_name="tune", storage=f"sqlite:///{out / 'study.db'}")
     defaults, drawn = study.trials
     assert defaults.user_attrs["defaults"] and defaults.params == {}
@@ -114,8 +152,6 @@ def test_tune_writes_resumes_and_compare_uses_its_file(tmp_path, any_compute):
     best = min(study.trials, key=lambda t: t.value)
     assert doc["provenance"]["best_trial"] == best.number
     chosen = tuning.adopted([t for t in study.trials if math.isfinite(t.value)])
-    kept = best.number != 0 and best.value > defaults.value * (1 - tuning.ADOPT_MARGIN)
-    assert chosen.number == (0 if kept or best.number == 0 else best.number)
     assert doc["provenance"]["chosen_trial"] == chosen.number
     assert doc["provenance"]["defaults_kept"] == (chosen.number == 0)
     assert doc.get("overrides", {}) == chosen.user_attrs["overrides"]
@@ -125,7 +161,7 @@ def test_tune_writes_resumes_and_compare_uses_its_file(tmp_path, any_compute):
     cmp = tmp_path / "cmp"
     assert main(["compare", "--problem", "pendulum", "--controllers", "mppi", "--budget-ms", "4",
                  "--seeds", "1", "--steps", "4", "--tuned", str(tuned), "--out", str(cmp),
-                 "--quiet"]) == 0
+                 "--quiet", "--budget-mode", "calibrated"]) == 0
     table = (cmp / "compare.md").read_text()
     assert ("defaults kept after" if chosen.number == 0 else "tuned:") + \
         " 2 trials (tpe), seeds 1000-1001, 4 ms" in table
@@ -134,7 +170,7 @@ def test_tune_writes_resumes_and_compare_uses_its_file(tmp_path, any_compute):
 
 def test_a_trial_interrupted_by_a_kill_runs_again(tmp_path, any_compute):
     experiment = Experiment("pendulum", load_config(), steps=6)
-    spec = TuningSpec("cem", 4.0, 2, (1000,))
+    spec = TuningSpec("cem", 4.0, 2, (1000,), mode="calibrated")
     study = optuna.create_study(study_name="tune", storage=f"sqlite:///{tmp_path / 'study.db'}",
                                 direction="minimize")
     killed = study.ask({"elite_fraction": optuna.distributions.FloatDistribution(0.02, 0.5,
@@ -156,7 +192,7 @@ def test_trials_on_a_dask_cluster_score_as_in_process(tmp_path, monkeypatch):
     monkeypatch.setattr(tuning, "calibrate_controller", lambda *a, **k: {"units": 24})
     monkeypatch.setattr(tuning, "task_metric", lambda entry: None)   # 6 steps swing nothing up
     experiment = Experiment("pendulum", load_config(), steps=6)
-    spec = TuningSpec("mppi", 4.0, 3, (1000, 1001))
+    spec = TuningSpec("mppi", 4.0, 3, (1000, 1001), mode="calibrated")
     values = []
     for folder, scheduler in (("here", None), ("dask", "local")):
         run_tuning(experiment, spec, tmp_path / folder, label="swingup", workers=2,

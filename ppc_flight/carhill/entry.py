@@ -132,4 +132,5 @@ PROBLEM = Problem(
     offers=("symbolic",),
     compare=CompareDefaults(budgets_ms=(5.0, 20.0), seeds=10),
     figure=trajectories,
+    inverse_temperature="reward.q_scale_later",
 )

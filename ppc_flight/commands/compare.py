@@ -123,6 +123,26 @@ def tuned_documents(option: str, entry, config: str | None, label: str, controll
     return out
 
 
+def check_tuning_seeds(documents: dict, seeds) -> None:
+    """A one-line PPCInputError for a tuned document whose tuning seeds (``provenance.
+    tuning_seeds``, ``"1000-1004"``) overlap the evaluation ``seeds``: a setting tuned on the
+    seeds it is judged on would be judged on its training data."""
+    from ppc_flight.errors import PPCInputError
+
+    for name, doc in documents.items():
+        first, _, last = str(doc["provenance"].get("tuning_seeds", "")).partition("-")
+        try:
+            tuned = range(int(first), int(last or first) + 1)
+        except ValueError:
+            raise PPCInputError(f"--tuned: the {name} file's provenance names no tuning_seeds "
+                                "(a range like 1000-1004)") from None
+        shared = sorted(set(tuned) & set(seeds))
+        if shared:
+            raise PPCInputError(f"--tuned: {name} was tuned on seeds {first}-{last or first}, "
+                                f"which overlap the evaluation seeds {min(seeds)}-{max(seeds)} "
+                                f"(e.g. {shared[0]}); choose fewer --seeds or another tuning")
+
+
 def run(args: argparse.Namespace) -> int:
     from ppc_flight.errors import PPCInputError
     from ppc_flight.harness.comparison import ComparisonSpec, budget_mismatches, run_comparison
@@ -141,6 +161,7 @@ def run(args: argparse.Namespace) -> int:
     documents = tuned_documents(args.tuned, entry, args.config, label, args.controllers)
     experiment = replace(experiment, tuned={n: d["overrides"] for n, d in documents.items()})
     seeds = args.seeds or defaults.seeds
+    check_tuning_seeds(documents, range(seeds))
     spec = ComparisonSpec(tuple(args.controllers), budgets, tuple(range(seeds)),
                           {n: describe(documents.get(n)) for n in args.controllers},
                           args.budget_mode, models)

@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from ppc_flight.commands.options import add_quiet, integer, number, scheduler
+from ppc_flight.commands.options import add_quiet, integer, scheduler
 
 HELP = ("tune a controller's hyperparameters on a problem at a compute budget (optuna; the same "
         "trials for every controller), resumable")
@@ -24,15 +24,13 @@ DEFAULT_TUNING_SEEDS = 5
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from ppc_flight.commands.compare import MAX_BUDGET_MS
+    from ppc_flight.commands.compare import add_budget_arguments
     from ppc_flight.commands.problem_options import add_problem_arguments
     from ppc_flight.harness.tuning import SAMPLERS, TUNING_SEED0
 
     add_problem_arguments(p, default_problem=None)
     p.add_argument("--controller", required=True, help="a registered controller")
-    p.add_argument("--budget-ms", required=True,
-                   type=number("--budget-ms", 0.0, MAX_BUDGET_MS, lo_open=True),
-                   help="compute budget per control step, ms (each trial is calibrated to it)")
+    add_budget_arguments(p, several=False)
     p.add_argument("--trials", required=True, type=integer("--trials", 1, MAX_TRIALS),
                    help="trials (give every controller the same number)")
     p.add_argument("--seed0", type=integer("--seed0", 0), default=TUNING_SEED0,
@@ -52,33 +50,36 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ppc_flight.commands.compare import budgets_of
     from ppc_flight.commands.problem_options import experiment_of
     from ppc_flight.harness.experiment import check_models
-    from ppc_flight.harness.registry import check_controllers, problem
+    from ppc_flight.harness.registry import check_budget_mode, check_controllers, problem
     from ppc_flight.harness.tuning import TuningSpec, run_tuning, sampler
     from ppc_flight.util.io import output_folder
 
     entry = problem(args.problem)
     check_controllers([args.controller], entry, "--controller")
+    check_budget_mode([args.controller], args.budget_mode, "--controller")
+    (budget,) = budgets_of(args, None)
     sampler(args.sampler, args.sampler_seed)            # a missing package: one line, now
     entry, label, experiment = experiment_of(args)
     check_models(experiment, [args.controller])
     seeds = tuple(range(args.seed0, args.seed0 + (args.seeds or DEFAULT_TUNING_SEEDS)))
-    spec = TuningSpec(args.controller, args.budget_ms, args.trials, seeds, args.sampler,
-                      args.sampler_seed)
-    name = os.path.join("runs", f"tune-{entry.name}-{label}-{args.controller}@{args.budget_ms:g}")
+    spec = TuningSpec(args.controller, budget, args.trials, seeds, args.sampler,
+                      args.sampler_seed, args.budget_mode)
+    name = os.path.join("runs", f"tune-{entry.name}-{label}-{args.controller}@{budget:g}")
     out = output_folder(args.out or name, "--out")
     result = run_tuning(experiment, spec, out, label=label, workers=args.workers,
                         scheduler=args.scheduler, progress=not args.quiet)
     if result is None:
-        print(f"no trial finished with a finite objective; trials in {out}/trials.csv")
+        print(f"every trial was rejected (the reasons are in {out}/trials.csv)")
         return 1
     p = result["provenance"]
     adopted = ("the defaults kept: no trial beat them by "
                f"{100 * p['adopt_margin']:g} %" if p["defaults_kept"]
                else f"trial {p['chosen_trial']} adopted")
-    print(f"best of {p['trials']} trials: {p['objective']} = {p['best_objective']:.4g} "
-          f"(trial {p['best_trial']}); {adopted}, {p['units_at_budget']} units, "
-          f"{p['median_step_ms']:.3g} ms/step")
+    print(f"best of {p['trials']} trials (trial {p['best_trial']}, ranked by {p['objective']}): "
+          f"task rate {p['best_task_rate']:.2f}, quality {p['best_quality']:.4g}; {adopted}, "
+          f"{p['units_at_budget']} units, {p['median_step_ms']:.3g} ms/step")
     print(f"results in {out}/ (tuned.toml, trials.csv, study.db)")
     return 0

@@ -55,6 +55,12 @@ from ppc_flight.util.progress import Progress
 from ppc_flight.util.validation import to_dict
 
 
+#: the key of a controller's overrides that scales the problem's inverse temperature (a factor on
+#: the configured value of the field :attr:`~ppc_flight.harness.problem.Problem.inverse_temperature`
+#: names; ``ppc-flight tune`` searches it for PPC)
+INVERSE_TEMPERATURE = "inverse_temperature_factor"
+
+
 @dataclass(frozen=True)
 class StepBudget:
     """How an episode's controller spends each step, besides its knob: ``deadline_ms`` a
@@ -153,18 +159,35 @@ class Experiment:
         record with what each step cost (module docstring); ``log`` a step log (``resumable``
         problems)."""
         recorders = []
+        overrides = dict(self.tuned.get(controller) or {})
+        factor = overrides.pop(INVERSE_TEMPERATURE, None)
 
         def build(setting, stack):
-            built = registry.build_controller(controller, setting, units, stack,
-                                              self.tuned.get(controller))
+            built = registry.build_controller(controller, setting, units, stack, overrides)
             recorders.append(_Recorder(built, budget.hook() if budget is not None else None))
             return recorders[-1]
 
         entry = self.entry
-        record = entry.episode(self.config, build, seed,
+        config = self.config if factor is None else self.scaled_inverse_temperature(factor)
+        record = entry.episode(config, build, seed,
                                steps=self.steps if steps is None else steps,
                                scenario=self.scenario, log=log)
         return {**record, **recorders[-1].costs()}
+
+    def scaled_inverse_temperature(self, factor: float):
+        """The config with the problem's inverse-temperature field times ``factor`` (a one-line
+        PPCInputError for a problem that names none)."""
+        from ppc_flight.sweep.spec import point_config
+
+        path = self.entry.inverse_temperature
+        if path is None:
+            raise PPCInputError(f"problem {self.problem} names no inverse-temperature field, so "
+                                f"{INVERSE_TEMPERATURE} does not apply to it")
+        tree = to_dict(self.config)
+        value = tree
+        for part in path.split("."):
+            value = value[part]
+        return point_config(tree, {path: float(factor) * value}, type(self.config))
 
     def measure(self, controller: str, units: int) -> float:
         """Median wall time (s) of the later steps of an episode on the calibration seed (the

@@ -26,7 +26,10 @@ name no problem.  What it gives:
 * ``scenarios``: an optional family of variants besides the config (the F-16's routes), with a
   sweep spec key of its own;
 * ``figure(config, records, path)``: an optional picture of an experiment's episodes
-  (``ppc-flight run``).
+  (``ppc-flight run``);
+* ``inverse_temperature``: the dotted path of the config field that multiplies the planners'
+  log-reward and nothing else (not the metrics), e.g. ``"reward.scale"``: SAME's target is
+  ``r^rho``, so ``ppc-flight tune`` searches a factor on it for PPC (None: none is named).
 """
 
 from __future__ import annotations
@@ -143,6 +146,7 @@ class Problem:
     compare: CompareDefaults = CompareDefaults()
     scenarios: Scenarios | None = None
     figure: Callable[[Any, list[dict], Path], None] | None = None
+    inverse_temperature: str | None = None
 
     def __post_init__(self):
         keys = [m.key for m in self.metrics]

@@ -9,31 +9,44 @@ The protocol is the same for every controller, so a comparison of tuned controll
   default; random; CMA-ES where the ``cmaes`` package is installed), seeded per trial from
   ``sampler_seed`` and the trial's number, so a resumed tuning draws what an uninterrupted one
   would have drawn from the same results;
-* **one trial**: the controller with the trial's overrides is calibrated to ``budget_ms`` per
-  control step (its knob, :mod:`ppc_flight.baselines.budget`: a setting that costs more per unit
-  gets fewer units), then runs one episode on each **tuning seed** (by default
-  ``TUNING_SEED0 ..``, apart from the evaluation seeds ``0 ..`` of ``run`` and ``compare``), on
-  worker processes or on the Dask cluster of ``sweep`` (``--scheduler``);
-* **the objective**: the mean over the tuning seeds of the problem's first plotted mean metric
-  (:func:`objective_metric`; car-hill and the pendulum: the closed-loop cost, the F-16: the rms
-  vertical deviation), lower is better; a trial with an episode that ended in a terminal status
-  (not ``ok``, or ``running`` for a record that keeps the loop's status), that failed the task
-  (the problem's first plotted rate, :func:`task_metric`; car-hill and the pendulum: success)
-  or whose metric is missing scores ``inf``, and so does one whose median measured compute per
+* **one trial**: the controller with the trial's overrides is calibrated to the budget (its
+  knob, :mod:`ppc_flight.baselines.budget`: a setting that costs more per unit gets fewer units),
+  then runs one episode on each **tuning seed** (by default ``TUNING_SEED0 ..``, apart from the
+  evaluation seeds ``0 ..`` of ``run`` and ``compare``), on worker processes or on the Dask
+  cluster of ``sweep`` (``--scheduler``), holding the budget as ``mode`` says (as ``compare``:
+  every step against its deadline by default; :data:`~ppc_flight.harness.comparison.BUDGET_MODES`);
+* **the score** (:class:`TrialOutcome`): graded, the task first and then the quality, so that a
+  trial solving 2 of 3 seeds ranks above one solving 1 of 3 and TPE sees progress where no trial
+  solves every seed.  ``failures`` counts the tuning seeds whose episode did not achieve the
+  task (the problem's first plotted rate, :func:`task_metric`; car-hill and the pendulum:
+  success) or ended in a terminal status (not ``ok``, or ``running`` for a record that keeps the
+  loop's status); ``quality`` is the mean over the tuning seeds of the problem's first plotted
+  mean metric (:func:`objective_metric`; car-hill and the pendulum: the closed-loop cost, the
+  F-16: the rms vertical deviation), lower is better.  The score is ``failures + squash(quality)``
+  with ``squash`` monotone into (0, 1) around the defaults' quality (:meth:`TrialOutcome.score`):
+  lexicographic in (failures, quality).  A trial is **rejected** (score ``inf``, its reason in
+  ``trials.csv``) where the budget is below one unit of its knob, where its median compute per
   later step exceeds the budget by more than ``BUDGET_TOLERANCE`` (a setting cannot win by
-  overspending);
+  overspending), or where no episode has a finite quality;
+* **the inverse temperature**: a problem may name the config field that scales its log-reward
+  (:attr:`~ppc_flight.harness.problem.Problem.inverse_temperature`; the pendulum's
+  ``reward.scale``, car-hill's ``reward.q_scale_later``), which PPC's tuning searches as a
+  factor on the configured value (``inverse_temperature_factor``): SAME's target is ``r^rho``,
+  so the scale is one of its hyperparameters (:mod:`ppc_flight.core.model`);
 * **storage** (``out``): ``study.db`` (optuna's SQLite storage: a re-run continues to ``trials``
   finished trials; a trial a kill interrupted is marked failed and its parameters run again),
   ``tune_config.json`` (what the trials belong to; a re-run into the same folder must match it),
-  ``trials.csv`` (one row per trial: parameters, knob, measured ms/step, objective) and
-  ``tuned.toml``, the adopted trial's overrides with their provenance, rewritten after every
-  trial: the best trial where it beats the defaults by more than ``ADOPT_MARGIN`` (1 %) of their
-  objective, else the defaults (:func:`adopted`).
+  ``trials.csv`` (one row per trial: parameters, knob, task rate, quality, measured ms/step, score
+  and the reason of a rejection) and ``tuned.toml``, the adopted trial's overrides with their
+  provenance (its tuning seeds among them), rewritten after every trial: the best trial where it
+  fails the task on fewer tuning seeds than the defaults, or as few with a quality better by more
+  than ``ADOPT_MARGIN`` (1 %) of theirs, else the defaults (:func:`adopted`).
 
 ``ppc-flight compare`` reads tuned files from ``ppc_flight/configs/tuned/`` by default
 (:func:`shipped`): a file made by this module, copied there under
-``<problem>-<config>-<controller>.toml``.  The objective depends on measured compute (the
-calibrated knob), so two tunings on different machines may pick different settings.
+``<problem>-<config>-<controller>.toml``; it refuses a file whose tuning seeds overlap its own
+evaluation seeds.  The score depends on measured compute (the calibrated knob, the deadline), so
+two tunings on different machines may pick different settings.
 """
 
 from __future__ import annotations
@@ -52,8 +65,10 @@ from ppc_flight.core.episode import OK
 from ppc_flight.core.loop import RUNNING
 from ppc_flight.errors import PPCInputError
 from ppc_flight.harness import registry
-from ppc_flight.harness.comparison import calibrate_controller
-from ppc_flight.harness.experiment import Experiment, check_out_dir
+from ppc_flight.baselines.budget import BudgetBelowOneUnit
+from ppc_flight.harness.comparison import BUDGET_MODES, calibrate_controller
+from ppc_flight.harness.experiment import (INVERSE_TEMPERATURE, Experiment, StepBudget,
+                                           check_out_dir)
 from ppc_flight.harness.problem import CALIBRATION_SEED, Metric
 from ppc_flight.util.io import atomic_file
 from ppc_flight.util.procpool import run_all
@@ -71,15 +86,28 @@ TUNED_PACKAGE = "ppc_flight.configs.tuned"
 
 @dataclass(frozen=True)
 class TuningSpec:
-    """One tuning: ``controller`` at ``budget_ms`` per control step, ``trials`` trials on the
-    tuning ``seeds``, drawn by ``sampler`` from ``sampler_seed``."""
+    """One tuning: ``controller`` at ``budget`` per control step (ms, or rollouts in ``mode``
+    ``"rollouts"``), ``trials`` trials on the tuning ``seeds``, drawn by ``sampler`` from
+    ``sampler_seed``, the budget held as ``mode`` says
+    (:data:`~ppc_flight.harness.comparison.BUDGET_MODES`)."""
 
     controller: str
-    budget_ms: float
+    budget: float
     trials: int
     seeds: tuple[int, ...]
     sampler: str = "tpe"
     sampler_seed: int = 0
+    mode: str = "deadline"
+
+    def __post_init__(self):
+        if self.mode not in BUDGET_MODES:
+            raise PPCInputError(f"--budget-mode = {self.mode!r}: allowed "
+                                f"{', '.join(BUDGET_MODES)}")
+
+    @property
+    def unit(self) -> str:
+        """The budget's unit: ``"ms"`` or ``"rollouts"`` (per control step)."""
+        return "rollouts" if self.mode == "rollouts" else "ms"
 
 
 def objective_metric(entry) -> Metric:
@@ -111,35 +139,76 @@ def median_later_ms(records: list[dict]) -> float | None:
     return float(np.median(later)) if later else None
 
 
-def trial_value(records: list[dict], metric: Metric, budget_ms: float,
-                task: Metric | None = None) -> float:
-    """The mean of ``metric`` over ``records``; ``inf`` where an episode failed, lacks it or (with
-    a ``task`` rate) did not achieve the task, or where the median compute per later step
-    exceeds ``budget_ms`` by more than ``BUDGET_TOLERANCE``.
+def median_later_rollouts(records: list[dict]) -> float | None:
+    """The median rollouts of the later control steps of ``records``."""
+    later = [n for r in records for n in r.get("rollouts", [])[1:]]
+    return float(np.median(later)) if later else None
+
+
+@dataclass(frozen=True)
+class TrialOutcome:
+    """What a trial achieved on its tuning seeds (module docstring): ``failures`` (seeds whose
+    episode missed the task or ended in a terminal status) of ``episodes``, ``quality`` (the mean
+    of the objective metric where it is finite; None: nowhere), ``spent`` (the median cost per
+    later step: ms, or rollouts) and ``reason`` (why the trial is rejected; None: it is not)."""
+
+    failures: int
+    episodes: int
+    quality: float | None
+    spent: float | None
+    reason: str | None = None
+
+    @property
+    def task_rate(self) -> float:
+        """The share of tuning seeds that achieved the task."""
+        return 1.0 - self.failures / self.episodes if self.episodes else 0.0
+
+    def score(self, reference: float) -> float:
+        """``failures + 1/2 + atan((quality - reference) / |reference|) / pi`` (``|reference|``
+        1 where it is 0): lexicographic in (failures, quality), ``reference`` (the defaults'
+        quality) scoring one half; ``inf`` for a rejected trial.
+
+        >>> a = TrialOutcome(1, 3, 5.0, 9.0)
+        >>> a.score(5.0), TrialOutcome(2, 3, 0.1, 9.0).score(5.0) > TrialOutcome(1, 3, 1e9, 9.0).score(5.0)
+        (1.5, True)
+        >>> TrialOutcome(0, 3, None, 9.0, "no finite cost").score(5.0)
+        inf
+        """
+        if self.reason is not None:
+            return math.inf
+        spread = abs(reference) or 1.0
+        return self.failures + 0.5 + math.atan((self.quality - reference) / spread) / math.pi
+
+
+def trial_outcome(records: list[dict], metric: Metric, budget: float, task: Metric | None = None,
+                  unit: str = "ms") -> TrialOutcome:
+    """The :class:`TrialOutcome` of a trial's ``records`` at ``budget`` (``unit`` per step).
 
     >>> m = Metric("cost", "cost", "mean")
     >>> ok = [{"status": "ok", "cost": 2.0, "step_ms": [9.0, 10.0]},
     ...       {"status": "ok", "cost": 4.0, "step_ms": [9.0, 10.9]}]
-    >>> trial_value(ok, m, 10.0), trial_value(ok, m, 9.0)
-    (3.0, inf)
-    >>> trial_value(ok[:1] + [{"status": "non_finite", "cost": 0.0, "step_ms": [1.0]}], m, 10.0)
-    inf
-    >>> trial_value([dict(ok[0], status="running")], m, 10.0)     # all steps run (car-hill)
-    2.0
+    >>> trial_outcome(ok, m, 10.0)
+    TrialOutcome(failures=0, episodes=2, quality=3.0, spent=10.45, reason=None)
+    >>> trial_outcome(ok, m, 9.0).reason
+    'over budget: median 10.45 ms per later step, more than 10 % above the budget of 9 ms'
+    >>> trial_outcome(ok[:1] + [{"status": "non_finite", "cost": None, "step_ms": [1.0]}], m, 10.0)
+    TrialOutcome(failures=1, episodes=2, quality=2.0, spent=10.0, reason=None)
     >>> task = Metric("success", "success", "rate", lower_is_better=False)
-    >>> trial_value([dict(ok[0], success=True), dict(ok[1], success=False)], m, 10.0, task)
-    inf
+    >>> trial_outcome([dict(ok[0], success=True), dict(ok[1], success=False)], m, 10.0, task).failures
+    1
     """
-    values = [metric.value(r) for r in records]
-    if any(r["status"] not in (OK, RUNNING) for r in records) or any(
-            v is None or not math.isfinite(v) for v in values):
-        return math.inf
-    if task is not None and not all(task.value(r) for r in records):
-        return math.inf
-    median_ms = median_later_ms(records)
-    if median_ms is not None and median_ms > (1 + BUDGET_TOLERANCE) * budget_ms:
-        return math.inf
-    return float(np.mean(values))
+    failures = sum(r["status"] not in (OK, RUNNING) or (task is not None and not task.value(r))
+                   for r in records)
+    values = [v for v in (metric.value(r) for r in records) if v is not None and math.isfinite(v)]
+    quality = float(np.mean(values)) if values else None
+    spent = median_later_rollouts(records) if unit == "rollouts" else median_later_ms(records)
+    reason = None
+    if quality is None:
+        reason = f"no finite {metric.key} on any tuning seed"
+    elif spent is not None and spent > (1 + BUDGET_TOLERANCE) * budget:
+        reason = (f"over budget: median {spent:.4g} {unit} per later step, more than "
+                  f"{100 * BUDGET_TOLERANCE:g} % above the budget of {budget:g} {unit}")
+    return TrialOutcome(int(failures), len(records), quality, spent, reason)
 
 
 def sampler(name: str, seed: int):
@@ -160,18 +229,22 @@ def sampler(name: str, seed: int):
     raise PPCInputError(f"--sampler = {name!r}: allowed {', '.join(SAMPLERS)}")
 
 
-def _episode(experiment: Experiment, controller: str, units: int, seed: int) -> dict:
-    record = experiment.episode(controller, units, seed)
+def _episode(experiment: Experiment, controller: str, units: int, seed: int,
+             deadline_ms: float | None = None) -> dict:
+    budget = StepBudget(deadline_ms=deadline_ms) if deadline_ms is not None else None
+    record = experiment.episode(controller, units, seed, budget=budget)
     return {"seed": seed, **record}
 
 
 def _trial_rows(study) -> list[dict]:
     rows = []
     for t in study.trials:
-        rows.append({"trial": t.number, "state": t.state.name, "objective": t.value,
-                     "defaults": bool(t.user_attrs.get("defaults")),
-                     "units": t.user_attrs.get("units"),
-                     "median_step_ms": t.user_attrs.get("median_step_ms"),
+        a = t.user_attrs
+        rows.append({"trial": t.number, "state": t.state.name, "score": t.value,
+                     "defaults": bool(a.get("defaults")), "units": a.get("units"),
+                     "task_rate": a.get("task_rate"), "quality": a.get("quality"),
+                     "median_step_ms": a.get("median_step_ms"),
+                     "median_rollouts": a.get("median_rollouts"), "reason": a.get("reason"),
                      **{f"param_{k}": v for k, v in sorted(t.params.items())}})
     return rows
 
@@ -196,10 +269,12 @@ def _write_results(study, experiment: Experiment, spec: TuningSpec, label: str, 
     result = {
         "provenance": {
             "problem": experiment.problem, "config": label, "controller": spec.controller,
-            "budget_ms": spec.budget_ms, "trials": len(done), "sampler": spec.sampler,
+            "budget_ms" if spec.unit == "ms" else "budget_rollouts": spec.budget,
+            "budget_mode": spec.mode, "trials": len(done), "sampler": spec.sampler,
             "sampler_seed": spec.sampler_seed, "tuning_seeds": f"{seeds[0]}-{seeds[-1]}",
-            "objective": objective,
-            "best_trial": best.number, "best_objective": best.value,
+            "objective": objective, "best_trial": best.number, "best_score": best.value,
+            "best_task_rate": best.user_attrs["task_rate"],
+            "best_quality": best.user_attrs["quality"],
             "adopt_margin": ADOPT_MARGIN, "chosen_trial": chosen.number,
             "defaults_kept": bool(chosen.user_attrs.get("defaults")),
             "units_at_budget": chosen.user_attrs["units"],
@@ -212,28 +287,39 @@ def _write_results(study, experiment: Experiment, spec: TuningSpec, label: str, 
     return result
 
 
-#: how much better than the controller's own settings (trial 0) the best trial's objective must
-#: be, relative to the defaults', for it to be shipped instead of them: a gain within the noise of
-#: a few tuning seeds is not one
+#: how much better than the controller's own settings (trial 0) the best trial's quality must
+#: be, relative to the defaults', for it to be shipped instead of them where both fail the task on
+#: as many tuning seeds: a gain within the noise of a few tuning seeds is not one
 ADOPT_MARGIN = 0.01
 
 
 def adopted(trials: list) -> "optuna.trial.FrozenTrial":
-    """The trial a tuning ships, of its finished ``trials`` with a finite objective: the best one
-    where it beats the defaults' objective by more than :data:`ADOPT_MARGIN` of it, else the
-    defaults (the best one when the defaults did not finish).
+    """The trial a tuning ships, of its finished ``trials`` with a finite score: the best one where
+    it fails the task on fewer tuning seeds than the defaults, or on as many with a quality
+    better by more than :data:`ADOPT_MARGIN` of theirs; else the defaults (the best one when the
+    defaults were rejected).
 
     >>> from types import SimpleNamespace as T
-    >>> trials = [T(number=0, value=2.0, user_attrs={"defaults": True}),
-    ...           T(number=1, value=1.99, user_attrs={}), T(number=2, value=2.5, user_attrs={})]
-    >>> adopted(trials).number, adopted(trials[:1] + [T(number=3, value=1.9, user_attrs={})]).number
+    >>> def trial(n, failures, quality, defaults=False):
+    ...     return T(number=n, value=failures + quality / 10, user_attrs={
+    ...         "failures": failures, "quality": quality, "defaults": defaults})
+    >>> trials = [trial(0, 1, 2.0, True), trial(1, 1, 1.99), trial(2, 1, 2.5)]
+    >>> adopted(trials).number, adopted(trials + [trial(3, 1, 1.9)]).number
     (0, 3)
+    >>> adopted(trials + [trial(4, 0, 2.5)]).number             # fewer failures wins
+    4
     """
     best = min(trials, key=lambda t: t.value)
     defaults = [t for t in trials if t.user_attrs.get("defaults")]
-    if defaults and best.value > defaults[0].value - ADOPT_MARGIN * abs(defaults[0].value):
-        return defaults[0]
-    return best
+    if not defaults or best is defaults[0]:
+        return best
+    d, b = defaults[0].user_attrs, best.user_attrs
+    if b["failures"] < d["failures"]:
+        return best
+    if b["failures"] == d["failures"] and \
+            b["quality"] < d["quality"] - ADOPT_MARGIN * abs(d["quality"]):
+        return best
+    return defaults[0]
 
 
 def _version() -> str:
@@ -307,9 +393,25 @@ def run_tuning(experiment: Experiment, spec: TuningSpec, out: str | Path, *, lab
 
 
 def _objective_text(metric: Metric, task: Metric | None) -> str:
-    """What a tuning minimises, in words: ``mean cost over the tuning seeds, each with success``."""
-    text = f"mean {metric.key} over the tuning seeds"
-    return text if task is None else f"{text}, each with {task.key}"
+    """What a tuning ranks by, in words: ``the tuning seeds without success, then the mean cost
+    over them``."""
+    text = f"the mean {metric.key} over the tuning seeds"
+    return text if task is None else f"the tuning seeds without {task.key}, then {text}"
+
+
+#: the factors on a problem's inverse temperature that PPC's tuning searches (log-uniform)
+INVERSE_TEMPERATURE_RANGE = (0.1, 10.0)
+
+
+def _outcome_text(result: TrialOutcome, metric: Metric, task: Metric | None, unit: str) -> str:
+    """A trial's outcome for the progress line, e.g. ``success 2/3, cost 2.05, 9.8 ms/step``."""
+    if result.reason is not None and result.quality is None and result.spent is None:
+        return f"rejected: {result.reason}"
+    done = f"{task.key} {result.episodes - result.failures}/{result.episodes}, " if task else ""
+    text = (f"{done}{metric.key} "
+            + ("-" if result.quality is None else f"{result.quality:.4g}")
+            + ("" if result.spent is None else f", {result.spent:.3g} {unit}/step"))
+    return text + (f" (rejected: {result.reason})" if result.reason else "")
 
 
 def _tune(experiment: Experiment, spec: TuningSpec, out: Path, label: str, episodes,
@@ -332,7 +434,7 @@ def _tune(experiment: Experiment, spec: TuningSpec, out: Path, label: str, episo
     out.mkdir(parents=True, exist_ok=True)
     check_out_dir(out / "tune_config.json",
                   {**experiment.fingerprint(), "controller": spec.controller,
-                   "budget_ms": spec.budget_ms, "seeds": list(spec.seeds),
+                   "budget": spec.budget, "budget_mode": spec.mode, "seeds": list(spec.seeds),
                    "sampler": spec.sampler, "sampler_seed": spec.sampler_seed,
                    "objective": objective}, "a tuning")
     setting = experiment.setting()
@@ -346,7 +448,8 @@ def _tune(experiment: Experiment, spec: TuningSpec, out: Path, label: str, episo
         study.tell(stale.number, state=optuna.trial.TrialState.FAIL)
         study.enqueue_trial(stale.params)
     finished = sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
-    label_bar = f"tune[{experiment.problem} {spec.controller}@{spec.budget_ms:g}]"
+    label_bar = f"tune[{experiment.problem} {spec.controller}@{spec.budget:g}]"
+    deadline = spec.budget if spec.mode == "deadline" else None
     with Progress(spec.trials, label_bar, enabled=progress and finished < spec.trials,
                   initial=min(finished, spec.trials)) as bar:
         while finished < spec.trials:
@@ -357,13 +460,30 @@ def _tune(experiment: Experiment, spec: TuningSpec, out: Path, label: str, episo
                 study.sampler = sampler(spec.sampler, spec.sampler_seed + len(study.trials))
                 trial = study.ask()
                 overrides = controller.search(trial, base, nu)
+                if controller.configured and entry.inverse_temperature is not None:
+                    overrides[INVERSE_TEMPERATURE] = trial.suggest_float(
+                        INVERSE_TEMPERATURE, *INVERSE_TEMPERATURE_RANGE, log=True)
             tuned = Experiment(experiment.problem, experiment.config, experiment.scenario,
                                experiment.steps, {**experiment.tuned, spec.controller: overrides})
-            cal = calibrate_controller(tuned, spec.controller, spec.budget_ms)
-            records = episodes([(tuned, spec.controller, cal["units"], s) for s in spec.seeds])
-            value = trial_value(records, metric, spec.budget_ms, task)
-            attrs = {"overrides": overrides, "units": cal["units"],
-                     "median_step_ms": median_later_ms(records), "defaults": trial is None}
+            attrs = {"overrides": overrides, "defaults": trial is None}
+            try:
+                cal = calibrate_controller(tuned, spec.controller, spec.budget, spec.mode)
+            except BudgetBelowOneUnit as e:
+                result, units = TrialOutcome(0, 0, None, None, str(e)), None
+            else:
+                units = cal["units"]
+                records = episodes([(tuned, spec.controller, units, s, deadline)
+                                    for s in spec.seeds])
+                result = trial_outcome(records, metric, spec.budget, task, spec.unit)
+                attrs["median_step_ms"] = median_later_ms(records)
+                attrs["median_rollouts"] = median_later_rollouts(records)
+            reference = study.user_attrs.get("quality_reference")
+            if reference is None and result.quality is not None:
+                reference = result.quality      # the defaults' (or the first measured) quality
+                study.set_user_attr("quality_reference", reference)
+            value = result.score(reference if reference is not None else 0.0)
+            attrs.update(units=units, failures=result.failures, task_rate=result.task_rate,
+                         quality=result.quality, reason=result.reason)
             if trial is None:
                 study.add_trial(optuna.trial.create_trial(value=value, user_attrs=attrs))
                 number = len(study.trials) - 1
@@ -374,7 +494,7 @@ def _tune(experiment: Experiment, spec: TuningSpec, out: Path, label: str, episo
                 number = trial.number
             finished += 1
             _write_results(study, experiment, spec, label, objective, out)
-            bar.update(1, f"trial {number}: {metric.key} {value:.4g}")
+            bar.update(1, f"trial {number}: {_outcome_text(result, metric, task, spec.unit)}")
     return _write_results(study, experiment, spec, label, objective, out)
 
 

@@ -185,4 +185,5 @@ PROBLEM = Problem(
              Metric("cost", "closed-loop cost", "mean", support=NONNEGATIVE)),
     plotted=("success", "cost"), config_names=("swingup",), default_config="swingup",
     offers=("symbolic",), resumable=True,
-    compare=CompareDefaults(budgets_ms=(10.0, 30.0), seeds=10), figure=angles)
+    compare=CompareDefaults(budgets_ms=(10.0, 30.0), seeds=10), figure=angles,
+    inverse_temperature="reward.scale")
