@@ -5,6 +5,7 @@ what ``compare --tuned`` uses; bad options are one line."""
 from __future__ import annotations
 
 import contextlib
+import csv
 import math
 import shutil
 
@@ -226,3 +227,78 @@ def test_every_shipped_tuned_file_applies_to_its_controller():
         tuned = with_overrides(base, doc["overrides"])
         # a tuning whose best trial is the controller's own settings ships them unchanged
         assert (tuned == base) == bool(p.get("defaults_kept")), path.name
+
+
+def test_a_tuning_where_the_defaults_solve_half_the_seeds_ranks_its_trials(tmp_path):
+    """PPC on the pendulum at 200 rollouts per step (counted, so the same on any machine): its
+    defaults swing up 2 of the 4 tuning seeds, and the graded score tells the trials apart."""
+    out = tmp_path / "tune"
+    assert main(["tune", "--problem", "pendulum", "--controller", "ppc", "--budget-mode",
+                 "rollouts", "--budget-rollouts", "200", "--trials", "6", "--seeds", "4",
+                 "--out", str(out), "--quiet"]) == 0
+    study = optuna.load_study(study_name="tune", storage=f"sqlite:///{out / 'study.db'}")
+    defaults = study.trials[0].user_attrs
+    assert defaults["defaults"] and 0.3 <= defaults["task_rate"] <= 0.7
+    scores = [t.value for t in study.trials]
+    assert len(scores) == 6 and len({v for v in scores if math.isfinite(v)}) >= 3
+    assert math.isfinite(scores[0])                  # partial success is ranked, not rejected
+    for a in study.trials:                           # fewer failures rank first
+        for b in study.trials:
+            if a.user_attrs["failures"] < b.user_attrs["failures"]:
+                assert a.value < b.value
+    rows = list(csv.DictReader((out / "trials.csv").open()))
+    assert all(r["reason"] for r in rows if r["score"] == "inf")
+    assert {"task_rate", "quality", "median_step_ms", "median_rollouts"} <= set(rows[0])
+
+
+def test_every_rejection_says_why(tmp_path):
+    """A budget below one SAME iteration's rollouts: every trial rejected, each with its reason
+    (the measured minimum), and the command says so."""
+    out = tmp_path / "tune"
+    assert main(["tune", "--problem", "pendulum", "--controller", "ppc", "--budget-mode",
+                 "rollouts", "--budget-rollouts", "1", "--trials", "2", "--seeds", "2",
+                 "--out", str(out), "--quiet"]) == 1
+    rows = list(csv.DictReader((out / "trials.csv").open()))
+    assert [r["score"] for r in rows] == ["inf", "inf"]
+    assert all("below what ppc (SAME iterations) costs at its smallest" in r["reason"]
+               for r in rows)
+
+
+def test_ppc_searches_the_problems_inverse_temperature_and_it_reaches_the_kernel():
+    from ppc_flight.harness.experiment import INVERSE_TEMPERATURE
+
+    cfg = load_config()
+    assert registry.problem("pendulum").inverse_temperature == "reward.scale"
+    tuned = Experiment("pendulum", cfg, steps=40, tuned={"ppc": {INVERSE_TEMPERATURE: 0.1}})
+    assert tuned.scaled_inverse_temperature(2.0).reward.scale == 2.0 * cfg.reward.scale
+    plain = Experiment("pendulum", cfg, steps=40)
+    seen = []
+
+    def build(setting, stack):
+        seen.append(setting.problems[1].params.scale)
+        raise KeyboardInterrupt
+
+    for experiment in (plain, tuned):
+        with pytest.raises(KeyboardInterrupt):
+            registry.problem("pendulum").episode(
+                experiment.scaled_inverse_temperature(2.0) if experiment is tuned
+                else experiment.config, build, 0)
+    assert seen == [cfg.reward.scale, 2.0 * cfg.reward.scale]
+    # the factor is PPC's alone: another controller's episode is the plain one
+    assert tuned.episode("mppi", 16, 0)["controls"] == plain.episode("mppi", 16, 0)["controls"]
+    assert tuned.episode("ppc", 16, 0)["controls"] != plain.episode("ppc", 16, 0)["controls"]
+
+
+def test_compare_refuses_a_tuned_file_whose_tuning_seeds_are_its_evaluation_seeds(tmp_path,
+                                                                                   capsys):
+    folder = tmp_path / "tuned"
+    folder.mkdir()
+    (folder / tuned_file_name("pendulum", "swingup", "ppc")).write_text(
+        '[provenance]\ntuning_seeds = "3-5"\ntrials = 1\nsampler = "tpe"\nbudget_ms = 5.0\n\n'
+        '[overrides]\n')
+    argv = ["compare", "--problem", "pendulum", "--controllers", "ppc", "--budget-ms", "5",
+            "--steps", "2", "--tuned", str(folder), "--out", str(tmp_path / "cmp"), "--quiet"]
+    assert main(argv + ["--seeds", "4"]) == 2
+    err = capsys.readouterr().err
+    assert "tuned on seeds 3-5" in err and "evaluation seeds 0-3" in err and err.count("\n") == 1
+    assert main(argv + ["--seeds", "3"]) == 0

@@ -159,9 +159,9 @@ class TrialOutcome:
     reason: str | None = None
 
     @property
-    def task_rate(self) -> float:
-        """The share of tuning seeds that achieved the task."""
-        return 1.0 - self.failures / self.episodes if self.episodes else 0.0
+    def task_rate(self) -> float | None:
+        """The share of tuning seeds that achieved the task (None: no episode ran)."""
+        return 1.0 - self.failures / self.episodes if self.episodes else None
 
     def score(self, reference: float) -> float:
         """``failures + 1/2 + atan((quality - reference) / |reference|) / pi`` (``|reference|``
