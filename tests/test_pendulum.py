@@ -4,6 +4,8 @@ and holds the pendulum, and an episode killed mid-way resumes bit-identically.""
 
 from __future__ import annotations
 
+import json
+
 import math
 from dataclasses import replace
 
@@ -12,7 +14,7 @@ import pytest
 
 from ppc_flight.core.model import check_problem, log_reward
 from ppc_flight.core.step_log import StepLog
-from ppc_flight.harness.experiment import Experiment
+from ppc_flight.harness.experiment import Experiment, StepBudget
 from ppc_flight.pendulum.config import load_config
 from ppc_flight.pendulum.problem import params, setting, swing_up, transition, wrap
 
@@ -115,10 +117,35 @@ def test_an_episode_killed_mid_way_resumes_bit_identically(tmp_path):
     (tmp_path / "cut").mkdir()
     (tmp_path / "cut" / "steps.jsonl").write_text("".join(lines[:8]) + lines[8][:25])
     resumed = experiment.episode("ppc", None, 3, log=StepLog(tmp_path / "cut"))
-    timing = ("step_ms", "compile_s")
+    timing = ("step_ms", "compile_s", "step_cpu_ms", "load")
     assert {k: v for k, v in resumed.items() if k not in timing} == \
         {k: v for k, v in whole.items() if k not in timing}
     assert resumed["step_ms"][:7] == whole["step_ms"][:7]    # replayed steps keep their times
     with pytest.raises(Exception, match="logs another episode"):
         Experiment("pendulum", replace(cfg, name="other")).episode(
             "ppc", None, 3, log=StepLog(tmp_path / "cut"))
+
+
+def test_an_episode_planned_against_deadlines_replays_and_resumes_bit_identically(tmp_path):
+    """Every step against a 3 ms deadline: the work each step did depends on the clock, and is
+    logged; the same episode run again with that work is bit-identical, and an episode cut after
+    7 logged steps resumes with those steps unchanged."""
+    cfg = replace(CFG, episode=replace(CFG.episode, steps=12))
+    experiment = Experiment("pendulum", cfg)
+    deadline = StepBudget(deadline_ms=3.0)
+    whole = experiment.episode("ppc", 40, 3, log=StepLog(tmp_path / "whole"), budget=deadline)
+    again = experiment.episode("ppc", 40, 3, budget=StepBudget(work=tuple(
+        tuple(w) for w in whole["work"])))
+    for key in ("states", "controls", "work", "rollouts", "cost"):
+        assert again[key] == whole[key], key
+    lines = (tmp_path / "whole" / "steps.jsonl").read_text().splitlines(keepends=True)
+    logged = [json.loads(line)["work"] for line in lines[1:13]]
+    assert logged == whole["work"]
+    (tmp_path / "cut").mkdir()
+    (tmp_path / "cut" / "steps.jsonl").write_text("".join(lines[:8]) + lines[8][:25])
+    resumed = experiment.episode("ppc", 40, 3, log=StepLog(tmp_path / "cut"), budget=deadline)
+    kept = (tmp_path / "cut" / "steps.jsonl").read_text().splitlines(keepends=True)
+    assert kept[:8] == lines[:8]
+    assert resumed["states"][:8] == whole["states"][:8]
+    assert resumed["controls"][:7] == whole["controls"][:7]
+    assert resumed["work"][:7] == whole["work"][:7] and len(resumed["work"]) == 12
