@@ -170,11 +170,11 @@ _COMPARE_INTRO = ("Every controller on the same seeds, plant disturbances and fi
 def _compare_page(out: Path, page: Path, title: str, problem: list[str], budgets: list[str],
                   quick: bool, controllers: str = "ppc,mppi,cem,nmpc", seeds: int = 20,
                   workers: int = 1) -> Path:
-    sizes = (["--seeds", "1", "--steps", "4", "--budget-ms", budgets[1]] if quick
+    sizes = (["--seeds", "1", "--steps", "4", "--budget-ms", budgets[2]] if quick
              else ["--seeds", str(seeds), "--budget-ms", *budgets])
     parallel = ["--workers", str(workers)] if workers > 1 else []
     command = _run(["compare", *problem, "--controllers", controllers, "--out", str(out),
-                    "--quiet", *sizes, *parallel])
+                    "--quiet", "--budget-mode", "calibrated", *sizes, *parallel])
     body = [_COMPARE_INTRO, "", *(out / "compare.md").read_text().strip().splitlines()]
     return write_page(page, title, command, body, [("quality against compute",
                                                     out / "compare.png")])
