@@ -21,13 +21,14 @@ ppc_flight.errors.ConfigError: elite_fraction = 0.0 is out of range: allowed (0.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from ppc_flight.baselines.planner import ExpectedCost, SamplingPlanner
 from ppc_flight.harness.controllers import ControllerSpec
-from ppc_flight.core.planner import Plan, Replicates
+from ppc_flight.core.planner import Budget, Plan, Replicates
 from ppc_flight.util.validation import param, validate
 
 
@@ -53,8 +54,17 @@ class CEMConfig:
 
     @property
     def elites(self) -> int:
-        """The number of elites (at least 2, at most the population)."""
-        return min(self.population, max(2, int(round(self.elite_fraction * self.population))))
+        """The number of elites of the population (:meth:`elites_of`)."""
+        return self.elites_of(self.population)
+
+    def elites_of(self, candidates: int) -> int:
+        """The number of elites of ``candidates`` scored ones: the ``elite_fraction`` of them,
+        at least 2 and at most all.
+
+        >>> CEMConfig(elite_fraction=0.1).elites_of(128), CEMConfig().elites_of(8)
+        (13, 2)
+        """
+        return min(candidates, max(2, int(round(self.elite_fraction * candidates))))
 
 
 class CEMPlanner(SamplingPlanner):
@@ -63,26 +73,33 @@ class CEMPlanner(SamplingPlanner):
 
     scale_field = "init_std"
     units_field = "population"
+    least_batch = 2
 
     def plan(self, u_init: np.ndarray, replicates: Replicates, y: np.ndarray,
-             rng: np.random.Generator) -> Plan:
+             rng: np.random.Generator, budget: Budget | None = None) -> Plan:
+        """The ``iterations`` refits from ``u_init`` ``(N, nu)``, each on ``population``
+        candidates (with a ``budget``: the batches of :meth:`~SamplingPlanner.batches`, at least
+        2 each; the elites then the ``elite_fraction`` of those scored,
+        :meth:`CEMConfig.elites_of`).  ``info``: per refit the ``elite_cost`` (mean J of the
+        elites) and the mean spread ``std``; ``work`` the candidates of each refit."""
         c = self.config
         mean = self.clipped(u_init)
         std = np.broadcast_to(self.scale, mean.shape).copy()
-        evaluations, elite_costs, spreads = 0, [], []
-        for _ in range(c.iterations):
+        t0 = time.perf_counter()
+        evaluations, elite_costs, spreads, work = 0, [], [], []
+        for i in range(c.iterations):
             cost_of = ExpectedCost.draw(self.problem, replicates.start, c.replicates, rng)
-            v = np.clip(mean + std * rng.standard_normal((c.population,) + mean.shape),
-                        self.low, self.high)
-            cost = cost_of(v)
+            v, cost = self.candidates(mean, std, cost_of, rng, budget, i, t0)
             evaluations += cost_of.evaluations
-            elite = v[np.argsort(cost, kind="stable")[:c.elites]]
+            work.append(cost.size)
+            elites = c.elites_of(cost.size)
+            elite = v[np.argsort(cost, kind="stable")[:elites]]
             mean = c.momentum * mean + (1 - c.momentum) * elite.mean(axis=0)
             std = np.maximum(c.momentum * std + (1 - c.momentum) * elite.std(axis=0), c.std_floor)
-            elite_costs.append(float(np.sort(cost)[:c.elites].mean()))
+            elite_costs.append(float(np.sort(cost)[:elites].mean()))
             spreads.append(float(std.mean()))
         return Plan(np.clip(mean, self.low, self.high),
-                    {"elite_cost": elite_costs, "std": spreads}, evaluations)
+                    {"elite_cost": elite_costs, "std": spreads}, evaluations, tuple(work))
 
 
 def search(trial, base: CEMConfig, nu: int) -> dict:

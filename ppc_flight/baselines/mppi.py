@@ -26,13 +26,14 @@ ppc_flight.errors.ConfigError: samples = 0 is out of range: allowed [1, inf) (K:
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from ppc_flight.baselines.planner import ExpectedCost, SamplingPlanner
 from ppc_flight.harness.controllers import ControllerSpec
-from ppc_flight.core.planner import Plan, Replicates
+from ppc_flight.core.planner import Budget, Plan, Replicates
 from ppc_flight.util.validation import param, validate
 
 
@@ -77,17 +78,21 @@ class MPPIPlanner(SamplingPlanner):
     scale_field = "sigma"
 
     def plan(self, u_init: np.ndarray, replicates: Replicates, y: np.ndarray,
-             rng: np.random.Generator) -> Plan:
+             rng: np.random.Generator, budget: Budget | None = None) -> Plan:
+        """The ``iterations`` updates from ``u_init`` ``(N, nu)``, each on ``samples`` sequences
+        (with a ``budget``: the batches of :meth:`~SamplingPlanner.batches`).  ``info``: per
+        update the ``best_cost`` and the ``ess`` of the weights; ``work`` the sequences of each
+        update."""
         c = self.config
         u = self.clipped(u_init)
-        evaluations, best_costs, ess = 0, [], []
-        for _ in range(c.iterations):
+        t0 = time.perf_counter()
+        evaluations, best_costs, ess, work = 0, [], [], []
+        for i in range(c.iterations):
             cost_of = ExpectedCost.draw(self.problem, replicates.start, c.replicates, rng)
-            eps = rng.standard_normal((c.samples,) + u.shape) * self.scale
-            v = np.clip(u + eps, self.low, self.high)
+            v, cost = self.candidates(u, self.scale, cost_of, rng, budget, i, t0)
             eps = v - u
-            cost = cost_of(v)
             evaluations += cost_of.evaluations
+            work.append(cost.size)
             if c.control_cost:
                 cost = cost + c.control_cost * c.temperature * np.einsum(
                     "tj,ktj->k", u / self.scale ** 2, eps)
@@ -103,7 +108,7 @@ class MPPIPlanner(SamplingPlanner):
                         self.low, self.high)
             best_costs.append(float(cost[finite].min()))
             ess.append(float(1.0 / np.sum(w * w)))
-        return Plan(u, {"best_cost": best_costs, "ess": ess}, evaluations)
+        return Plan(u, {"best_cost": best_costs, "ess": ess}, evaluations, tuple(work))
 
 
 def search(trial, base: MPPIConfig, nu: int) -> dict:

@@ -3,7 +3,7 @@ control box, and the warm-up of a planner that compiles nothing.
 
 Every baseline is a :class:`~ppc_flight.core.planner.Planner` (the one planner protocol)::
 
-    plan = planner.plan(u_init (N, nu), replicates, y (ny,), rng)      # -> Plan(u, info, evaluations)
+    plan = planner.plan(u_init (N, nu), replicates, y (ny,), rng, budget)    # -> Plan
 
 run by the one receding-horizon controller on PPC's own particle filter, replicate hook and warm
 starts (:meth:`~ppc_flight.core.controller.RecedingHorizonController.for_setting`), so a
@@ -18,10 +18,19 @@ whose marginal maximiser (14) SAME samples for.  One draw of replicates per plan
 candidate trajectories (common random numbers), so candidates are ranked on identical draws.  A
 state constraint handled by rejection makes ``log r = -inf`` for the replicates that leave the box;
 ``J`` is ``+inf`` only when all of them do.
+
+Every baseline plans against a deadline (``anytime``; :class:`~ppc_flight.core.planner.Budget`).
+The sampling planners (MPPI, CEM) then draw and score the candidates of each iteration in batches
+of about ``1 / DEADLINE_BATCHES`` of the configured ones, reading the clock after each: iteration
+``i`` of ``I`` goes on until its share ``t0 + (i + 1) / I * (deadline - t0)`` of the time from the
+plan's start ``t0`` has passed, with at least one batch and at most ``DEADLINE_HEADROOM`` times the
+configured candidates; the work is the candidates of each iteration, and ``Budget(work=...)`` draws
+the same batches (each batch's draws are the same in both).
 """
 
 from __future__ import annotations
 
+import time
 from dataclasses import replace
 from typing import Any
 
@@ -30,7 +39,7 @@ import numpy as np
 from ppc_flight.core.filter import FilterState
 from ppc_flight.errors import PPCInputError
 from ppc_flight.core.model import HorizonProblem
-from ppc_flight.core.planner import Replicates
+from ppc_flight.core.planner import DEADLINE_HEADROOM, Budget, Replicates
 from ppc_flight.harness.controllers import FIRST_FACTOR, baseline
 
 
@@ -71,14 +80,24 @@ def per_component(values, nu: int) -> np.ndarray:
     return np.broadcast_to(np.asarray(values, dtype=np.float64), (nu,)).copy()
 
 
+#: against a deadline: the candidates of a batch, after each of which the clock is read, are
+#: about 1 / this of the configured ones per iteration (module docstring)
+DEADLINE_BATCHES = 16
+
+
 class SamplingPlanner(PlanOnce):
     """What the sampling planners (MPPI, CEM) share: ``problem``, ``config``, the exploration std
-    ``scale`` ``(nu,)`` (the config field named by ``scale_field``), the control box, and the
-    controller of the registry (:meth:`controller`: the knob sets the config field
-    ``units_field``)."""
+    ``scale`` ``(nu,)`` (the config field named by ``scale_field``), the control box, the
+    candidates of an iteration in batches (:meth:`candidates`; at least ``least_batch`` each), and
+    the controller of the registry (:meth:`controller`: the knob sets the config field
+    ``units_field``, the candidates per iteration)."""
 
     scale_field = "sigma"
     units_field = "samples"
+    least_batch = 1
+
+    #: plans against a deadline (module docstring)
+    anytime = True
 
     def __init__(self, problem: HorizonProblem, config: Any):
         self.problem, self.config = problem, config
@@ -88,6 +107,41 @@ class SamplingPlanner(PlanOnce):
     def clipped(self, u: np.ndarray) -> np.ndarray:
         """``u`` clipped to the control box (float64)."""
         return np.clip(np.asarray(u, dtype=np.float64), self.low, self.high)
+
+    def candidates(self, centre: np.ndarray, spread: np.ndarray, cost_of: "ExpectedCost",
+                   rng: np.random.Generator, budget: Budget | None, i: int, t0: float
+                   ) -> tuple[np.ndarray, np.ndarray]:
+        """Iteration ``i``'s candidates ``clip(centre + spread * N(0, I))`` ``(K, N, nu)``
+        (``centre`` ``(N, nu)``, ``spread`` broadcasting to it) and their costs ``(K,)`` under
+        ``cost_of``, drawn and scored batch by batch (:meth:`batches`; ``t0`` the
+        ``time.perf_counter()`` instant the plan began, s)."""
+        v, cost = [], []
+        for b in self.batches(budget, i, t0):
+            v.append(np.clip(centre + spread * rng.standard_normal((b,) + centre.shape),
+                             self.low, self.high))
+            cost.append(cost_of(v[-1]))
+        return np.concatenate(v), np.concatenate(cost)
+
+    def batches(self, budget: Budget | None, i: int, t0: float):
+        """The sizes of the batches of iteration ``i`` (module docstring), each one decided after
+        the one before is scored: all the configured candidates at once (``budget`` None), the
+        batches of the logged work ``budget.work[i]``, or batches until the iteration's share of
+        ``budget.deadline``."""
+        units, iterations = getattr(self.config, self.units_field), self.config.iterations
+        if budget is None:
+            yield units
+            return
+        if budget.work is not None and len(budget.work) != iterations:
+            raise ValueError(f"the work {budget.work} has {len(budget.work)} iterations, "
+                             f"the planner {iterations}")
+        size = max(self.least_batch, -(-units // DEADLINE_BATCHES))
+        top = budget.work[i] if budget.work is not None else DEADLINE_HEADROOM * units
+        until = None if budget.work is not None else (
+            t0 + (i + 1) / iterations * (budget.deadline - t0))
+        done = 0
+        while done < top and (done == 0 or until is None or time.perf_counter() < until):
+            yield min(size, top - done)
+            done += min(size, top - done)
 
     @classmethod
     def controller(cls, setting, units: int, stack, config: Any):

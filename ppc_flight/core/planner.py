@@ -13,7 +13,9 @@ the same plan on any machine); ``Budget(deadline=t)`` makes an **anytime** plann
 at the wall-clock instant ``t`` (``time.perf_counter()``), checking the clock between its
 iterations or batches; ``Budget(work=plan.work)`` redoes exactly the work a logged plan did,
 without the clock, so a plan made against a deadline replays bit for bit.  A planner that plans
-against deadlines says so with a class attribute ``anytime = True``.  :class:`Replicates` says where the
+against deadlines says so with a class attribute ``anytime = True``; against a deadline it does
+at most :data:`DEADLINE_HEADROOM` times its configured work (a gradient method: until its starts
+run out).  :class:`Replicates` says where the
 replicates ``c = (x_k, v)`` of the horizon come from: ``start``, the filter ``{x~_k, W_k}`` that
 new replicates start from (the baselines draw their initial states from it), and ``proposal``,
 the sampler of the predicted filter (12) that SAME's state sampler proposes from (Algorithm 2).
@@ -33,6 +35,9 @@ from typing import Any, Callable, NamedTuple, Protocol, runtime_checkable
 import numpy as np
 
 from ppc_flight.core.filter import FilterState
+
+#: against a deadline: an anytime planner does at most this many times its configured work
+DEADLINE_HEADROOM = 4
 
 
 class Sampler(Protocol):

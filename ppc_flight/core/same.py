@@ -70,7 +70,7 @@ import numpy as np
 
 from ppc_flight.util.validation import param, validate
 from ppc_flight.core.model import HorizonProblem, StateSpaceModel
-from ppc_flight.core.planner import Budget, Plan, Replicates
+from ppc_flight.core.planner import DEADLINE_HEADROOM, Budget, Plan, Replicates
 from ppc_flight.core.resampling import multinomial
 from ppc_flight.core.same_kernels import Chain, ControlWalk, Draws, Scratch, Trace
 from ppc_flight.errors import ConfigError
@@ -278,8 +278,6 @@ ADAPT_GAIN = 3.0
 
 #: iterations of the compile-only run of :meth:`SamePlanner.warm_up`
 WARM_UP_ITERATIONS = 2
-#: against a deadline: at most this many times the schedule's iterations (the rest at its final rho)
-DEADLINE_HEADROOM = 4
 #: against a deadline: the schedule's proposals per chain over this is the size of a block, after
 #: each of which the clock is read
 DEADLINE_BLOCKS = 32
