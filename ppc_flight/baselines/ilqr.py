@@ -41,6 +41,13 @@ converged plan spends the rest of its budget looking for a better local optimum 
 is the start of least ``J``.  ``evaluations`` counts the one-interval model steps divided by the
 horizon (whole rollouts of one replicate).
 
+**Against a deadline** (:class:`~ppc_flight.core.planner.Budget`) the starts go on while time
+remains, the clock read after every iteration, each start capped at ``DEADLINE_HEADROOM`` times
+``iterations``; the first start always runs (at least one iteration).  The work is the iterations
+of each start: ``Budget(work=...)`` runs each start with its logged count as its cap, the same
+iterations on the same draws.  A plan whose starts ran out and whose last start converged is
+``converged``.
+
 >>> ILQRConfig(tries=0)
 Traceback (most recent call last):
 ...
@@ -49,6 +56,7 @@ ppc_flight.errors.ConfigError: tries = 0 is out of range: allowed [1, 30] (steps
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -56,7 +64,7 @@ from scipy.linalg import cho_factor, cho_solve
 
 from ppc_flight.baselines.planner import PlanOnce, another_start, control_box, optional_model
 from ppc_flight.core.model import StagewiseModel
-from ppc_flight.core.planner import Plan, Replicates
+from ppc_flight.core.planner import DEADLINE_HEADROOM, Budget, Plan, Replicates
 from ppc_flight.harness.controllers import FIRST_FACTOR, ControllerSpec, baseline
 from ppc_flight.util.validation import param, validate
 
@@ -115,6 +123,9 @@ class Trajectory:
 
 class ILQRPlanner(PlanOnce):
     """iLQR on a horizon problem with stages (a :class:`~ppc_flight.core.planner.Planner`)."""
+
+    #: plans against a deadline (module docstring)
+    anytime = True
 
     def __init__(self, problem, config: ILQRConfig = ILQRConfig()):
         self.problem, self.config = problem, config
@@ -208,10 +219,11 @@ class ILQRPlanner(PlanOnce):
             vzz = 0.5 * (vzz + vzz.T)
         return k, K
 
-    def solve(self, model: CountedSteps, x: np.ndarray, u: np.ndarray,
-              iterations: int) -> tuple[Trajectory, dict]:
-        """One start: iLQR from ``u`` ``(N, nu)`` for at most ``iterations`` iterations.  Returns
-        its trajectory and ``{"start_cost" (J of u), "iterations", "accepted", "mu",
+    def solve(self, model: CountedSteps, x: np.ndarray, u: np.ndarray, iterations: int,
+              deadline: float | None = None) -> tuple[Trajectory, dict]:
+        """One start: iLQR from ``u`` ``(N, nu)`` for at most ``iterations`` iterations (and no
+        iteration begun past ``deadline``, a ``time.perf_counter()`` instant, s).  Returns its
+        trajectory and ``{"start_cost" (J of u), "iterations", "accepted", "mu",
         "converged"}``."""
         c = self.config
         tr = self.rollout(model, x, u)
@@ -242,6 +254,8 @@ class ILQRPlanner(PlanOnce):
             if decrease < c.tolerance:
                 converged = True
                 break
+            if deadline is not None and time.perf_counter() >= deadline:
+                break
         return tr, {"start_cost": start_cost, "iterations": done, "accepted": accepted, "mu": mu,
                     "converged": converged}
 
@@ -253,21 +267,36 @@ class ILQRPlanner(PlanOnce):
         for _ in range(self.config.restarts):
             yield np.clip(u + sd * rng.standard_normal(u.shape), self.low, self.high)
 
+    def _cap(self, k: int, used: int, budget: Budget | None) -> int | None:
+        """The iteration cap of start ``k`` after the plan's starts took ``used`` iterations, or
+        None where start ``k`` does not begin (module docstring)."""
+        if budget is None:
+            left = self.config.iterations - used
+            return left if another_start(k, used, left) else None
+        if budget.work is not None:
+            return budget.work[k] if k < len(budget.work) else None
+        if k == 0 or time.perf_counter() < budget.deadline:
+            return DEADLINE_HEADROOM * self.config.iterations
+        return None
+
     def plan(self, u_init: np.ndarray, replicates: Replicates, y: np.ndarray,
-             rng: np.random.Generator) -> Plan:
-        """iLQR from ``u_init`` ``(N, nu)`` and the further starts while the iterations last, on
-        the posterior mean of ``replicates.start``.  ``info``: ``cost`` (J of the plan),
+             rng: np.random.Generator, budget: Budget | None = None) -> Plan:
+        """iLQR from ``u_init`` ``(N, nu)`` and the further starts while the iterations last
+        (with a ``budget``: while time remains, or the logged starts; module docstring), on the
+        posterior mean of ``replicates.start``; ``work`` the iterations of each start.  ``info``: ``cost`` (J of the plan),
         ``start_cost`` (J of ``u_init``), ``iterations`` over all starts, ``best_start``, and per
         start ``costs``, ``start_iterations``, ``accepted`` steps, ``mu`` at its end and
         ``converged``."""
         model = CountedSteps(self.model)
         x = replicates.start.mean()
-        budget, used, best, starts = self.config.iterations, 0, None, []
+        deadline = budget.deadline if budget is not None and budget.work is None else None
+        used, best, starts, exhausted = 0, None, [], True
         for k, u in enumerate(self._starts(u_init, rng)):
-            left = budget - used
-            if not another_start(k, used, left):
+            cap = self._cap(k, used, budget)
+            if cap is None:
+                exhausted = False
                 break
-            tr, record = self.solve(model, x, u, left)
+            tr, record = self.solve(model, x, u, cap, deadline)
             starts.append((tr.cost, record))
             used += record["iterations"]
             if best is None or _finite_cost(tr) < _finite_cost(best[0]):
@@ -278,7 +307,9 @@ class ILQRPlanner(PlanOnce):
                 **{key: [r[key] for _, r in starts]
                    for key in ("accepted", "mu", "converged")},
                 "start_iterations": [r["iterations"] for _, r in starts]}
-        return Plan(tr.u.copy(), info, -(-model.steps // self.n))
+        work = tuple(info["start_iterations"])
+        return Plan(tr.u.copy(), info, -(-model.steps // self.n), work,
+                    exhausted and info["converged"][-1])
 
 
 def _finite_cost(tr: Trajectory) -> float:

@@ -33,6 +33,16 @@ solution of its starts.  With no feasible solution (car-hill's 'paper' reading w
 true car is already past z = 1, so every plan is rejected; or IPOPT's iteration limit) the plan is
 the start's solution of least violation and ``diagnostics["feasible"]`` is False.
 
+**Against a deadline** (:class:`~ppc_flight.core.planner.Budget`) the starts go on while time
+remains, each to convergence, ``max_iterations`` or the deadline: IPOPT's own ``max_wall_time``
+is fixed when a solver is built, so one solver of ``max_iterations`` carries an iteration
+callback that asks IPOPT to stop once the deadline has passed (read at every iteration, after the
+first), and the first start always runs.  The work is the IPOPT iterations of each start, and
+``Budget(work=...)`` runs each start with IPOPT's ``max_iter`` its logged count (a solver per
+count, built when first asked for): IPOPT is deterministic, and a solve stopped by the callback
+after k iterations ends at the iterate that ``max_iter = k`` ends at, so the replay is bit for bit.
+A plan whose starts ran out and whose last start converged is ``converged``.
+
 F-16: not provided.  What stops it, measured on a 2-core machine with a probe
 (``casadi.interpolant`` nodes for all 21 Stevens-Lewis tables of :mod:`ppc_flight.aircraft.tables`
 inside a 13-state surrogate, 16 intervals x 16 RK4 steps, so 21 x 16 x 16 x 4 = 21 504 look-ups
@@ -64,7 +74,7 @@ import numpy as np
 
 from ppc_flight.baselines.planner import PlanOnce, another_start, optional_model
 from ppc_flight.core.filter import FilterState
-from ppc_flight.core.planner import Plan, Replicates
+from ppc_flight.core.planner import Budget, Plan, Replicates
 from ppc_flight.errors import PPCInputError
 from ppc_flight.harness.controllers import ControllerSpec, baseline
 from ppc_flight.util.validation import param, validate
@@ -174,8 +184,15 @@ class NMPCPlanner(PlanOnce):
         nlp = {"x": w, "p": par, "f": cost, "g": g}
         top = min(config.max_iterations, config.plan_iterations)
         caps = {c for c in START_CAPS if c < top} | {top, config.max_iterations}
-        self._solvers = {c: ca.nlpsol("nmpc", "ipopt", nlp, {**opts, "ipopt.max_iter": c})
-                         for c in caps}
+        self._ipopt = lambda cap, **more: ca.nlpsol("nmpc", "ipopt", nlp,
+                                                    {**opts, "ipopt.max_iter": cap, **more})
+        self._solvers = {c: self._ipopt(c) for c in caps}
+        self._clock = deadline_callback(ca, {"x": w.numel(), "g": g.numel(), "p": par.numel()})
+        self._timed = self._ipopt(config.max_iterations, iteration_callback=self._clock)
+        self._replays = {}          # the solvers of Budget(work=...), by max_iter
+
+    #: plans against a deadline (module docstring)
+    anytime = True
 
     # ---- the NLP's own functions (the tests read these) ------------------------------------
 
@@ -249,25 +266,47 @@ class NMPCPlanner(PlanOnce):
         for r in range(self.config.restarts):
             yield (high, low)[r] if r < 2 else rng.uniform(low, high)
 
+    def _solver(self, k: int, used: int, budget: Budget | None):
+        """The solver of start ``k`` after the plan's starts took ``used`` iterations, or None
+        where start ``k`` does not begin (module docstring)."""
+        c = self.config
+        if budget is None:
+            left = min(c.plan_iterations - used, c.max_iterations)
+            if not another_start(k, used, left):
+                return None
+            return self._solvers[c.max_iterations if k == 0 else
+                                 max(cap for cap in self._solvers if cap <= left)]
+        if budget.work is not None:
+            if k >= len(budget.work):
+                return None
+            cap = budget.work[k]
+            if cap not in self._replays:
+                self._replays[cap] = self._ipopt(cap)
+            return self._replays[cap]
+        if k > 0 and time.perf_counter() >= budget.deadline:
+            return None
+        self._clock.deadline, self._clock.calls = budget.deadline, 0
+        return self._timed
+
     def plan(self, u_init: np.ndarray, replicates: Replicates, y: np.ndarray,
-             rng: np.random.Generator) -> Plan:
+             rng: np.random.Generator, budget: Budget | None = None) -> Plan:
         """Solve from ``u_init`` ``(N, nu)`` and the further starts while the iterations last
-        (module docstring) on the scenarios of ``replicates.start``; ``evaluations`` counts IPOPT
-        iterations over all starts.  ``info``:
+        (with a ``budget``: while time remains, or the logged starts; module docstring) on the
+        scenarios of ``replicates.start``; ``evaluations`` counts IPOPT iterations over all
+        starts, ``work`` per start.  ``info``:
         ``cost`` of the plan, ``feasible``, ``solved`` (an IPOPT success status),
         ``statuses``/``costs``/``iterations`` per start, ``best_start`` and ``solve_s`` (wall time
         of all starts)."""
         x0, v = self.scenarios(replicates.start, rng)
         par = self._parameters(x0, v)
         t0 = time.perf_counter()
-        best, records, used = None, [], 0
+        best, records, used, exhausted = None, [], 0, True
         c = self.config
         for k, guess in enumerate(self._guesses(u_init, rng)):
-            left = min(c.plan_iterations - used, c.max_iterations)
-            if not another_start(k, used, left):
+            solver = self._solver(k, used, budget)
+            if solver is None:
+                exhausted = False
                 break
-            solver = self._solvers[c.max_iterations if k == 0 else
-                                   max(cap for cap in self._solvers if cap <= left)]
             sol = solver(x0=self._start(guess, par), p=par, lbx=self._lbx, ubx=self._ubx,
                          lbg=self._lbg, ubg=self._ubg)
             stats = solver.stats()
@@ -288,7 +327,44 @@ class NMPCPlanner(PlanOnce):
                 "statuses": [r["status"] for r in records], "costs": [r["cost"] for r in records],
                 "iterations": [r["iterations"] for r in records],
                 "solve_s": time.perf_counter() - t0}
-        return Plan(u, info, sum(r["iterations"] for r in records))
+        work = tuple(r["iterations"] for r in records)
+        return Plan(u, info, sum(work), work, exhausted and records[-1]["status"] in SOLVED)
+
+
+def deadline_callback(ca, sizes: dict[str, int]):
+    """An IPOPT iteration callback (a ``casadi.Callback`` on the solver's outputs, ``sizes`` the
+    lengths of ``x``, ``g`` and ``p``) that asks IPOPT to stop once the ``time.perf_counter()``
+    instant ``deadline`` (s; attribute) has passed, from its second call on (``calls``; IPOPT calls
+    it at iteration 0 and after every iteration).  The caller sets both before each solve."""
+    n = {"x": sizes["x"], "lam_x": sizes["x"], "g": sizes["g"], "lam_g": sizes["g"], "f": 1,
+         "lam_p": sizes["p"]}
+
+    class Deadline(ca.Callback):
+        def __init__(self):
+            ca.Callback.__init__(self)
+            self.deadline, self.calls = float("inf"), 0
+            self.construct("nmpc_deadline", {})
+
+        def get_n_in(self):
+            return ca.nlpsol_n_out()
+
+        def get_n_out(self):
+            return 1
+
+        def get_name_in(self, i):
+            return ca.nlpsol_out(i)
+
+        def get_name_out(self, i):
+            return "stop"
+
+        def get_sparsity_in(self, i):
+            return ca.Sparsity.dense(n[ca.nlpsol_out(i)], 1)
+
+        def eval(self, arg):
+            self.calls += 1
+            return [int(self.calls > 1 and time.perf_counter() >= self.deadline)]
+
+    return Deadline()
 
 
 def _build(setting, units: int, stack, settings: NMPCConfig):
