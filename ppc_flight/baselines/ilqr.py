@@ -283,10 +283,10 @@ class ILQRPlanner(PlanOnce):
              rng: np.random.Generator, budget: Budget | None = None) -> Plan:
         """iLQR from ``u_init`` ``(N, nu)`` and the further starts while the iterations last
         (with a ``budget``: while time remains, or the logged starts; module docstring), on the
-        posterior mean of ``replicates.start``; ``work`` the iterations of each start.  ``info``: ``cost`` (J of the plan),
-        ``start_cost`` (J of ``u_init``), ``iterations`` over all starts, ``best_start``, and per
-        start ``costs``, ``start_iterations``, ``accepted`` steps, ``mu`` at its end and
-        ``converged``."""
+        posterior mean of ``replicates.start``; ``work`` the iterations of each start.
+        ``info``: ``cost`` (J of the plan), ``start_cost`` (J of ``u_init``), ``iterations`` over
+        all starts, ``best_start``, and per start ``costs``, ``start_iterations``, ``accepted``
+        steps, ``mu`` at its end and ``converged``."""
         model = CountedSteps(self.model)
         x = replicates.start.mean()
         deadline = budget.deadline if budget is not None and budget.work is None else None

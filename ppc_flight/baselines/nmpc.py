@@ -40,7 +40,9 @@ callback that asks IPOPT to stop once the deadline has passed (read at every ite
 first), and the first start always runs.  The work is the IPOPT iterations of each start, and
 ``Budget(work=...)`` runs each start with IPOPT's ``max_iter`` its logged count (a solver per
 count, built when first asked for): IPOPT is deterministic, and a solve stopped by the callback
-after k iterations ends at the iterate that ``max_iter = k`` ends at, so the replay is bit for bit.
+after k iterations ends at the iterate that ``max_iter = k`` ends at, so the replay is bit for bit
+(the status of a start the deadline stopped is IPOPT's ``User_Requested_Stop``, in the replay
+``Maximum_Iterations_Exceeded``).
 A plan whose starts ran out and whose last start converged is ``converged``.
 
 F-16: not provided.  What stops it, measured on a 2-core machine with a probe
