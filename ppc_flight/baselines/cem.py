@@ -116,4 +116,4 @@ def search(trial, base: CEMConfig, nu: int) -> dict:
 
 #: the registry entry (entry point ``ppc_flight.controllers``)
 CONTROLLER = ControllerSpec("cem", "population", 4, 1_000_000, CEMPlanner.controller,
-                            settings=CEMConfig(), search=search)
+                            settings=CEMConfig(), search=search, anytime=True)

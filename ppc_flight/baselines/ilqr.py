@@ -340,4 +340,4 @@ def search(trial, base: ILQRConfig, nu: int) -> dict:
 
 #: the registry entry (entry point ``ppc_flight.controllers``)
 CONTROLLER = ControllerSpec("ilqr", "iLQR iterations", 1, 1000, _build, settings=ILQRConfig(),
-                            requires=("stagewise",), search=search)
+                            requires=("stagewise",), search=search, anytime=True)

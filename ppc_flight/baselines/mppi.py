@@ -124,4 +124,4 @@ def search(trial, base: MPPIConfig, nu: int) -> dict:
 
 #: the registry entry (entry point ``ppc_flight.controllers``)
 CONTROLLER = ControllerSpec("mppi", "samples", 2, 1_000_000, MPPIPlanner.controller,
-                            settings=MPPIConfig(), search=search)
+                            settings=MPPIConfig(), search=search, anytime=True)

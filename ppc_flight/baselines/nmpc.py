@@ -390,4 +390,4 @@ def search(trial, base: NMPCConfig, nu: int) -> dict:
 #: bounded so that a calibration cannot pick an unbounded one
 CONTROLLER = ControllerSpec("nmpc", "IPOPT iterations", 1, MAX_ITERATIONS, _build,
                             settings=NMPCConfig(), requires=("symbolic",), check=casadi,
-                            search=search, counts_rollouts=False)
+                            search=search, counts_rollouts=False, anytime=True)
