@@ -144,10 +144,9 @@ def check_tuning_seeds(documents: dict, seeds) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ppc_flight.errors import PPCInputError
     from ppc_flight.harness.comparison import ComparisonSpec, budget_mismatches, run_comparison
-    from ppc_flight.harness.registry import check_budget_mode, check_controllers, problem
     from ppc_flight.harness.experiment import check_models
+    from ppc_flight.harness.registry import check_budget_mode, check_controllers, problem
     from ppc_flight.harness.tuning import describe
     from ppc_flight.util.io import output_folder
 

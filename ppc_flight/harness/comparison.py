@@ -199,6 +199,30 @@ def _quantile(values: list[float], q: float) -> float | None:
     return float(np.quantile(values, q)) if values else None
 
 
+def median_later_ms(records: list[dict]) -> float | None:
+    """The median compute (ms) of the later control steps of ``records``."""
+    later = [t for r in records for t in r["step_ms"][1:]]
+    return float(np.median(later)) if later else None
+
+
+def p95_later_ms(records: list[dict]) -> float | None:
+    """The 95th percentile of the compute (ms) of the later control steps of ``records``."""
+    later = [t for r in records for t in r["step_ms"][1:]]
+    return float(np.quantile(later, 0.95)) if later else None
+
+
+def converged_share(records: list[dict]) -> float:
+    """The share of later control steps whose plan stopped early, converged."""
+    later = [c for r in records for c in r.get("converged", [])[1:]]
+    return float(np.mean(later)) if later else 0.0
+
+
+def median_later_rollouts(records: list[dict]) -> float | None:
+    """The median rollouts of the later control steps of ``records``."""
+    later = [n for r in records for n in r.get("rollouts", [])[1:]]
+    return float(np.median(later)) if later else None
+
+
 def summarise(experiment: Experiment, spec: ComparisonSpec, calibrations: dict,
               records: list[dict], *, with_improvement: bool = True) -> dict:
     """``compare.json`` (module docstring); ``with_improvement`` False leaves the bootstrap out
@@ -211,15 +235,12 @@ def summarise(experiment: Experiment, spec: ComparisonSpec, calibrations: dict,
             mine = sorted((r for r in records if r["controller"] == name
                            and r["budget"] == budget and r["seed"] in spec.seeds),
                           key=lambda r: r["seed"])
-            later = [t for r in mine for t in r["step_ms"][1:]]
             rollouts = [n for r in mine for n in r.get("rollouts", [])[1:]]
-            converged = [c for r in mine for c in r.get("converged", [])[1:]]
             cal = calibrations.get(key)
-            median, p95 = _quantile(later, 0.5), _quantile(later, 0.95)
-            spent = (_quantile(rollouts, 0.5), _quantile(rollouts, 0.95)) \
+            median, p95 = median_later_ms(mine), p95_later_ms(mine)
+            spent = (median_later_rollouts(mine), _quantile(rollouts, 0.95)) \
                 if spec.mode == "rollouts" else (median, p95)
-            check = budget_check(*spent, budget,
-                                 float(np.mean(converged)) if converged else 0.0)
+            check = budget_check(*spent, budget, converged_share(mine))
             rows.append({
                 "controller": name, "budget": budget, "knob": registry.controller(name).knob,
                 "settings": spec.settings.get(name, "defaults"),

@@ -66,10 +66,12 @@ from ppc_flight.core.loop import RUNNING
 from ppc_flight.errors import PPCInputError
 from ppc_flight.harness import registry
 from ppc_flight.baselines.budget import BudgetBelowOneUnit
-from ppc_flight.harness.comparison import BUDGET_MODES, calibrate_controller
+from ppc_flight.harness.comparison import (BUDGET_MODES, budget_check, calibrate_controller,
+                                           converged_share, median_later_ms,
+                                           median_later_rollouts, p95_later_ms)
 from ppc_flight.harness.experiment import (INVERSE_TEMPERATURE, Experiment, StepBudget,
                                            check_out_dir)
-from ppc_flight.harness.problem import CALIBRATION_SEED, Metric
+from ppc_flight.harness.problem import Metric
 from ppc_flight.util.io import atomic_file
 from ppc_flight.util.procpool import run_all
 from ppc_flight.util.progress import Progress
@@ -131,18 +133,6 @@ def task_metric(entry) -> Metric | None:
         if metric.kind == "rate" and not metric.lower_is_better:
             return metric
     return None
-
-
-def median_later_ms(records: list[dict]) -> float | None:
-    """The median compute (ms) of the later control steps of ``records``."""
-    later = [t for r in records for t in r["step_ms"][1:]]
-    return float(np.median(later)) if later else None
-
-
-def median_later_rollouts(records: list[dict]) -> float | None:
-    """The median rollouts of the later control steps of ``records``."""
-    later = [n for r in records for n in r.get("rollouts", [])[1:]]
-    return float(np.median(later)) if later else None
 
 
 @dataclass(frozen=True)
@@ -244,7 +234,9 @@ def _trial_rows(study) -> list[dict]:
                      "defaults": bool(a.get("defaults")), "units": a.get("units"),
                      "task_rate": a.get("task_rate"), "quality": a.get("quality"),
                      "median_step_ms": a.get("median_step_ms"),
-                     "median_rollouts": a.get("median_rollouts"), "reason": a.get("reason"),
+                     "p95_step_ms": a.get("p95_step_ms"),
+                     "median_rollouts": a.get("median_rollouts"),
+                     "budget_check": a.get("budget_check"), "reason": a.get("reason"),
                      **{f"param_{k}": v for k, v in sorted(t.params.items())}})
     return rows
 
@@ -477,6 +469,11 @@ def _tune(experiment: Experiment, spec: TuningSpec, out: Path, label: str, episo
                 result = trial_outcome(records, metric, spec.budget, task, spec.unit)
                 attrs["median_step_ms"] = median_later_ms(records)
                 attrs["median_rollouts"] = median_later_rollouts(records)
+                attrs["p95_step_ms"] = p95_later_ms(records)
+                attrs["budget_check"] = (budget_check(
+                    attrs["median_rollouts"], None, spec.budget) if spec.unit == "rollouts"
+                    else budget_check(attrs["median_step_ms"], attrs["p95_step_ms"], spec.budget,
+                                      converged_share(records)))
             reference = study.user_attrs.get("quality_reference")
             if reference is None and result.quality is not None:
                 reference = result.quality      # the defaults' (or the first measured) quality
@@ -529,10 +526,19 @@ def shipped(problem: str, config: str, controllers) -> dict[str, dict]:
 def describe(document: dict | None) -> str:
     """How a controller's settings were found, for tables: ``defaults``, e.g. ``tuned: 20
     trials (tpe), seeds 1000-1004, 20 ms``, or ``defaults kept after 20 trials ...`` where no
-    trial beat the controller's own settings by the margin (:func:`adopted`)."""
+    trial beat the controller's own settings by the margin (:func:`adopted`); the budget mode
+    where it is not ``calibrated`` (the files that name none were tuned so).
+
+    >>> describe({"provenance": {"trials": 8, "sampler": "tpe", "tuning_seeds": "1000-1002",
+    ...                          "budget_rollouts": 200.0, "budget_mode": "rollouts"}})
+    'tuned: 8 trials (tpe), seeds 1000-1002, 200 rollouts (rollouts)'
+    """
     if document is None:
         return "defaults"
     p = document["provenance"]
     found = "defaults kept after" if p.get("defaults_kept") else "tuned:"
+    budget = (f"{p['budget_ms']:g} ms" if "budget_ms" in p
+              else f"{p['budget_rollouts']:g} rollouts")
+    mode = p.get("budget_mode", "calibrated")
     return (f"{found} {p['trials']} trials ({p['sampler']}), seeds {p['tuning_seeds']}, "
-            f"{p['budget_ms']:g} ms")
+            f"{budget}" + ("" if mode == "calibrated" else f" ({mode})"))
