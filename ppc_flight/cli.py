@@ -16,6 +16,7 @@ import argparse
 import importlib
 import re
 import sys
+from typing import Callable
 
 from ppc_flight.errors import PPCInputError
 from ppc_flight.util.interrupts import interrupted
@@ -38,7 +39,36 @@ class OneLineParser(argparse.ArgumentParser):
 
     argparse prefixes a failed conversion with ``argument --opt:``; our converters already name the
     option (``--steps = '1e9' must be an integer``), so the prefix is dropped then.
+
+    Options that depend on another option's value (a problem's own options, which exist once
+    ``--problem`` names it) are added by the callbacks given to :meth:`defer`: each is called with
+    the parser and the argument strings before they are parsed (and before ``--help`` prints).
+    Unrecognised arguments are followed by the command's ``unknown_hint`` default where it sets
+    one (where to find the options it can take).
     """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._deferred: list[Callable[[argparse.ArgumentParser, list[str]], None]] = []
+
+    def defer(self, add: Callable[[argparse.ArgumentParser, list[str]], None]) -> None:
+        """Call ``add(parser, argument strings)`` before parsing (class docstring)."""
+        self._deferred.append(add)
+
+    def parse_known_args(self, args=None, namespace=None):
+        args = sys.argv[1:] if args is None else list(args)
+        deferred, self._deferred = self._deferred, []
+        for add in deferred:
+            add(self, args)
+        return super().parse_known_args(args, namespace)
+
+    def parse_args(self, args=None, namespace=None):
+        parsed, extras = self.parse_known_args(args, namespace)
+        if extras:
+            hint = getattr(parsed, "unknown_hint", None)
+            self.error(f"unrecognized arguments: {' '.join(extras)}"
+                       + (f" ({hint})" if hint else ""))
+        return parsed
 
     def error(self, message: str):
         m = re.match(r"argument ([^:]+): (.*)", message, flags=re.S)

@@ -14,7 +14,7 @@ from ppc_flight.core.model import check_problem, log_reward
 from ppc_flight.core.step_log import StepLog
 from ppc_flight.harness.experiment import Experiment
 from ppc_flight.pendulum.config import load_config
-from ppc_flight.pendulum.problem import params, setting, swing_up, transition, wrap
+from ppc_flight.pendulum.problem import PendulumParams, setting, swing_up, transition, wrap
 
 CFG = load_config()
 
@@ -46,7 +46,7 @@ def test_the_kernels_are_gyms_pendulum():
             total -= CFG.reward.scale * gym_cost(th, thd, u[t, 0])
         assert got[b] == pytest.approx(total, rel=1e-12, abs=1e-9)
     out = np.empty_like(x0)
-    transition(x0, np.full((30, 1), 1.5), v[:, 0], params(CFG), out)
+    transition(x0, np.full((30, 1), 1.5), v[:, 0], PendulumParams.of(CFG), out)
     want = np.array([gym_step(th, thd, 1.5) for th, thd in x0]) + v[:, 0]
     np.testing.assert_allclose(out, want, rtol=1e-14, atol=1e-14)
     assert wrap(math.pi) == -math.pi and wrap(-math.pi) == -math.pi and wrap(0.5) == 0.5
@@ -115,10 +115,11 @@ def test_an_episode_killed_mid_way_resumes_bit_identically(tmp_path):
     (tmp_path / "cut").mkdir()
     (tmp_path / "cut" / "steps.jsonl").write_text("".join(lines[:8]) + lines[8][:25])
     resumed = experiment.episode("ppc", None, 3, log=StepLog(tmp_path / "cut"))
-    timing = ("step_ms", "compile_s")
+    timing = ("step_ms", "step_cpu_ms", "compile_s")
     assert {k: v for k, v in resumed.items() if k not in timing} == \
         {k: v for k, v in whole.items() if k not in timing}
     assert resumed["step_ms"][:7] == whole["step_ms"][:7]    # replayed steps keep their times
+    assert resumed["step_cpu_ms"][:7] == whole["step_cpu_ms"][:7]
     with pytest.raises(Exception, match="logs another episode"):
         Experiment("pendulum", replace(cfg, name="other")).episode(
             "ppc", None, 3, log=StepLog(tmp_path / "cut"))

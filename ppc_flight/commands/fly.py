@@ -34,10 +34,11 @@ import json
 import sys
 from dataclasses import replace
 
-from ppc_flight.commands.config_overrides import add_override_arguments, apply_overrides
+from ppc_flight.commands.config_overrides import add_set_argument, apply_overrides
 from ppc_flight.commands.options import add_quiet, integer, number, workers
 from ppc_flight.core.evaluators import MAX_HELPER_THREADS
 from ppc_flight.commands.route_options import add_route_arguments, route_spec
+from ppc_flight.commands.weather_options import WEATHER, add_weather_arguments
 
 HELP = "F-16 terrain following with PPC over a DEM (JSBSim plant; summary, log, Figures 5-6)"
 INTERRUPTED = ("every completed control step is in OUT/steps.jsonl and summary.json is marked "
@@ -70,7 +71,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "number")
     parser.add_argument("--seed", type=integer("--seed", lo=0), default=0,
                         help="seed of plant and controller (and of --dem synthetic; default 0)")
-    add_override_arguments(parser)
+    add_weather_arguments(parser)
+    add_set_argument(parser)
     add_quiet(parser)
     parser.add_argument("--out", default="out/fly",
                         help="output folder (default out/fly); a flight logged there is resumed")
@@ -99,7 +101,7 @@ def _config(args):
     if args.mismatch is not None:
         mismatch = replace(mismatch, estimate=args.mismatch == "estimate")
     return apply_overrides(replace(cfg, planner=planner, model=model, flight=flight,
-                                   mismatch=mismatch), args)
+                                   mismatch=mismatch), args, WEATHER)
 
 
 #: the results written at the end, beside the step log

@@ -149,13 +149,15 @@ class KernelHorizon:
     ``params``: ``horizon`` N intervals, ``nx`` states, the control box ``u_low``, ``u_high``
     ``(nu,)`` and the ``disturbance`` of every interval (:class:`GaussianNoise` ``(nv,)``, so
     ``v`` is ``(B, N, nv)``).  ``memo`` makes the kernel's memo (default: none); ``kernel_each``
-    is the optional kernel of the contract (:mod:`ppc_flight.core.model`) and ``symbolic(params)``
-    makes its optional :class:`~ppc_flight.core.model.SymbolicModel`.  Picklable when its kernels,
+    is the optional kernel of the contract (:mod:`ppc_flight.core.model`); ``symbolic(params)``
+    makes its optional :class:`~ppc_flight.core.model.SymbolicModel` (gradient NMPC) and
+    ``stagewise(params)`` its optional :class:`~ppc_flight.core.model.StagewiseModel` (iLQR):
+    given, the horizon offers ``symbolic()`` / ``stagewise()``.  Picklable when its kernels,
     functions and parameters are (module-level functions, NamedTuple params)."""
 
     def __init__(self, kernel: Any, params: Any, *, horizon: int, nx: int, u_low, u_high,
                  disturbance: GaussianNoise, memo=None, kernel_each: Any = None,
-                 symbolic=None):
+                 symbolic=None, stagewise=None):
         self.kernel, self.params = kernel, params
         self.horizon, self.nx = int(horizon), int(nx)
         self.u_low = np.asarray(u_low, dtype=np.float64)
@@ -168,6 +170,8 @@ class KernelHorizon:
             self.kernel_each = kernel_each
         if symbolic is not None:
             self.symbolic = functools.partial(symbolic, params)
+        if stagewise is not None:
+            self.stagewise = functools.partial(stagewise, params)
 
     def new_memo(self):
         """A fresh memo of the kernel (an empty array when it keeps none)."""

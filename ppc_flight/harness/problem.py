@@ -16,7 +16,10 @@ name no problem.  What it gives:
   bit-identically.  The record is JSON-ready and holds at least ``seed``, ``status`` (``"ok"`` or
   the plant's terminal status), ``step_ms`` (compute per control step, ms), ``compile_s`` and the
   keys of ``metrics``, and may hold ``rollouts`` (the planner's evaluations per control step:
-  :attr:`~ppc_flight.core.planner.Plan.evaluations`);
+  :attr:`~ppc_flight.core.planner.Plan.evaluations`).  A problem simulated by its own model gives
+  a :class:`~ppc_flight.harness.simulated.SimulatedEpisode` (its setting, its number of steps and
+  its outcome from the true states and controls), which the entry names after itself and which
+  is resumable;
 * ``metrics``: the outcomes of a record reported over seeds (:class:`Metric`: a rate with its
   Wilson interval, a mean with an interval inside its declared support), and ``plotted``, those
   drawn in figures (the first is the comparison's quality axis);
@@ -26,11 +29,15 @@ name no problem.  What it gives:
 * ``scenarios``: an optional family of variants besides the config (the F-16's routes), with a
   sweep spec key of its own;
 * ``figure(config, records, path)``: an optional picture of an experiment's episodes
-  (``ppc-flight run``).
+  (``ppc-flight run``);
+* ``options``: the problem's own command-line options (:class:`ProblemOptions`: the F-16's
+  weather), which ``run``, ``compare`` and ``tune`` take, and list in ``--help``, after
+  ``--problem`` names it.
 """
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,6 +45,7 @@ from typing import Any, Callable
 
 from ppc_flight.core.controller import Controller
 from ppc_flight.core.setting import Setting
+from ppc_flight.harness.simulated import SimulatedEpisode
 
 #: ``build(setting, stack) -> Controller``: a controller on a problem's setting (resources it opens
 #: go on the :class:`contextlib.ExitStack` ``stack``)
@@ -125,6 +133,17 @@ class CompareDefaults:
 
 
 @dataclass(frozen=True)
+class ProblemOptions:
+    """A problem's own command-line options: ``add(group)`` adds them to the argparse argument
+    group titled ``title``; ``overrides(args)`` is the ``(option, config path, value)`` of each
+    one given, in order, which set the loaded config's fields (validated, as ``--set`` does)."""
+
+    title: str
+    add: Callable[[argparse._ArgumentGroup], None]
+    overrides: Callable[[argparse.Namespace], list[tuple[str, str, Any]]]
+
+
+@dataclass(frozen=True)
 class Problem:
     """A problem's registry entry (module docstring)."""
 
@@ -143,8 +162,12 @@ class Problem:
     compare: CompareDefaults = CompareDefaults()
     scenarios: Scenarios | None = None
     figure: Callable[[Any, list[dict], Path], None] | None = None
+    options: ProblemOptions | None = None
 
     def __post_init__(self):
+        if isinstance(self.episode, SimulatedEpisode):
+            object.__setattr__(self, "episode", self.episode.named(self.name))
+            object.__setattr__(self, "resumable", True)
         keys = [m.key for m in self.metrics]
         unknown = [k for k in self.plotted if k not in keys]
         if not self.plotted or unknown:

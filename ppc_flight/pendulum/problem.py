@@ -1,56 +1,35 @@
-"""The pendulum swing-up as one registered problem: copy this file to add your own.
+"""The pendulum swing-up as one registered problem: copy it and ``config.py`` to add your own.
 
-Gym's ``Pendulum-v1`` dynamics (angle ``th`` from upright, rate ``thd``, torque ``|u| <= 2`` N m,
-``dt = 0.05`` s, the rate clipped to 8 rad/s), started hanging down, with small Gaussian process
-noise ``v`` added to the state after each step and the noisy observation ``y = x + w``::
+Gym's ``Pendulum-v1`` (angle ``th`` from upright, rate ``thd``, torque ``|u| <= 2`` N m, ``dt =
+0.05`` s, the rate clipped to 8 rad/s), started hanging down, with small Gaussian process noise
+``v`` added to the state after each step and the noisy observation ``y = x + w``::
 
     thd' = clip(thd + (3 g / (2 l) sin th + 3 / (m l^2) u) dt, -8, 8),   th' = th + thd' dt
     log r(c, u) = -scale sum_t [wrap(th_t)^2 + rate_weight thd_t^2 + torque_weight u_t^2]
 
-The reward is gym's cost in the log domain; ``reward.scale`` is SAME's inverse temperature (the
-target of ``u`` is ``r^rho``: :mod:`ppc_flight.core.model`).  What a problem writes: its numbers
-(:class:`PendulumParams`), one step shared by the plant and the planner (:func:`advance`), the
-batched transition and the log-reward kernels, the CasADi step for gradient NMPC, the success
-test, and the registry entry :data:`PROBLEM`; the harness builds the rest
-(:mod:`ppc_flight.core.system`, :mod:`ppc_flight.core.episode`).  Configuration:
-:mod:`ppc_flight.pendulum.config` and the shipped ``pendulum.toml``.
+``reward.scale`` is SAME's inverse temperature (:mod:`ppc_flight.core.model`).  What a problem
+writes: its numbers (:data:`PendulumParams`, derived from the config), one step shared by the
+plant and the planner, the batched transition and log-reward kernels, the CasADi model (gradient
+NMPC), the setting, the success test and :data:`PROBLEM`; the harness builds the rest
+(:mod:`ppc_flight.core.system`, :mod:`ppc_flight.harness.simulated`).
 """
 
 from __future__ import annotations
 
-import contextlib
-from typing import NamedTuple
+from operator import attrgetter
 
 import numpy as np
 
-from ppc_flight.core import (GaussianNoise, KernelHorizon, Setting, SimulatedModel, SimulatedPlant,
-                             SymbolicModel, episode_streams, run_episode)
-from ppc_flight.core.episode import episode_status
+from ppc_flight.core import GaussianNoise, KernelHorizon, Setting, SimulatedModel, SymbolicModel
 from ppc_flight.harness.figures import episode_lines
 from ppc_flight.harness.problem import NONNEGATIVE, CompareDefaults, Metric, Problem
+from ppc_flight.harness.simulated import SimulatedEpisode
 from ppc_flight.pendulum.config import PendulumConfig, load_config
 from ppc_flight.util.jit import kernel
-from ppc_flight.util.validation import to_dict
+from ppc_flight.util.kernel_params import kernel_params
 
-
-class PendulumParams(NamedTuple):
-    """Everything the kernels read: the step ``dt_s`` s, ``gravity_mps2``, ``mass_kg``,
-    ``length_m``, ``max_speed_radps``; the reward's ``rate_weight``, ``torque_weight``, ``scale``."""
-
-    dt_s: float
-    gravity_mps2: float
-    mass_kg: float
-    length_m: float
-    max_speed_radps: float
-    rate_weight: float
-    torque_weight: float
-    scale: float
-
-
-def params(cfg: PendulumConfig) -> PendulumParams:
-    m, r = cfg.model, cfg.reward
-    return PendulumParams(m.dt_s, m.gravity_mps2, m.mass_kg, m.length_m, m.max_speed_radps,
-                          r.rate_weight, r.torque_weight, r.scale)
+#: what the kernels read: every number of the config's ``model`` and ``reward`` (``p.dt_s``)
+PendulumParams = kernel_params("PendulumParams", PendulumConfig, "model", "reward")
 
 
 @kernel(inline="always")
@@ -70,8 +49,7 @@ def wrap(th):
 
 @kernel
 def transition(x, u, v, p, out):
-    """The batched step (:class:`~ppc_flight.core.system.SimulatedModel`): ``x`` ``(B, 2)``, ``u``
-    ``(B, 1)``, the process noise ``v`` ``(B, 2)`` -> ``out`` ``(B, 2)``."""
+    """The batched step: ``x`` ``(B, 2)``, ``u`` ``(B, 1)``, noise ``v`` ``(B, 2)`` -> ``out``."""
     for b in range(x.shape[0]):
         th, thd = advance(x[b, 0], x[b, 1], u[b, 0], p)
         out[b, 0], out[b, 1] = th + v[b, 0], thd + v[b, 1]
@@ -93,8 +71,7 @@ def log_reward(x0, v, u, p, memo, out):
 
 
 def symbolic(p: PendulumParams) -> SymbolicModel:
-    """The same step and cost in CasADi symbols (gradient NMPC; equal to the kernel to
-    rounding)."""
+    """The same step and cost in CasADi symbols (equal to the kernel to rounding)."""
     from ppc_flight.baselines.nmpc import casadi
 
     ca = casadi()
@@ -113,15 +90,13 @@ def symbolic(p: PendulumParams) -> SymbolicModel:
 
 def setting(cfg: PendulumConfig) -> Setting:
     """The pendulum as every controller sees it: the first horizon starts from zero torque."""
-    m, p = cfg.model, params(cfg)
+    m, p, n = cfg.model, PendulumParams.of(cfg), cfg.planner.horizon
     noise = GaussianNoise((0.0, 0.0), m.process_std)
     model = SimulatedModel(transition, p, nu=1, start=m.start, prior_std=m.prior_std,
                            disturbance=noise, obs_std=m.obs_std)
-    horizon = KernelHorizon(log_reward, p, horizon=cfg.planner.horizon, nx=2,
-                            u_low=(-m.max_torque_nm,), u_high=(m.max_torque_nm,),
-                            disturbance=noise, symbolic=symbolic)
-    return Setting(model, horizon, cfg.planner, np.zeros((cfg.planner.horizon, 1)),
-                   (0.5 * m.max_torque_nm,))
+    horizon = KernelHorizon(log_reward, p, horizon=n, nx=2, u_low=(-m.max_torque_nm,),
+                            u_high=(m.max_torque_nm,), disturbance=noise, symbolic=symbolic)
+    return Setting(model, horizon, cfg.planner, np.zeros((n, 1)), (0.5 * m.max_torque_nm,))
 
 
 def swing_up(cfg: PendulumConfig, states: np.ndarray) -> dict:
@@ -140,27 +115,12 @@ def swing_up(cfg: PendulumConfig, states: np.ndarray) -> dict:
     return {"time_to_upright_s": k0 * dt, "success": held and left_s >= e.min_hold_s - 1e-9}
 
 
-def episode(cfg: PendulumConfig, build, seed: int, *, steps: int | None = None, scenario=None,
-            log=None) -> dict:
-    """The controller ``build(setting, stack)`` swinging the pendulum up on seed ``seed``: the
-    record (true states, controls, per-step compute, the closed-loop cost per step, the success
-    test); resumable mid-way with a step ``log``."""
-    n = cfg.episode.steps if steps is None else steps
-    plant_rng, streams = episode_streams(seed)
-    s = setting(cfg)
-    plant = SimulatedPlant(s.model, plant_rng)
-    with contextlib.ExitStack() as stack:
-        loop = run_episode(build(s, stack), plant, n, streams, log=log, fingerprint={
-            "problem": "pendulum", "config": to_dict(cfg), "seed": seed, "steps": n})
-    states, u = np.array(plant.states), np.array(plant.controls)[:, 0]
-    a = wrap(states[1:, 0])
-    r = cfg.reward
-    cost = float(np.mean(a * a + r.rate_weight * states[1:, 1] ** 2 + r.torque_weight * u * u))
-    return {"seed": seed, "status": episode_status(loop),
-            "step_ms": [d.wall_s * 1e3 for d in loop.decisions],
-            "rollouts": [d.plan.evaluations for d in loop.decisions], "compile_s": loop.compile_s,
-            "states": states.tolist(), "controls": u.tolist(), "cost": cost,
-            **swing_up(cfg, states)}
+def outcome(cfg: PendulumConfig, states: np.ndarray, controls: np.ndarray) -> dict:
+    """An episode's ``cost`` (gym's, per step) and :func:`swing_up`, from the true states
+    ``(K + 1, 2)`` and torques ``(K, 1)``."""
+    a, r, u = wrap(states[1:, 0]), cfg.reward, controls[:, 0]
+    cost = np.mean(a * a + r.rate_weight * states[1:, 1] ** 2 + r.torque_weight * u * u)
+    return {"cost": float(cost), **swing_up(cfg, states)}
 
 
 def upright(record: dict) -> bool:
@@ -178,11 +138,10 @@ def angles(cfg: PendulumConfig, records: list[dict], path) -> None:
 #: the registry entry (entry point ``ppc_flight.problems``)
 PROBLEM = Problem(
     name="pendulum", summary="pendulum swing-up (gym's dynamics, |u| <= 2, noisy)",
-    load_config=load_config, episode=episode,
+    load_config=load_config, episode=SimulatedEpisode(setting, attrgetter("episode.steps"), outcome),
     metrics=(Metric("success", "success", "rate", lower_is_better=False),
              Metric("upright", "upright", "rate", of=upright, lower_is_better=False),
              Metric("time_to_upright_s", "time to upright s", "mean", ".2f", support=NONNEGATIVE),
              Metric("cost", "closed-loop cost", "mean", support=NONNEGATIVE)),
     plotted=("success", "cost"), config_names=("swingup",), default_config="swingup",
-    offers=("symbolic",), resumable=True,
-    compare=CompareDefaults(budgets_ms=(10.0, 30.0), seeds=10), figure=angles)
+    offers=("symbolic",), compare=CompareDefaults(budgets_ms=(10.0, 30.0), seeds=10), figure=angles)

@@ -12,7 +12,8 @@ max / rms horizontal and vertical deviation from the reference (m), min AGL over
 JSBSim's MIL-F-8785C turbulence is its medium/high-altitude model whatever the height above the
 ground (the record also holds the summary's ``disturbance``).  The quality plotted first is the rms vertical deviation.  The planner's
 CasADi model is not offered (:mod:`ppc_flight.baselines.nmpc` says why), so NMPC does not apply;
-its stages with residuals are (:mod:`~ppc_flight.terrain_following.stages`), so iLQR does.
+its stages with residuals are (:mod:`~ppc_flight.terrain_following.stages`), so iLQR does.  Its
+own command-line options are the weather's (:mod:`ppc_flight.commands.weather_options`).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from ppc_flight.aircraft.jsbsim_plant import turbulence_regime
+from ppc_flight.commands.weather_options import WEATHER
 from ppc_flight.errors import ConfigError, PPCInputError
 from ppc_flight.harness.problem import (NONNEGATIVE, UNIT_INTERVAL, CompareDefaults, Metric,
                                         Problem, Scenarios)
@@ -121,4 +123,5 @@ PROBLEM = Problem(
     compare=CompareDefaults(budgets_ms=(1000.0,), seeds=1, steps=31),
     scenarios=Scenarios(key="routes", parse=parse_route, default=RouteSpec(), label=route_label,
                         to_dict=to_dict),
+    options=WEATHER,
 )
