@@ -21,19 +21,12 @@ once per type: :func:`kernel_params` returns the same class for the same argumen
 ``of`` refuses a type that its module does not hold under its name (say, one made inside a
 function), which the cache could not load in another process.
 
->>> from dataclasses import dataclass, field
->>> from ppc_flight.util.validation import Validated, param
->>> @dataclass(frozen=True)
-... class Model(Validated):
-...     dt_s: float = param(0.1, lo=0.0, lo_open=True, doc="step, s")
-...     steps: int = param(3, lo=1, doc="substeps")
-...     start: tuple[float, float] = param((0.0, 0.0), doc="not a number: left out")
->>> @dataclass(frozen=True)
-... class Demo(Validated):
-...     model: Model = field(default_factory=Model)
->>> DemoParams = kernel_params("DemoParams", Demo, "model", module=__name__)
->>> DemoParams._fields
-('dt_s', 'steps')
+The pendulum's (:mod:`ppc_flight.pendulum.problem`: the numbers of ``model`` and ``reward``):
+
+>>> from ppc_flight.pendulum.config import load_config
+>>> from ppc_flight.pendulum.problem import PendulumParams
+>>> PendulumParams._fields[:3], PendulumParams.of(load_config()).scale
+(('dt_s', 'gravity_mps2', 'mass_kg'), 50.0)
 """
 
 from __future__ import annotations
