@@ -15,7 +15,8 @@ The log-reward is supplied as a numba ``@njit`` kernel with the fixed signature 
            params, memo, out (B,) float64) -> None
 
 that writes ``log r(c_b, u)`` into ``out[b]``.  ``params`` is any numba-compatible, picklable
-structure the kernel understands (a module-level ``typing.NamedTuple`` of scalars and arrays):
+structure the kernel understands (a module-level ``typing.NamedTuple`` of scalars and arrays;
+:func:`~ppc_flight.util.kernel_params.kernel_params` derives one from a validated config):
 it carries every number the kernel needs, so that problems with different settings share one
 compiled kernel and a worker process can rebuild the problem from a pickle.  The kernel never
 writes into ``params``.  ``memo`` is scratch space the kernel may keep results in between calls

@@ -1,17 +1,10 @@
-"""The pendulum swing-up as one registered problem: copy it and ``config.py`` to add your own.
+"""The pendulum swing-up as one registered problem (the template: ``docs/pages/tutorial.md``).
 
-Gym's ``Pendulum-v1`` (angle ``th`` from upright, rate ``thd``, torque ``|u| <= 2`` N m, ``dt =
-0.05`` s, the rate clipped to 8 rad/s), started hanging down, with small Gaussian process noise
-``v`` added to the state after each step and the noisy observation ``y = x + w``::
+Gym's ``Pendulum-v1`` (angle ``th`` from upright, rate ``thd``, torque ``u``), started hanging
+down, with Gaussian process noise ``v`` added to the state after each step, ``y = x + w``::
 
     thd' = clip(thd + (3 g / (2 l) sin th + 3 / (m l^2) u) dt, -8, 8),   th' = th + thd' dt
     log r(c, u) = -scale sum_t [wrap(th_t)^2 + rate_weight thd_t^2 + torque_weight u_t^2]
-
-``reward.scale`` is SAME's inverse temperature (:mod:`ppc_flight.core.model`).  What a problem
-writes: its numbers (:data:`PendulumParams`, derived from the config), one step shared by the
-plant and the planner, the batched transition and log-reward kernels, the CasADi model (gradient
-NMPC), the setting, the success test and :data:`PROBLEM`; the harness builds the rest
-(:mod:`ppc_flight.core.system`, :mod:`ppc_flight.harness.simulated`).
 """
 
 from __future__ import annotations
