@@ -84,6 +84,6 @@ def test_an_altered_model_declared_approximate_is_accepted_and_reported(monkeypa
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["problem pendulum: symbolic() (declared approximate): max relative gap 0.01 "
                    "to the kernel over 32 draws (used by nmpc)"]
-    md = table(experiment, {"rows": [], "models": [record]})
+    md = table(experiment, {"rows": [], "models": [record], "budget_unit": "ms"})
     assert ("The problem's symbolic() (used by nmpc), declared approximate: max relative gap "
             "0.01 to the kernel's log-reward over 32 random draws.") in md
