@@ -130,10 +130,11 @@ def test_sampling_past_deadline_does_one_batch_per_iteration(name, least, monkey
 
 @pytest.mark.parametrize("name", list(SAMPLING))
 def test_sampling_iterations_share_the_deadline(name, monkeypatch):
-    """t0 = 0 and the deadline at 10: iteration 0 runs until its share 5 (reads 1-4 let a batch
-    through, 5 stops it), iteration 1 until 10 (reads 6-9, 10 stops it); so 5 batches each."""
+    """t0 = 0 and the deadline at 10: iteration 0 runs until its share 5 (its batches begin at
+    read 1; reads 2-4 let a batch through, each taking one tick: at read 5 half a batch is not
+    left), iteration 1 until 10 (begun at 6, reads 7-9); so 3 batches of 7 each."""
     use_clock(monkeypatch, Ticks(), sampling, mppi, cem)
-    assert plan(SAMPLING[name](100), Budget(deadline=10.0)).work == (35, 35)
+    assert plan(SAMPLING[name](100), Budget(deadline=10.0)).work == (21, 21)
     use_clock(monkeypatch, Ticks(), sampling, mppi, cem)  # headroom: 4 x 100 in batches of 7
     assert plan(SAMPLING[name](100), Budget(deadline=1e3)).work == (400, 400)
 
@@ -223,31 +224,33 @@ def test_gradient_past_deadline_does_one_iteration_of_the_first_start(name, grad
 
 
 def test_nmpc_ticking_clock_stops_the_first_start_after_its_iterations(gradient, monkeypatch):
-    """Reads: 0 the plan's start, then one per IPOPT iteration (iteration j reads j), so a
-    deadline at 5 ends the first start (13 iterations unbounded) after 5; the next start's read
-    6 is past it.  At 13.5 the first start converges (reads 1-13) and the next start's read 14
-    is past it: not converged, there were further starts."""
+    """Reads: 0 the plan's start, 1 the first start's, then one per IPOPT callback (iteration 0
+    reads 2, iteration j reads j + 2; one tick an iteration), so a deadline at 5 ends the first
+    start (13 iterations unbounded) after 3, when half an iteration is no longer left; the next
+    start's read 6 is past it.  At 15.5 the first start converges (the callback reads 2-15) and
+    the next start's read 16 is past it: not converged, there were further starts."""
     planner, case, _ = gradient["nmpc"]
     use_clock(monkeypatch, Ticks(), nmpc)
     p = plan(planner, Budget(deadline=5.0), case)
-    assert p.work == (5,)
+    assert p.work == (3,)
     assert p.info["statuses"] == ["User_Requested_Stop"]
     use_clock(monkeypatch, Ticks(), nmpc)
-    p = plan(planner, Budget(deadline=13.5), case)
+    p = plan(planner, Budget(deadline=15.5), case)
     assert p.work == (13,) and p.info["solved"] and not p.converged
 
 
 def test_ilqr_ticking_clock_stops_the_first_start_after_its_iterations(gradient, monkeypatch):
-    """Reads: one after every iteration (iteration j reads j - 1), so a deadline at 5 ends the
-    first start after 6; the next start's read 6 is past it.  At 5.5 the first start converges
-    at iteration 7 (no read) and the next start's read 6 is past it: not converged, there were
+    """Reads: 0 the first start's, then one after every iteration (iteration j reads j; one tick
+    an iteration), so a deadline at 5 ends the first start after 5, when half an iteration is no
+    longer left; the next start's read 6 is past it.  At 6.5 the first start converges at
+    iteration 7 (no read) and the next start's read 7 is past it: not converged, there were
     further starts."""
     planner, case, _ = gradient["ilqr"]
     use_clock(monkeypatch, Ticks(), ilqr)
     p = plan(planner, Budget(deadline=5.0), case)
-    assert p.work == (6,) and p.info["converged"] == [False]
+    assert p.work == (5,) and p.info["converged"] == [False]
     use_clock(monkeypatch, Ticks(), ilqr)
-    p = plan(planner, Budget(deadline=5.5), case)
+    p = plan(planner, Budget(deadline=6.5), case)
     assert p.work == (7,) and p.info["converged"] == [True] and not p.converged
 
 

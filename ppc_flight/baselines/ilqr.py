@@ -41,9 +41,10 @@ converged plan spends the rest of its budget looking for a better local optimum 
 is the start of least ``J``.  ``evaluations`` counts the one-interval model steps divided by the
 horizon (whole rollouts of one replicate).
 
-**Against a deadline** (:class:`~ppc_flight.core.planner.Budget`) the starts go on while time
-remains, the clock read after every iteration, each start capped at ``DEADLINE_HEADROOM`` times
-``iterations``; the first start always runs (at least one iteration).  The work is the iterations
+**Against a deadline** (:class:`~ppc_flight.core.planner.Budget`) the starts and their iterations
+go on while another fits (:func:`~ppc_flight.core.planner.time_for_more`; for a start, half the
+mean time the starts took to the end of their first iteration is left), the clock read after
+every iteration, each start capped at ``DEADLINE_HEADROOM`` times ``iterations``; the first start always runs (at least one iteration).  The work is the iterations
 of each start: ``Budget(work=...)`` runs each start with its logged count as its cap, the same
 iterations on the same draws.  A plan whose starts ran out and whose last start converged is
 ``converged``.
@@ -64,7 +65,8 @@ from scipy.linalg import cho_factor, cho_solve
 
 from ppc_flight.baselines.planner import PlanOnce, another_start, control_box, optional_model
 from ppc_flight.core.model import StagewiseModel
-from ppc_flight.core.planner import DEADLINE_HEADROOM, Budget, Plan, Replicates
+from ppc_flight.core.planner import (DEADLINE_HEADROOM, Budget, Plan, Replicates, fits,
+                                     time_for_more)
 from ppc_flight.harness.controllers import FIRST_FACTOR, ControllerSpec, baseline
 from ppc_flight.util.validation import param, validate
 
@@ -223,16 +225,19 @@ class ILQRPlanner(PlanOnce):
               deadline: float | None = None) -> tuple[Trajectory, dict]:
         """One start: iLQR from ``u`` ``(N, nu)`` for at most ``iterations`` iterations (and no
         iteration begun past ``deadline``, a ``time.perf_counter()`` instant, s).  Returns its
-        trajectory and ``{"start_cost" (J of u), "iterations", "accepted", "mu",
-        "converged"}``."""
+        trajectory and ``{"start_cost" (J of u), "iterations", "accepted", "mu", "converged",
+        "first_s"}`` (s from its start to the end of its first iteration; None where that ended
+        it)."""
         c = self.config
+        began = time.perf_counter()
         tr = self.rollout(model, x, u)
         start_cost, mu, accepted, converged, done = tr.cost, c.mu_initial, 0, False, 0
+        first_s = None
         if not np.isfinite(tr.cost):
             # a start the model does not survive (its states overflow) has no Jacobians: it
             # ends at once and counts as one iteration, so such starts cannot loop for free
             return tr, {"start_cost": start_cost, "iterations": 1, "accepted": 0, "mu": mu,
-                        "converged": False}
+                        "converged": False, "first_s": None}
         for done in range(1, iterations + 1):
             A, B, Rz, Ru = self.jacobians(model, x, tr)
             if not all(np.isfinite(m).all() for m in (A, B, Rz, Ru)):
@@ -254,10 +259,12 @@ class ILQRPlanner(PlanOnce):
             if decrease < c.tolerance:
                 converged = True
                 break
-            if deadline is not None and time.perf_counter() >= deadline:
+            now = time.perf_counter()
+            first_s = now - began if done == 1 else first_s
+            if deadline is not None and not fits(deadline, began, done, now):
                 break
         return tr, {"start_cost": start_cost, "iterations": done, "accepted": accepted, "mu": mu,
-                    "converged": converged}
+                    "converged": converged, "first_s": first_s}
 
     def _starts(self, u_init: np.ndarray, rng: np.random.Generator):
         """The starts in order (module docstring), each drawn only when it is asked for."""
@@ -267,15 +274,17 @@ class ILQRPlanner(PlanOnce):
         for _ in range(self.config.restarts):
             yield np.clip(u + sd * rng.standard_normal(u.shape), self.low, self.high)
 
-    def _cap(self, k: int, used: int, budget: Budget | None) -> int | None:
-        """The iteration cap of start ``k`` after the plan's starts took ``used`` iterations, or
-        None where start ``k`` does not begin (module docstring)."""
+    def _cap(self, k: int, used: int, budget: Budget | None, first_s: list[float]) -> int | None:
+        """The iteration cap of start ``k`` after the plan's starts took ``used`` iterations (and
+        ``first_s``, the time each took to the end of its first iteration, s), or None where
+        start ``k`` does not begin (module docstring)."""
         if budget is None:
             left = self.config.iterations - used
             return left if another_start(k, used, left) else None
         if budget.work is not None:
             return budget.work[k] if k < len(budget.work) else None
-        if k == 0 or time.perf_counter() < budget.deadline:
+        if k == 0 or time_for_more(budget.deadline, time.perf_counter(),
+                                   float(np.mean(first_s)) if first_s else None):
             return DEADLINE_HEADROOM * self.config.iterations
         return None
 
@@ -292,7 +301,8 @@ class ILQRPlanner(PlanOnce):
         deadline = budget.deadline if budget is not None and budget.work is None else None
         used, best, starts, exhausted = 0, None, [], True
         for k, u in enumerate(self._starts(u_init, rng)):
-            cap = self._cap(k, used, budget)
+            cap = self._cap(k, used, budget, [r["first_s"] for _, r in starts
+                                              if r["first_s"] is not None])
             if cap is None:
                 exhausted = False
                 break

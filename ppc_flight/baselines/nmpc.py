@@ -33,11 +33,13 @@ solution of its starts.  With no feasible solution (car-hill's 'paper' reading w
 true car is already past z = 1, so every plan is rejected; or IPOPT's iteration limit) the plan is
 the start's solution of least violation and ``diagnostics["feasible"]`` is False.
 
-**Against a deadline** (:class:`~ppc_flight.core.planner.Budget`) the starts go on while time
-remains, each to convergence, ``max_iterations`` or the deadline: IPOPT's own ``max_wall_time``
-is fixed when a solver is built, so one solver of ``max_iterations`` carries an iteration
-callback that asks IPOPT to stop once the deadline has passed (read at every iteration, after the
-first), and the first start always runs.  The work is the IPOPT iterations of each start, and
+**Against a deadline** (:class:`~ppc_flight.core.planner.Budget`) the starts go on while another
+fits (:func:`~ppc_flight.core.planner.time_for_more`: half the mean time the starts took to their
+first iteration, the least a start costs, is left), each to convergence, ``max_iterations`` or
+the deadline: IPOPT's own ``max_wall_time`` is fixed when a solver is built, so one solver of
+``max_iterations`` carries an iteration callback that asks IPOPT to stop once another iteration
+no longer fits before the deadline (read at every iteration, after the first), and the first
+start always runs.  The work is the IPOPT iterations of each start, and
 ``Budget(work=...)`` runs each start with IPOPT's ``max_iter`` its logged count (a solver per
 count, built when first asked for): IPOPT is deterministic, and a solve stopped by the callback
 after k iterations ends at the iterate that ``max_iter = k`` ends at, so the replay is bit for bit
@@ -76,7 +78,7 @@ import numpy as np
 
 from ppc_flight.baselines.planner import PlanOnce, another_start, optional_model
 from ppc_flight.core.filter import FilterState
-from ppc_flight.core.planner import Budget, Plan, Replicates
+from ppc_flight.core.planner import Budget, Plan, Replicates, fits, time_for_more
 from ppc_flight.errors import PPCInputError
 from ppc_flight.harness.controllers import ControllerSpec, baseline
 from ppc_flight.util.validation import param, validate
@@ -268,9 +270,10 @@ class NMPCPlanner(PlanOnce):
         for r in range(self.config.restarts):
             yield (high, low)[r] if r < 2 else rng.uniform(low, high)
 
-    def _solver(self, k: int, used: int, budget: Budget | None):
-        """The solver of start ``k`` after the plan's starts took ``used`` iterations, or None
-        where start ``k`` does not begin (module docstring)."""
+    def _solver(self, k: int, used: int, budget: Budget | None, first_s: list[float]):
+        """The solver of start ``k`` after the plan's starts took ``used`` iterations (and
+        ``first_s``, the time each took to its first iteration, s), or None where start ``k``
+        does not begin (module docstring)."""
         c = self.config
         if budget is None:
             left = min(c.plan_iterations - used, c.max_iterations)
@@ -285,9 +288,11 @@ class NMPCPlanner(PlanOnce):
             if cap not in self._replays:
                 self._replays[cap] = self._ipopt(cap)
             return self._replays[cap]
-        if k > 0 and time.perf_counter() >= budget.deadline:
+        now = time.perf_counter()
+        if k > 0 and not time_for_more(budget.deadline, now,
+                                       float(np.mean(first_s)) if first_s else None):
             return None
-        self._clock.deadline, self._clock.calls = budget.deadline, 0
+        self._clock.deadline, self._clock.calls, self._clock.started = budget.deadline, 0, now
         return self._timed
 
     def plan(self, u_init: np.ndarray, replicates: Replicates, y: np.ndarray,
@@ -302,10 +307,10 @@ class NMPCPlanner(PlanOnce):
         x0, v = self.scenarios(replicates.start, rng)
         par = self._parameters(x0, v)
         t0 = time.perf_counter()
-        best, records, used, exhausted = None, [], 0, True
+        best, records, used, exhausted, first_s = None, [], 0, True, []
         c = self.config
         for k, guess in enumerate(self._guesses(u_init, rng)):
-            solver = self._solver(k, used, budget)
+            solver = self._solver(k, used, budget, first_s)
             if solver is None:
                 exhausted = False
                 break
@@ -318,6 +323,8 @@ class NMPCPlanner(PlanOnce):
             rec["feasible"] = rec["violation"] <= c.feasibility_tol
             records.append(rec)
             used += rec["iterations"]
+            if solver is self._timed and self._clock.first_s is not None:
+                first_s.append(self._clock.first_s)
             key = (not rec["feasible"], rec["cost"] if rec["feasible"] else rec["violation"])
             if best is None or key < best[0]:
                 best = (key, k, w)
@@ -336,15 +343,20 @@ class NMPCPlanner(PlanOnce):
 def deadline_callback(ca, sizes: dict[str, int]):
     """An IPOPT iteration callback (a ``casadi.Callback`` on the solver's outputs, ``sizes`` the
     lengths of ``x``, ``g`` and ``p``) that asks IPOPT to stop once the ``time.perf_counter()``
-    instant ``deadline`` (s; attribute) has passed, from its second call on (``calls``; IPOPT calls
-    it at iteration 0 and after every iteration).  The caller sets both before each solve."""
+    instant ``deadline`` (s; attribute) leaves no room for another iteration
+    (:func:`~ppc_flight.core.planner.fits`, the iterations timed from the first call), from its
+    second call on (``calls``; IPOPT calls it at iteration 0 and after every iteration).  The
+    caller sets both, and ``started`` (the instant the solve is called), before each solve; the
+    callback keeps ``first_s``, the time from ``started`` to the end of the first iteration (the
+    least a start costs; None until then)."""
     n = {"x": sizes["x"], "lam_x": sizes["x"], "g": sizes["g"], "lam_g": sizes["g"], "f": 1,
          "lam_p": sizes["p"]}
 
     class Deadline(ca.Callback):
         def __init__(self):
             ca.Callback.__init__(self)
-            self.deadline, self.calls = float("inf"), 0
+            self.deadline, self.calls, self.first = float("inf"), 0, 0.0
+            self.started, self.first_s = 0.0, None
             self.construct("nmpc_deadline", {})
 
         def get_n_in(self):
@@ -363,8 +375,13 @@ def deadline_callback(ca, sizes: dict[str, int]):
             return ca.Sparsity.dense(n[ca.nlpsol_out(i)], 1)
 
         def eval(self, arg):
+            now = time.perf_counter()
             self.calls += 1
-            return [int(self.calls > 1 and time.perf_counter() >= self.deadline)]
+            if self.calls == 1:
+                self.first, self.first_s = now, None
+            elif self.calls == 2:
+                self.first_s = now - self.started
+            return [int(not fits(self.deadline, self.first, self.calls - 1, now))]
 
     return Deadline()
 

@@ -22,9 +22,9 @@ state constraint handled by rejection makes ``log r = -inf`` for the replicates 
 Every baseline plans against a deadline (``anytime``; :class:`~ppc_flight.core.planner.Budget`).
 The sampling planners (MPPI, CEM) then draw and score the candidates of each iteration in batches
 of about ``1 / DEADLINE_BATCHES`` of the configured ones, reading the clock after each: iteration
-``i`` of ``I`` goes on until its share ``t0 + (i + 1) / I * (deadline - t0)`` of the time from the
-plan's start ``t0`` has passed, with at least one batch and at most ``DEADLINE_HEADROOM`` times the
-configured candidates; the work is the candidates of each iteration, and ``Budget(work=...)`` draws
+``i`` of ``I`` goes on while another batch fits before its share ``t0 + (i + 1) / I * (deadline -
+t0)`` of the time from the plan's start ``t0`` (:func:`~ppc_flight.core.planner.fits`),
+with at least one batch and at most ``DEADLINE_HEADROOM`` times the configured candidates; the work is the candidates of each iteration, and ``Budget(work=...)`` draws
 the same batches (each batch's draws are the same in both).
 """
 
@@ -39,7 +39,7 @@ import numpy as np
 from ppc_flight.core.filter import FilterState
 from ppc_flight.errors import PPCInputError
 from ppc_flight.core.model import HorizonProblem
-from ppc_flight.core.planner import DEADLINE_HEADROOM, Budget, Replicates
+from ppc_flight.core.planner import DEADLINE_HEADROOM, Budget, Replicates, fits
 from ppc_flight.harness.controllers import FIRST_FACTOR, baseline
 
 
@@ -138,10 +138,10 @@ class SamplingPlanner(PlanOnce):
         top = budget.work[i] if budget.work is not None else DEADLINE_HEADROOM * units
         until = None if budget.work is not None else (
             t0 + (i + 1) / iterations * (budget.deadline - t0))
-        done = 0
-        while done < top and (done == 0 or until is None or time.perf_counter() < until):
+        done, pieces, began = 0, 0, time.perf_counter()
+        while done < top and (until is None or fits(until, began, pieces, time.perf_counter())):
             yield min(size, top - done)
-            done += min(size, top - done)
+            done, pieces = done + min(size, top - done), pieces + 1
 
     @classmethod
     def controller(cls, setting, units: int, stack, config: Any):

@@ -15,7 +15,8 @@ iterations or batches; ``Budget(work=plan.work)`` redoes exactly the work a logg
 without the clock, so a plan made against a deadline replays bit for bit.  A planner that plans
 against deadlines says so with a class attribute ``anytime = True``; against a deadline it does
 at most :data:`DEADLINE_HEADROOM` times its configured work (a gradient method: until its starts
-run out).  :class:`Replicates` says where the
+run out), and begins another piece of work (a block of iterations, a batch, an iteration, a start)
+only where :func:`time_for_more` says it fits.  :class:`Replicates` says where the
 replicates ``c = (x_k, v)`` of the horizon come from: ``start``, the filter ``{x~_k, W_k}`` that
 new replicates start from (the baselines draw their initial states from it), and ``proposal``,
 the sampler of the predicted filter (12) that SAME's state sampler proposes from (Algorithm 2).
@@ -38,6 +39,26 @@ from ppc_flight.core.filter import FilterState
 
 #: against a deadline: an anytime planner does at most this many times its configured work
 DEADLINE_HEADROOM = 4
+
+
+def time_for_more(deadline: float, now: float, piece_s: float | None) -> bool:
+    """Whether an anytime planner begins another piece of its work (a block of iterations, a
+    batch, an iteration, a start) at ``now`` (a ``time.perf_counter()`` instant, s) when a piece
+    takes ``piece_s`` (s, measured: the mean so far; None before the first, which always begins):
+    while the time left before ``deadline`` is at least half a piece, so that a plan ends as near
+    its deadline as its pieces allow, as often a little early as a little late (stopping only once
+    the deadline has passed ends half a piece late on average).
+
+    >>> time_for_more(10.0, 12.0, None), time_for_more(10.0, 8.0, 2.0), time_for_more(10.0, 9.5, 2.0)
+    (True, True, False)
+    """
+    return piece_s is None or deadline - now >= 0.5 * piece_s
+
+
+def fits(deadline: float, began: float, pieces: int, now: float) -> bool:
+    """:func:`time_for_more` for pieces alike, ``pieces`` of them done since ``began``: their mean
+    time is the next one's."""
+    return time_for_more(deadline, now, (now - began) / pieces if pieces else None)
 
 
 class Sampler(Protocol):

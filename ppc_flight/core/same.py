@@ -53,9 +53,10 @@ The log-reward's scale acts as an inverse temperature (the target of ``u`` is ``
 **Against a deadline** (:class:`~ppc_flight.core.planner.Budget`) SAME is anytime: it runs the
 schedule of its ``L`` iterations and then, while the deadline has not passed, goes on at the final
 rho (the iterations averaged by the ``final_mean`` estimates), up to ``DEADLINE_HEADROOM`` times
-``L`` in all; it checks the clock after each block of iterations, the blocks then about
-``1 / DEADLINE_BLOCKS`` of the schedule's proposals each, and a deadline that comes first ends the
-annealing where it is.  The work is the iterations run, ``(l,)``: ``Budget(work=(l,))`` runs the
+``L`` in all; it reads the clock after each block of iterations, the blocks then about
+``1 / DEADLINE_BLOCKS`` of the schedule's proposals each, and begins another block while it fits
+(:func:`~ppc_flight.core.planner.fits`); a deadline that comes first ends the annealing
+where it is.  The work is the iterations run, ``(l,)``: ``Budget(work=(l,))`` runs the
 same blocks on the same draws and stops after the same one.
 """
 
@@ -70,7 +71,7 @@ import numpy as np
 
 from ppc_flight.util.validation import param, validate
 from ppc_flight.core.model import HorizonProblem, StateSpaceModel
-from ppc_flight.core.planner import DEADLINE_HEADROOM, Budget, Plan, Replicates
+from ppc_flight.core.planner import DEADLINE_HEADROOM, Budget, Plan, Replicates, fits
 from ppc_flight.core.resampling import multinomial
 from ppc_flight.core.same_kernels import Chain, ControlWalk, Draws, Scratch, Trace
 from ppc_flight.errors import ConfigError
@@ -385,13 +386,14 @@ class SamePlanner:
 
         adaptive = cfg.target_acceptance > 0.0
         scale, updates = 1.0, 0
-        start = 0
+        start, blocks, began = 0, 0, time.perf_counter()
         for stop in self._block_ends(rho, hold if tempered else n_iter, n_chains,
                                      cfg.adapt_every if adaptive else n_iter, block_limit):
             if budget is not None and start > 0 and (
                     start >= budget.work[0] if budget.work is not None
-                    else time.perf_counter() >= budget.deadline):
+                    else not fits(budget.deadline, began, blocks, time.perf_counter())):
                 break
+            blocks += 1
             if tempered and start == hold:  # leave the tempering phase: the cold chain goes on
                 chain = chain.cold()
                 init_x, init_v, init_ll = init_x[:1].copy(), init_v[:1].copy(), init_ll[:1].copy()
