@@ -42,9 +42,10 @@ is the start of least ``J``.  ``evaluations`` counts the one-interval model step
 horizon (whole rollouts of one replicate).
 
 **Against a deadline** (:class:`~ppc_flight.core.planner.Budget`) the starts and their iterations
-go on while another fits (:func:`~ppc_flight.core.planner.time_for_more`; for a start, half the
-mean time the starts took to the end of their first iteration is left), the clock read after
-every iteration, each start capped at ``DEADLINE_HEADROOM`` times ``iterations``; the first start always runs (at least one iteration).  The work is the iterations
+go on while another fits (:func:`~ppc_flight.core.planner.time_for_more`; for a start, the mean
+time the starts took to the end of their first iteration is left), the clock read after every
+iteration, each start capped at ``DEADLINE_HEADROOM`` times ``iterations``; the first start
+always runs (at least one iteration).  The work is the iterations
 of each start: ``Budget(work=...)`` runs each start with its logged count as its cap, the same
 iterations on the same draws.  A plan whose starts ran out and whose last start converged is
 ``converged``.
@@ -284,7 +285,7 @@ class ILQRPlanner(PlanOnce):
         if budget.work is not None:
             return budget.work[k] if k < len(budget.work) else None
         if k == 0 or time_for_more(budget.deadline, time.perf_counter(),
-                                   float(np.mean(first_s)) if first_s else None):
+                                   float(np.mean(first_s)) if first_s else None, share=1.0):
             return DEADLINE_HEADROOM * self.config.iterations
         return None
 

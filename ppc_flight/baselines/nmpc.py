@@ -34,7 +34,7 @@ true car is already past z = 1, so every plan is rejected; or IPOPT's iteration 
 the start's solution of least violation and ``diagnostics["feasible"]`` is False.
 
 **Against a deadline** (:class:`~ppc_flight.core.planner.Budget`) the starts go on while another
-fits (:func:`~ppc_flight.core.planner.time_for_more`: half the mean time the starts took to their
+fits (:func:`~ppc_flight.core.planner.time_for_more`: the mean time the starts took to their
 first iteration, the least a start costs, is left), each to convergence, ``max_iterations`` or
 the deadline: IPOPT's own ``max_wall_time`` is fixed when a solver is built, so one solver of
 ``max_iterations`` carries an iteration callback that asks IPOPT to stop once another iteration
@@ -290,7 +290,7 @@ class NMPCPlanner(PlanOnce):
             return self._replays[cap]
         now = time.perf_counter()
         if k > 0 and not time_for_more(budget.deadline, now,
-                                       float(np.mean(first_s)) if first_s else None):
+                                       float(np.mean(first_s)) if first_s else None, share=1.0):
             return None
         self._clock.deadline, self._clock.calls, self._clock.started = budget.deadline, 0, now
         return self._timed

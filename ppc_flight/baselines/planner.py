@@ -23,9 +23,10 @@ Every baseline plans against a deadline (``anytime``; :class:`~ppc_flight.core.p
 The sampling planners (MPPI, CEM) then draw and score the candidates of each iteration in batches
 of about ``1 / DEADLINE_BATCHES`` of the configured ones, reading the clock after each: iteration
 ``i`` of ``I`` goes on while another batch fits before its share ``t0 + (i + 1) / I * (deadline -
-t0)`` of the time from the plan's start ``t0`` (:func:`~ppc_flight.core.planner.fits`),
-with at least one batch and at most ``DEADLINE_HEADROOM`` times the configured candidates; the work is the candidates of each iteration, and ``Budget(work=...)`` draws
-the same batches (each batch's draws are the same in both).
+t0)`` of the time from the plan's start ``t0`` (:func:`~ppc_flight.core.planner.fits`), with at
+least one batch and at most ``DEADLINE_HEADROOM`` times the configured candidates; the work is the
+candidates of each iteration, and ``Budget(work=...)`` draws the same batches (each batch's draws
+are the same in both).
 """
 
 from __future__ import annotations

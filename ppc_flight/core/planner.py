@@ -41,18 +41,22 @@ from ppc_flight.core.filter import FilterState
 DEADLINE_HEADROOM = 4
 
 
-def time_for_more(deadline: float, now: float, piece_s: float | None) -> bool:
+def time_for_more(deadline: float, now: float, piece_s: float | None, share: float = 0.5) -> bool:
     """Whether an anytime planner begins another piece of its work (a block of iterations, a
     batch, an iteration, a start) at ``now`` (a ``time.perf_counter()`` instant, s) when a piece
     takes ``piece_s`` (s, measured: the mean so far; None before the first, which always begins):
-    while the time left before ``deadline`` is at least half a piece, so that a plan ends as near
-    its deadline as its pieces allow, as often a little early as a little late (stopping only once
-    the deadline has passed ends half a piece late on average).
+    while the time left before ``deadline`` is at least ``share`` of a piece.  A half, for pieces
+    that are done whole, ends a plan as near its deadline as its pieces allow, as often a little
+    early as a little late (stopping only once the deadline has passed ends half a piece late on
+    average); a whole one for a piece that is cut at the deadline but cannot end before its least
+    cost (a gradient method's start: its first iteration).
 
     >>> time_for_more(10.0, 12.0, None), time_for_more(10.0, 8.0, 2.0), time_for_more(10.0, 9.5, 2.0)
     (True, True, False)
+    >>> time_for_more(10.0, 8.5, 2.0), time_for_more(10.0, 8.5, 2.0, share=1.0)
+    (True, False)
     """
-    return piece_s is None or deadline - now >= 0.5 * piece_s
+    return piece_s is None or deadline - now >= share * piece_s
 
 
 def fits(deadline: float, began: float, pieces: int, now: float) -> bool:

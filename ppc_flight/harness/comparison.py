@@ -57,8 +57,25 @@ from ppc_flight.util.validation import to_dict
 BUDGET_MODES = ("deadline", "calibrated", "rollouts")
 
 
+class HeldBudget:
+    """What a spec with a budget ``mode`` (one of :data:`BUDGET_MODES`; a field of the dataclass)
+    shares: the mode checked when the spec is made, and the budgets' ``unit``."""
+
+    mode: str
+
+    def __post_init__(self):
+        if self.mode not in BUDGET_MODES:
+            raise PPCInputError(f"--budget-mode = {self.mode!r}: allowed "
+                                f"{', '.join(BUDGET_MODES)}")
+
+    @property
+    def unit(self) -> str:
+        """The budgets' unit: ``"ms"`` or ``"rollouts"`` (per control step)."""
+        return "rollouts" if self.mode == "rollouts" else "ms"
+
+
 @dataclass(frozen=True)
-class ComparisonSpec:
+class ComparisonSpec(HeldBudget):
     """The controllers, budgets and seeds of a comparison, how each controller's settings were
     found (``settings``: name -> e.g. ``defaults`` or ``tuned: 20 trials ...``,
     :func:`ppc_flight.harness.tuning.describe`; the settings themselves are the experiment's
@@ -80,16 +97,6 @@ class ComparisonSpec:
     settings: dict = field(default_factory=dict)
     mode: str = "deadline"
     models: list = field(default_factory=list)
-
-    def __post_init__(self):
-        if self.mode not in BUDGET_MODES:
-            raise PPCInputError(f"--budget-mode = {self.mode!r}: allowed "
-                                f"{', '.join(BUDGET_MODES)}")
-
-    @property
-    def unit(self) -> str:
-        """The budgets' unit: ``"ms"`` or ``"rollouts"`` (per control step)."""
-        return "rollouts" if self.mode == "rollouts" else "ms"
 
 
 def fingerprint(experiment: Experiment, spec: ComparisonSpec) -> dict:

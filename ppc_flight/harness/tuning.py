@@ -66,7 +66,7 @@ from ppc_flight.core.loop import RUNNING
 from ppc_flight.errors import PPCInputError
 from ppc_flight.harness import registry
 from ppc_flight.baselines.budget import BudgetBelowOneUnit
-from ppc_flight.harness.comparison import (BUDGET_MODES, budget_check, calibrate_controller,
+from ppc_flight.harness.comparison import (HeldBudget, budget_check, calibrate_controller,
                                            converged_share, median_later_ms,
                                            median_later_rollouts, p95_later_ms)
 from ppc_flight.harness.experiment import (INVERSE_TEMPERATURE, Experiment, StepBudget,
@@ -87,7 +87,7 @@ TUNED_PACKAGE = "ppc_flight.configs.tuned"
 
 
 @dataclass(frozen=True)
-class TuningSpec:
+class TuningSpec(HeldBudget):
     """One tuning: ``controller`` at ``budget`` per control step (ms, or rollouts in ``mode``
     ``"rollouts"``), ``trials`` trials on the tuning ``seeds``, drawn by ``sampler`` from
     ``sampler_seed``, the budget held as ``mode`` says
@@ -100,16 +100,6 @@ class TuningSpec:
     sampler: str = "tpe"
     sampler_seed: int = 0
     mode: str = "deadline"
-
-    def __post_init__(self):
-        if self.mode not in BUDGET_MODES:
-            raise PPCInputError(f"--budget-mode = {self.mode!r}: allowed "
-                                f"{', '.join(BUDGET_MODES)}")
-
-    @property
-    def unit(self) -> str:
-        """The budget's unit: ``"ms"`` or ``"rollouts"`` (per control step)."""
-        return "rollouts" if self.mode == "rollouts" else "ms"
 
 
 def objective_metric(entry) -> Metric:
