@@ -58,3 +58,4 @@ nav:
       - "Benchmark: car up the hill, hard": results/compare-carhill-hard.md
       - "Benchmark: F-16": results/compare-f16.md
       - Performance: results/performance.md
+      - Budgets on a busy machine: results/budgets.md

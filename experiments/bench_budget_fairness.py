@@ -5,7 +5,9 @@ from this one run.
 
     python experiments/bench_budget_fairness.py --out DIR [--modes deadline calibrated]
         [--busy 2] [--problem pendulum] [--controllers ppc,mppi,cem,nmpc] [--budget-ms 10 30]
-        [--seeds 5]
+        [--seeds 5] [--steps K]
+
+``experiments/results_pages.py budgets`` runs it and writes its results page.
 
 For each mode: ``ppc-flight compare --budget-mode MODE`` into ``DIR/<mode>/`` with ``--busy``
 processes spinning (``while True: pass``) from before its calibration to its end, and per
@@ -49,6 +51,8 @@ def run_mode(mode: str, args, out: Path) -> list[dict]:
     argv = ["compare", "--problem", args.problem, "--controllers", args.controllers,
             "--budget-ms", *[f"{b:g}" for b in args.budget_ms], "--seeds", str(args.seeds),
             "--budget-mode", mode, "--tuned", "none", "--out", str(out / mode), "--quiet"]
+    if args.steps is not None:
+        argv += ["--steps", str(args.steps)]
     busy = spinning(args.busy)
     try:
         code = ppc_flight(argv)
@@ -63,7 +67,7 @@ def run_mode(mode: str, args, out: Path) -> list[dict]:
              "check": r["budget_check"], "units": r["units"]} for r in summary["rows"]]
 
 
-def main(argv: list[str] | None = None) -> int:
+def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", required=True)
     p.add_argument("--modes", nargs="+", default=["deadline", "calibrated"],
@@ -73,7 +77,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--controllers", default="ppc,mppi,cem,nmpc")
     p.add_argument("--budget-ms", nargs="+", type=float, default=[10.0, 30.0])
     p.add_argument("--seeds", type=int, default=5)
-    args = p.parse_args(argv)
+    p.add_argument("--steps", type=int, default=None)
+    return p
+
+
+def measure(args: argparse.Namespace) -> dict:
+    """Every mode's comparison under load (module docstring); writes and returns the JSON."""
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = [row for mode in args.modes for row in run_mode(mode, args, out)]
@@ -82,15 +91,25 @@ def main(argv: list[str] | None = None) -> int:
               "controllers": args.controllers, "budgets_ms": args.budget_ms,
               "seeds": args.seeds, "rows": rows}
     write_json_atomic(out / "bench_budget_fairness.json", result)
-    lines = [f"Budgets held with {args.busy} CPU-bound processes beside the comparison "
-             f"({result['date']}, {result['cpus']} cores; {args.problem}, {args.seeds} seeds):",
-             "", *table(rows, [("mode", "mode", "s"), ("controller", "controller", "s"),
-                               ("budget_ms", "budget ms", "g"), ("units", "knob", "d"),
-                               ("median_ratio", "median / budget", ".2f"),
-                               ("p95_ratio", "p95 / budget", ".2f"),
-                               ("median_cpu_ms", "median CPU ms", ".3g"),
-                               ("median_load", "load", ".2f"), ("check", "check", "s")])]
-    with atomic_file(out / "bench_budget_fairness.md") as fh:
+    return result
+
+
+def markdown(result: dict) -> list[str]:
+    """The table of :func:`measure`'s result."""
+    return [f"Budgets held with {result['busy_processes']} CPU-bound processes beside the "
+            f"comparison ({result['cpus']} cores; {result['problem']}, {result['seeds']} seeds):",
+            "", *table(result["rows"], [
+                ("mode", "mode", "s"), ("controller", "controller", "s"),
+                ("budget_ms", "budget ms", "g"), ("units", "knob", "d"),
+                ("median_ratio", "median / budget", ".2f"), ("p95_ratio", "p95 / budget", ".2f"),
+                ("median_cpu_ms", "median CPU ms", ".3g"), ("median_load", "load", ".2f"),
+                ("check", "check", "s")])]
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    lines = markdown(measure(args))
+    with atomic_file(Path(args.out) / "bench_budget_fairness.md") as fh:
         fh.write("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0

@@ -9,6 +9,7 @@ the header, the tables and figures below).
     python experiments/results_pages.py compare-carhill   # the same on car up the hill (2 configs)
     python experiments/results_pages.py compare-f16  # the F-16: PPC, MPPI, CEM, iLQR, 4 budgets
     python experiments/results_pages.py bench        # the core's benchmark on car up the hill
+    python experiments/results_pages.py budgets      # compare's budgets held beside CPU-bound load
     python experiments/results_pages.py all
 
 ``--quick`` runs each at a toy size (what the tests do, to check every generator still runs);
@@ -228,8 +229,29 @@ def bench(runs: Path, pages: Path, quick: bool) -> Path:
     return write_page(pages / "performance.md", "Performance: the core's benchmark", command, body)
 
 
+def budgets(runs: Path, pages: Path, quick: bool) -> Path:
+    """``compare`` in the deadline and calibrated modes on the pendulum with two CPU-bound
+    processes beside it (:mod:`bench_budget_fairness`)."""
+    import bench_budget_fairness as bench_fairness
+
+    argv = ["--out", str(runs / "budgets")] + (
+        ["--busy", "1", "--controllers", "ppc,mppi", "--budget-ms", "10", "--seeds", "1",
+         "--steps", "6"] if quick else [])
+    result = bench_fairness.measure(bench_fairness.parser().parse_args(argv))
+    body = ["Every controller plans the same pendulum episodes while CPU-bound processes "
+            "(`while True: pass`) run beside the comparison, started before its calibration and "
+            "stopped at its end.  In the `deadline` mode every step is planned against its "
+            "wall-clock deadline; in the `calibrated` mode the knob found by the calibration is "
+            "kept for the whole episode.  A row is `met` where the median compute per later step "
+            "lies within 10 % of the budget either way and its p95 at most 1.5 times it.", "",
+            *bench_fairness.markdown(result)]
+    command = "python experiments/bench_budget_fairness.py " + shlex.join(argv)
+    return write_page(pages / "budgets.md", "Budgets held on a busy machine", command, body)
+
+
 GENERATORS = {"fly": fly, "robustness": robustness, "carhill": carhill, "compare": compare,
-              "compare-carhill": compare_carhill, "compare-f16": compare_f16, "bench": bench}
+              "compare-carhill": compare_carhill, "compare-f16": compare_f16, "bench": bench,
+              "budgets": budgets}
 
 
 def main(argv: list[str] | None = None) -> int:

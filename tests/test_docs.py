@@ -97,8 +97,9 @@ def test_results_page_generators_still_run(tmp_path):
                           timeout=1800)
     assert done.returncode == 0, done.stderr[-3000:]
     pages = sorted(p.name for p in (tmp_path / "pages").glob("*.md"))
-    assert pages == ["carhill.md", "compare-carhill-hard.md", "compare-carhill.md", "compare-f16.md",
-                     "compare-pendulum.md", "f16-flight.md", "f16-robustness.md", "performance.md"]
+    assert pages == ["budgets.md", "carhill.md", "compare-carhill-hard.md", "compare-carhill.md",
+                     "compare-f16.md", "compare-pendulum.md", "f16-flight.md", "f16-robustness.md",
+                     "performance.md"]
     for name in pages:
         text = (tmp_path / "pages" / name).read_text()
         assert "| command | `ppc-flight " in text and "| commit |" in text
