@@ -39,7 +39,8 @@ def _records(out: Path) -> list[dict]:
     lines = [json.loads(line) for line in (out / LOG_NAME).read_text().splitlines()]
     for rec in lines:
         if rec["kind"] == "step":
-            rec.pop("wall_s")
+            for timing in ("wall_s", "cpu_s", "load"):
+                rec.pop(timing)
             rec["row"].pop(COMPUTE)
     return lines
 

@@ -38,6 +38,7 @@ package, and implementations registered with ``numba.extending`` elsewhere.
 from __future__ import annotations
 
 import hashlib
+import inspect
 import os
 import sys
 from importlib import resources
@@ -104,7 +105,10 @@ def _roots(module: ModuleType) -> list[str]:
     top = sys.modules.get(name.partition(".")[0], module)
     if hasattr(top, "__path__"):
         return [p for p in top.__path__ if os.path.isdir(p)]
-    source = getattr(module, "__file__", None)
+    try:
+        source = inspect.getsourcefile(module)
+    except TypeError:                 # a built-in module: no source of its own
+        source = None
     return [source] if source and os.path.isfile(source) else []
 
 
