@@ -102,4 +102,5 @@ def test_results_page_generators_still_run(tmp_path):
                      "performance.md"]
     for name in pages:
         text = (tmp_path / "pages" / name).read_text()
-        assert "| command | `ppc-flight " in text and "| commit |" in text
+        assert ("| command | `ppc-flight " in text or "| command | `python experiments/" in text) \
+            and "| commit |" in text

@@ -38,7 +38,7 @@ from ppc_flight.util.io import write_json_atomic
 from ppc_flight.util.progress import Progress
 
 #: what a record holds besides the task's outcome: differs between runs of the same task
-TIMING_KEYS = ("step_ms", "compile_s", "wall_s", "worker")
+TIMING_KEYS = ("step_ms", "step_cpu_ms", "load", "compile_s", "wall_s", "worker")
 CONNECT_TIMEOUT_S = 20
 
 
