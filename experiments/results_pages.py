@@ -171,7 +171,7 @@ _COMPARE_INTRO = ("Every controller on the same seeds, plant disturbances and fi
 def _compare_page(out: Path, page: Path, title: str, problem: list[str], budgets: list[str],
                   quick: bool, controllers: str = "ppc,mppi,cem,nmpc", seeds: int = 20,
                   workers: int = 1) -> Path:
-    sizes = (["--seeds", "1", "--steps", "4", "--budget-ms", budgets[2]] if quick
+    sizes = (["--seeds", "1", "--steps", "4", "--budget-ms", budgets[1]] if quick
              else ["--seeds", str(seeds), "--budget-ms", *budgets])
     parallel = ["--workers", str(workers)] if workers > 1 else []
     command = _run(["compare", *problem, "--controllers", controllers, "--out", str(out),
@@ -181,10 +181,18 @@ def _compare_page(out: Path, page: Path, title: str, problem: list[str], budgets
                                                     out / "compare.png")])
 
 
+#: the budgets (ms per step) of each comparison page, each at least what every compared controller
+#: costs at its smallest knob (a budget below it is an error): NMPC's converged first solve,
+#: measured at 3.5-3.7 ms on the pendulum, 6.9-7.5 ms on car-hill paper-open and 12.3-12.8 ms on
+#: car-hill hard (2-core machine, 2026-12-25)
+PAGE_BUDGETS_MS = {"pendulum": ["5", "10", "30", "100"], "paper-open": ["10", "20", "50", "100"],
+                   "hard": ["20", "50", "100", "200"]}
+
+
 def compare(runs: Path, pages: Path, quick: bool) -> Path:
     return _compare_page(runs / "compare", pages / "compare-pendulum.md",
                          "Benchmark: the pendulum swing-up", ["--problem", "pendulum"],
-                         ["2", "5", "10", "30"], quick)
+                         PAGE_BUDGETS_MS["pendulum"], quick)
 
 
 def compare_carhill(runs: Path, pages: Path, quick: bool) -> Path:
@@ -195,7 +203,7 @@ def compare_carhill(runs: Path, pages: Path, quick: bool) -> Path:
         page = _compare_page(runs / name, pages / f"{name}.md",
                              f"Benchmark: car up the hill ({config})",
                              ["--problem", "carhill", "--config", config],
-                             ["5", "10", "20", "50"], quick)
+                             PAGE_BUDGETS_MS[config], quick)
     return page
 
 
