@@ -156,8 +156,8 @@ def run_experiment(cfg: CarHillConfig, seeds: list[int], workers: int, out: str 
         if progress:
             dp_text = (f" and computing the DP reference on a {cfg.experiment.dp_lattice} lattice"
                        if ref is None else "")
-            print(f"{label}: compiling kernels (first run only){dp_text} ...", flush=True,
-                  file=sys.stderr)
+            print(f"{label}: loading the kernels (compiled on a first run){dp_text} ...",
+                  flush=True, file=sys.stderr)
         n_workers = min(workers, max(len(todo), 1))
         with ProcessPool(n_workers) as pool:
             if ref is None:

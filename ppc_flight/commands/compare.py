@@ -1,5 +1,6 @@
-"""``ppc-flight compare``: PPC against the baselines (MPPI, CEM, gradient NMPC) on any registered
-problem, the same seeds and the same filter, at measured compute budgets per control step.
+"""``ppc-flight compare``: PPC against the baselines (MPPI, CEM, gradient NMPC, iLQR) on any
+registered problem, the same seeds and the same filter, every control step held to a compute
+budget (``--budget-mode``: a wall-clock deadline, a calibrated knob, or rollouts per step).
 
 Writes ``compare.json``, ``compare.md``, ``compare.png`` (and ``runs.jsonl``, ``calibration.json``,
 ``compare_config.json``) into ``--out``; a re-run with the same ``--out`` resumes
@@ -15,8 +16,8 @@ from dataclasses import replace
 from ppc_flight.commands.options import add_quiet, number
 from ppc_flight.commands.problem_options import add_problem_arguments, experiment_of
 
-HELP = ("PPC vs MPPI / CEM / NMPC on a registered problem: quality against measured compute per "
-        "step")
+HELP = ("PPC vs MPPI / CEM / NMPC / iLQR on a registered problem: quality against compute per "
+        "step, every step held to its budget")
 INTERRUPTED = ("finished episodes are kept in --out (runs.jsonl, calibration.json) and a re-run "
                "with the same --out resumes")
 MAX_BUDGET_MS = 600_000.0

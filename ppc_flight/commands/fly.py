@@ -41,8 +41,8 @@ from ppc_flight.commands.route_options import add_route_arguments, route_spec
 from ppc_flight.commands.weather_options import WEATHER, add_weather_arguments
 
 HELP = "F-16 terrain following with PPC over a DEM (JSBSim plant; summary, log, Figures 5-6)"
-INTERRUPTED = ("every completed control step is in OUT/steps.jsonl and summary.json is marked "
-               "interrupted; run the same command again to resume")
+INTERRUPTED = ("every completed control step is in steps.jsonl in --out, and summary.json there is "
+               "marked interrupted; run the same command again to resume")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

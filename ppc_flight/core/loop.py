@@ -125,7 +125,7 @@ def run_closed_loop(controller: Controller, plant: Plant, n_steps: int,
     t0 = time.perf_counter()
     if len(taken) < n_steps:          # a loop that only replays plans nothing: nothing to compile
         if progress:
-            print(f"{label}: compiling kernels (first run only; cached afterwards) ...",
+            print(f"{label}: loading the kernels (compiled on a first run) ...",
                   file=sys.stderr, flush=True)
         controller.warm_up(y)
     compile_s = time.perf_counter() - t0

@@ -322,8 +322,8 @@ def run_experiment(experiment: Experiment, controller: str, units: int | None,
     summary = _write_summary(experiment, controller, units, records, out)
     if todo:
         if progress:
-            print(f"{label}: {len(todo)} episodes to run ({len(done)} done); compiling kernels "
-                  "(first run only; cached afterwards) ...", file=sys.stderr, flush=True)
+            print(f"{label}: {len(todo)} episodes to run ({len(done)} done); loading the kernels "
+                  "(compiled on a first run) ...", file=sys.stderr, flush=True)
         tasks = [(run_seed, (experiment, controller, units, s, out)) for s in todo]
         with Progress(len(seeds), label, enabled=progress, initial=len(done)) as bar:
             for record in run_all(tasks, workers):
