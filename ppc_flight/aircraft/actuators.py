@@ -1,6 +1,6 @@
 """F-16 control-surface actuators: first-order lag with rate and position limits.
 
-With JSBSim's flight control system switched off (DESIGN §6) the plant writes surface positions
+With JSBSim's flight control system switched off the plant writes surface positions
 directly, so the actuator dynamics live here, and the planner uses the very same model.  Each of the
 surface channels j (elevator, aileron, rudder; degrees) is the first-order servo commonly used with
 the Stevens & Lewis F-16 (servo data of NASA TP-1538, Nguyen et al. 1979)::

@@ -8,7 +8,7 @@ The plant is the "real" aircraft of the terrain-following experiment.  Each step
 
 **Controls** ``u = [throttle 0-1, elevator deg, aileron deg, rudder deg]`` with the Stevens-Lewis
 signs and limits (+-25, +-21.5, +-30 deg).  Mapping to JSBSim (``simulation/models/FGFCS/enabled =
-0`` after trim, DESIGN §6): ``fcs/elevator-pos-rad = +el``, ``fcs/rudder-pos-rad = +rdr`` and
+0`` after trim): ``fcs/elevator-pos-rad = +el``, ``fcs/rudder-pos-rad = +rdr`` and
 ``fcs/aileron-pos-rad = -ail`` (radians; the stock model's aileron sign is the reverse of the
 book's: its ``Clda`` is +0.05 per rad where the book's DLDA is -0.05 per 20 deg).  Throttle: the
 stock ``f16`` engine (F100-PW-229, ``augmethod`` 2) reads ``fcs/throttle-pos-norm`` 0-1 dry and 1-2
@@ -403,7 +403,7 @@ class F16Plant:
             fdm["simulation/do_simple_trim"] = 1
         except jsbsim.TrimFailureError as e:
             raise PPCInputError(f"JSBSim could not trim {where}: {e}") from None
-        fdm.run()  # one step at the trimmed throttle: the engine state settles (DESIGN §6)
+        fdm.run()  # one step at the trimmed throttle: the engine state settles
         residual = max(abs(fdm[f"accelerations/{a}dot-ft_sec2"]) for a in "uvw")
         residual = max(residual, *(abs(fdm[f"accelerations/{a}dot-rad_sec2"]) for a in "pqr"))
         u = self._trimmed_controls()

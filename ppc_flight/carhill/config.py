@@ -1,4 +1,4 @@
-"""Configuration of the car-up-the-hill experiment (paper Section 5.1; DESIGN section 5).
+"""Configuration of the car-up-the-hill experiment (paper Section 5.1).
 
 Every ambiguity of the paper is an explicit field:
 

@@ -10,7 +10,7 @@ the discretised-control problem, and it converges as the lattice is refined (``g
 The state-constraint treatment is the planner's (``reward.constraint``); states outside the
 lattice box are dropped.
 
-Two questions (paper Section 5.1.2 and DESIGN section 5):
+Two questions (paper Section 5.1.2):
 
 * :func:`horizon_optimum`: the global optimum of the first-horizon problem
   ``max_u log r(x0, u)`` with ``log r = -sum_t e_t' Q e_t`` over N intervals (21);

@@ -1,4 +1,4 @@
-"""The batched model contract of PPC (paper Section 2-3; DESIGN section 3).
+"""The batched model contract of PPC (paper Sections 2-3).
 
 A problem plugs into the core by providing two small objects, never one particle at a time:
 

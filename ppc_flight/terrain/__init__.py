@@ -1,4 +1,4 @@
-"""Terrain: DEMs in, terrain-following reference trajectories out (paper §5.2.1, DESIGN §7).
+"""Terrain: DEMs in, terrain-following reference trajectories out (paper §5.2.1).
 
 Modules: ``sampling`` (numba bilinear elevation/gradient, exact segment max/mean), ``dem``
 (:class:`~ppc_flight.terrain.dem.Terrain`: rasterio input, UTM reprojection, lat/lon),

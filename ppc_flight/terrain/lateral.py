@@ -1,4 +1,4 @@
-r"""Lateral path: exact dynamic programming over cross-sections of the corridor (DESIGN §7).
+r"""Lateral path: exact dynamic programming over cross-sections of the corridor.
 
 The straight line from A to B (length U) is the u axis; v is the lateral offset (positive to the
 left).  Stage k = 0..K sits at ``u_k = k du`` (``du = U / K``), lateral nodes at ``v_j = j dv``,

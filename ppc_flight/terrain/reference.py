@@ -1,4 +1,4 @@
-"""Terrain-following reference trajectories (paper §5.2.1, DESIGN §7).
+"""Terrain-following reference trajectories (paper §5.2.1).
 
 Pipeline: the straight line A-B and a corridor of half-width ``corridor_m`` around it; the exact
 corridor DP of :mod:`~ppc_flight.terrain.lateral` picks the polyline that minimises terrain

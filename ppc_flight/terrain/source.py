@@ -2,7 +2,7 @@ r"""The source DEM as the truth: its own raster, bilinear in its own CRS, sample
 
 Reprojecting a DEM to the metric working grid of :class:`~ppc_flight.terrain.dem.Terrain` resamples
 it, and bilinear resampling cuts peaks and ridge crests that fall between working cell centres (by
-7-8 m on 3" ridges, DESIGN section 7).  :class:`SourceDem` keeps the source pixels of the area read
+7-8 m on 3" ridges).  :class:`SourceDem` keeps the source pixels of the area read
 and evaluates the surface the DEM itself defines: bilinear between the source cell centres, in the
 source CRS.  Points come in the working CRS (metres); they are mapped to the source CRS with PROJ
 (``rasterio.warp.transform``, exact, not GDAL's approximate warper transformer) and then to

@@ -1,4 +1,4 @@
-"""Configuration of F-16 terrain following with PPC (paper Section 5.2.1; DESIGN sections 4 and 6).
+"""Configuration of F-16 terrain following with PPC (paper Section 5.2.1).
 
 Every weight and limit of the horizon reward is a named field.  The log-reward of one replicate
 is a sum over the control instants ``i = 1..N`` of the horizon (times ``t_k + 0.32 i``)::
@@ -172,8 +172,8 @@ class InnovationScales:
 
 @dataclass(frozen=True)
 class TFMismatchConfig:
-    """Online estimation of the plant/model mismatch (DESIGN section 6, "where the stock f16
-    differs"): nine slowly varying parameters in the filter's state (``problem.MISMATCH_NAMES``),
+    """Online estimation of the plant/model mismatch (where the stock f16 differs from
+    the Stevens-Lewis model): nine slowly varying parameters in the filter's state (``problem.MISMATCH_NAMES``),
     estimated from the exactly observed states, sampled by the replicates
     (:mod:`~ppc_flight.terrain_following.filter`).  ``estimate = false`` holds them at their prior
     means (no correction, the fixed aileron/rudder calibration): the paper's filter."""
