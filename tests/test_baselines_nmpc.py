@@ -119,7 +119,7 @@ def test_first_plan_from_rest_reaches_the_dp_optimum(name, dp_optimum):
 
 
 def test_hard_car_from_the_saturated_push_is_stuck_and_restarts_escape(dp_optimum):
-    """The local optimum of DESIGN section 5: from all +u_max IPOPT keeps the greedy push
+    """The hard car's local optimum: from all +u_max IPOPT keeps the greedy push
     (log r -316.8, 30 % below the optimum); the restarts' -u_max face finds the back-swing."""
     cfg = CONFIGS["hard"]
     prob = CarHorizon(cfg)

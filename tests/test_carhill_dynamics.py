@@ -94,7 +94,7 @@ def test_a_replicates_log_reward_does_not_depend_on_its_batch(tiny_car, constrai
 
 
 def _box_by_definition(z, zd, mode, p):
-    """The state box as DESIGN section 5 defines it, written with branches (independent of the
+    """The state box of the car, written with branches (independent of the
     kernel's branch-free form)."""
     inside = p.z_lo <= z <= p.z_hi and p.zdot_lo <= zd <= p.zdot_hi
     if mode == "none" or inside:

@@ -54,7 +54,7 @@ def test_trim_over_a_dem_point_and_held_controls_stay_within_bounds(aircraft, ja
                  np.random.default_rng(0))
     trim = p.trim
     assert trim.residual < 0.01
-    assert 1.2 < trim.alpha_deg < 1.9          # DESIGN §6: f16 1.46, S-L 1.60-1.64 deg
+    assert 1.2 < trim.alpha_deg < 1.9          # f16 1.46, S-L 1.60-1.64 deg
     assert trim.x[VT] == pytest.approx(KMH_600, rel=1e-4)
     assert p.agl_m == pytest.approx(50.0, abs=0.5)
     x0 = p.state()

@@ -37,12 +37,12 @@ def test_table_is_complete(result):
 def test_numbers_make_sense(result):
     _, r = result
     t = r["trims"]
-    # the book model and its JSBSim twin trim alike; the stock f16 does not (DESIGN §6)
+    # the book model and its JSBSim twin trim alike; the stock f16 does not
     assert abs(t["sl"]["alpha_deg"] - t["f16sl"]["alpha_deg"]) < 0.01
     assert abs(t["sl"]["throttle"] - t["f16sl"]["throttle"]) < 1e-3
     assert abs(t["f16"]["alpha_deg"] - 1.459) < 0.02 and abs(t["f16"]["thrust_lbf"] - 2982) < 20
     ail = r["mismatch"]["aileron_doublet"]
     assert ail["sl_vs_f16sl"]["abs"]["phi_deg"] < 0.2 < 5.0 < ail["sl_vs_f16"]["abs"]["phi_deg"]
     assert ail["sl_cal_vs_f16"]["abs"]["phi_deg"] < 0.1 * ail["sl_vs_f16"]["abs"]["phi_deg"]
-    assert 0.2 < r["calibration"]["aileron_gain"] < 0.5     # DESIGN §6: roll power ~0.35x
+    assert 0.2 < r["calibration"]["aileron_gain"] < 0.5     # roll power ~0.35x
     assert 0.35 < r["calibration"]["rudder_gain"] < 0.75    # rudder ~0.52x

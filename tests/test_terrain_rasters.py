@@ -6,7 +6,7 @@ without ``../shared/dems``; each of them has a counterpart here over the synthet
 geographic int16 / -32768, projected UTM 17S float32 / NaN; GeoTIFF, HFA and netCDF) and over the
 Jacksboro DEM that ships inside matplotlib.  Expected heights come from the closed-form surface at
 the point's source coordinates, found with an independent ``rasterio.warp.transform`` call.  The
-clearance against the source raster (DESIGN section 7, "the source raster is the truth") is checked
+clearance against the source raster (the source raster is the truth) is checked
 with an independent sampler of the stored grid.
 """
 
