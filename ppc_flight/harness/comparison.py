@@ -163,6 +163,18 @@ def budget_check(median: float | None, p95: float | None, budget: float,
     return "tail" if p95 is not None and p95 > P95_LIMIT * budget else "met"
 
 
+def spent_check(records: list[dict], budget: float, unit: str
+                ) -> tuple[float | None, float | None, str]:
+    """The median and p95 cost per later step of ``records`` in ``unit`` (``"ms"`` or
+    ``"rollouts"``) and their :func:`budget_check` against ``budget``."""
+    if unit == "rollouts":
+        later = [n for r in records for n in r.get("rollouts", [])[1:]]
+        median, p95 = _quantile(later, 0.5), _quantile(later, 0.95)
+    else:
+        median, p95 = median_later_ms(records), p95_later_ms(records)
+    return median, p95, budget_check(median, p95, budget, converged_share(records))
+
+
 #: the budget checks that are not a mismatch
 SPENT = ("met", "converged", "unmeasured")
 
@@ -245,9 +257,7 @@ def summarise(experiment: Experiment, spec: ComparisonSpec, calibrations: dict,
             rollouts = [n for r in mine for n in r.get("rollouts", [])[1:]]
             cal = calibrations.get(key)
             median, p95 = median_later_ms(mine), p95_later_ms(mine)
-            spent = (median_later_rollouts(mine), _quantile(rollouts, 0.95)) \
-                if spec.mode == "rollouts" else (median, p95)
-            check = budget_check(*spent, budget, converged_share(mine))
+            *spent, check = spent_check(mine, budget, spec.unit)
             rows.append({
                 "controller": name, "budget": budget, "knob": registry.controller(name).knob,
                 "settings": spec.settings.get(name, "defaults"),

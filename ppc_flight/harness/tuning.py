@@ -66,9 +66,9 @@ from ppc_flight.core.loop import RUNNING
 from ppc_flight.errors import PPCInputError
 from ppc_flight.harness import registry
 from ppc_flight.baselines.budget import BudgetBelowOneUnit
-from ppc_flight.harness.comparison import (HeldBudget, budget_check, calibrate_controller,
-                                           converged_share, median_later_ms,
-                                           median_later_rollouts, p95_later_ms)
+from ppc_flight.harness.comparison import (MEDIAN_TOLERANCE, HeldBudget, calibrate_controller,
+                                           median_later_ms, median_later_rollouts, p95_later_ms,
+                                           spent_check)
 from ppc_flight.harness.experiment import (INVERSE_TEMPERATURE, Experiment, StepBudget,
                                            check_out_dir)
 from ppc_flight.harness.problem import Metric
@@ -81,7 +81,7 @@ TUNING_SEED0 = 1000
 #: the samplers of ``--sampler``
 SAMPLERS = ("tpe", "random", "cmaes")
 #: how far a trial's median compute per later step may exceed the budget
-BUDGET_TOLERANCE = 0.10
+BUDGET_TOLERANCE = MEDIAN_TOLERANCE
 #: the folder of the shipped tuned settings inside the package
 TUNED_PACKAGE = "ppc_flight.configs.tuned"
 
@@ -460,10 +460,7 @@ def _tune(experiment: Experiment, spec: TuningSpec, out: Path, label: str, episo
                 attrs["median_step_ms"] = median_later_ms(records)
                 attrs["median_rollouts"] = median_later_rollouts(records)
                 attrs["p95_step_ms"] = p95_later_ms(records)
-                attrs["budget_check"] = (budget_check(
-                    attrs["median_rollouts"], None, spec.budget) if spec.unit == "rollouts"
-                    else budget_check(attrs["median_step_ms"], attrs["p95_step_ms"], spec.budget,
-                                      converged_share(records)))
+                attrs["budget_check"] = spent_check(records, spec.budget, spec.unit)[2]
             reference = study.user_attrs.get("quality_reference")
             if reference is None and result.quality is not None:
                 reference = result.quality      # the defaults' (or the first measured) quality
